@@ -1,0 +1,41 @@
+# Everything a user or CI needs starts here. `make run` and `make test` each do the whole set-up on a fresh
+# machine (a .venv with the CPU torch pinned by constraints.txt) before doing their job.
+VENV   ?= .venv
+PYTHON ?= python3
+PY      = $(VENV)/bin/python
+PIP     = $(VENV)/bin/pip install -c constraints.txt
+STAMP   = $(VENV)/.installed
+SUITE  ?= mismatch
+PROFILE ?= smoke
+
+.PHONY: setup run test lint smoke slow speed figures clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip wheel setuptools
+	# torch first and pinned: anything that depends on torch must find the CPU build already there
+	$(PIP) -q torch==2.13.0
+	$(PIP) -q -e '.[dev,cluster]'
+	touch $(STAMP)
+
+run: setup
+	$(PY) -m benchmarks.run --suite $(SUITE) --profile $(PROFILE)
+
+test: setup
+	$(PY) -m pytest -q
+
+lint: setup
+	$(VENV)/bin/ruff check .
+
+slow: setup
+	$(PY) -m pytest -q -m slow
+
+speed: setup
+	$(PY) -m benchmarks.speed envs
+	$(PY) -m benchmarks.speed reward
+	$(PY) -m benchmarks.speed train
+
+clean:
+	rm -rf $(VENV) .tox .pytest_cache .ruff_cache
