@@ -1,0 +1,90 @@
+"""GAIfO configuration (Torabi, Warnell & Stone, "Generative Adversarial Imitation from Observation", 2019).
+
+Budget convention: the paper gives GAIfO ten times VOILA's environment steps (1M PPO steps vs 100k SAC
+steps, Karnan et al. 2022, Sec. V). Profiles keep that ratio: the harness sets
+``gaifo.total_steps = 10 * voila.total_steps`` in every profile; the default here is the paper's 1M.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from algorithms.common.config import Config, require
+
+REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
+"""Reward transforms of the discriminator logit ``l = log D - log(1 - D)``, with ``D = P(expert)``:
+
+- ``softplus``: ``-log(1 - D) = softplus(l)`` (GAIL/GAIfO's usual choice; positive, favours survival);
+- ``logit``: ``log D - log(1 - D) = l`` (AIRL-style; sign-neutral);
+- ``log_d``: ``log D = -softplus(-l)`` (negative; favours ending episodes early).
+"""
+
+BEST_BY = ("disc_return", "env_return")
+"""Which on-policy return picks the evaluated checkpoint: the discriminator-reward return that PPO
+optimises (default, no privileged signal) or the environment's own task reward (privileged)."""
+
+
+@dataclasses.dataclass
+class GaifoConfig(Config):
+    """GAIfO: transition discriminator D(z_t, z_{t+1}) on frozen RAE latents, PPO on its reward."""
+
+    total_steps: int = 1_000_000
+    """Environment steps over all parallel envs (paper: 1M = 10x VOILA's 100k; keep the 10x ratio)."""
+    n_envs: int = 4
+    """Parallel environments (SB3 VecEnv), cycled over the training worlds."""
+    n_steps: int = 512
+    """PPO rollout length per env; one discriminator round per rollout of ``n_envs * n_steps`` steps."""
+    batch_size: int = 256
+    """PPO minibatch size (must divide ``n_envs * n_steps``)."""
+    n_epochs: int = 10
+    """PPO epochs over each rollout."""
+    learning_rate: float = 3e-4
+    """PPO Adam learning rate."""
+    gamma: float = 0.99
+    """Discount factor."""
+    gae_lambda: float = 0.95
+    """GAE lambda, also used when advantages are recomputed after relabelling."""
+    ent_coef: float = 0.0
+    """PPO entropy bonus coefficient."""
+    net_arch: tuple[int, ...] = (256, 256, 256)
+    """Policy and value MLP hidden sizes (same 3x256 as VOILA's SAC)."""
+    disc_net_arch: tuple[int, ...] = (256, 256)
+    """Discriminator MLP hidden sizes over the concatenated pair [z_t, z_{t+1}]."""
+    disc_updates_per_round: int = 10
+    """Discriminator gradient steps after each rollout (rollout-vs-demo minibatches)."""
+    disc_learning_rate: float = 3e-4
+    """Discriminator Adam learning rate."""
+    disc_batch_size: int = 256
+    """Discriminator minibatch size per class (expert and agent each)."""
+    gradient_penalty: float = 10.0
+    """Weight of the gradient penalty (||grad_x D(x)|| - 1)^2 on expert/agent interpolates; 0 disables."""
+    spectral_norm: bool = False
+    """Apply spectral normalisation to every discriminator linear layer."""
+    reward_transform: str = "softplus"
+    """Reward from the logit: ``softplus`` = -log(1 - D), ``logit`` = log D - log(1 - D), ``log_d`` = log D."""
+    best_by: str = "disc_return"
+    """Return that selects the evaluated checkpoint: ``disc_return`` (GAIfO's own reward) or ``env_return``."""
+    checkpoint_every_steps: int = 50_000
+    """Save a resumable checkpoint (PPO + discriminator + bookkeeping) every this many env steps."""
+
+    def validate(self) -> None:
+        for name in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs", "disc_batch_size",
+                     "checkpoint_every_steps"):
+            require(getattr(self, name) > 0, f"gaifo.{name} must be > 0, got {getattr(self, name)}")
+        require(self.disc_updates_per_round >= 0,
+                f"gaifo.disc_updates_per_round must be >= 0, got {self.disc_updates_per_round}")
+        require(self.learning_rate > 0 and self.disc_learning_rate > 0,
+                "gaifo.learning_rate and gaifo.disc_learning_rate must be > 0")
+        require(0.0 < self.gamma <= 1.0, f"gaifo.gamma must be in (0, 1], got {self.gamma}")
+        require(0.0 <= self.gae_lambda <= 1.0, f"gaifo.gae_lambda must be in [0, 1], got {self.gae_lambda}")
+        require(self.gradient_penalty >= 0, f"gaifo.gradient_penalty must be >= 0, got {self.gradient_penalty}")
+        require(len(self.net_arch) > 0 and all(h > 0 for h in self.net_arch),
+                f"gaifo.net_arch must be positive layer sizes, got {self.net_arch}")
+        require(len(self.disc_net_arch) > 0 and all(h > 0 for h in self.disc_net_arch),
+                f"gaifo.disc_net_arch must be positive layer sizes, got {self.disc_net_arch}")
+        require(self.reward_transform in REWARD_TRANSFORMS,
+                f"gaifo.reward_transform {self.reward_transform!r} unknown; use one of {REWARD_TRANSFORMS}")
+        require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")
+        rollout = self.n_envs * self.n_steps
+        require(rollout % self.batch_size == 0,
+                f"gaifo.batch_size ({self.batch_size}) must divide n_envs * n_steps ({rollout})")
