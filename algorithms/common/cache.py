@@ -1,0 +1,25 @@
+"""Where cached artefacts (RAE weights, demonstrations) live: ``$VOILA_CACHE`` or ``~/.cache/voila``."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+
+def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
+    """The cache root: ``cache_dir`` if given, else ``$VOILA_CACHE``, else ``~/.cache/voila``."""
+    if cache_dir is not None:
+        return Path(cache_dir)
+    env = os.environ.get("VOILA_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "voila"
+
+
+def content_key(payload: Any, *blobs: bytes, length: int = 16) -> str:
+    """A short hex key over a JSON-able ``payload`` plus raw ``blobs`` (e.g. frame bytes)."""
+    digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode())
+    for blob in blobs:
+        digest.update(blob)
+    return digest.hexdigest()[:length]
