@@ -126,17 +126,28 @@ class ExpertRetriever:
             dtype=np.int64,
         )
 
+    def _best(self, candidates: np.ndarray, counts: np.ndarray) -> int:
+        """Most matches; ties -> higher match density (fewer demo keypoints), then the earliest frame.
+
+        Overlapping frames often tie on matches (all of O_t's keypoints are found in a keypoint-richer
+        neighbour); the density tie-break (the paper's sec. III criterion) then picks the frame itself.
+        """
+        n_kp = np.maximum(self.demo.keypoint_counts[candidates], 1)
+        order = np.lexsort((candidates, n_kp, -counts))  # last key is primary
+        return int(candidates[order[0]])
+
     def search_all(self, observation: Features) -> tuple[int, np.ndarray]:
-        """Linear search over the whole demo: (index with most matches, counts int [N]); ties -> earliest."""
-        counts = self.match_counts(observation, range(len(self.demo)))
-        return int(np.argmax(counts)), counts
+        """Linear search over the whole demo: (index with most matches, counts int [N])."""
+        candidates = np.arange(len(self.demo))
+        counts = self.match_counts(observation, candidates)
+        return self._best(candidates, counts), counts
 
     def search_window(self, observation: Features, previous_index: int) -> tuple[int, dict[int, int]]:
         """Search the next ``window`` frames after ``previous_index``: (closest index, {index: matches}).
 
-        Ties go to the earliest candidate (the smallest step forward).
+        Ties as in :meth:`_best`.
         """
         candidates = window_candidates(previous_index, len(self.demo), self.window)
         counts = self.match_counts(observation, candidates)
-        best = int(candidates[int(np.argmax(counts))])
+        best = self._best(candidates, counts)
         return best, {int(i): int(c) for i, c in zip(candidates, counts, strict=True)}
