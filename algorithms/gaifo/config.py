@@ -32,6 +32,8 @@ class GaifoConfig(Config):
     """Environment steps over all parallel envs (paper: 1M = 10x VOILA's 100k; keep the 10x ratio)."""
     n_envs: int = 4
     """Parallel environments (SB3 VecEnv), cycled over the training worlds."""
+    vec_env: str = "dummy"
+    """SB3 VecEnv: ``dummy`` (envs stepped in turn in this process) or ``subproc`` (one process each)."""
     n_steps: int = 512
     """PPO rollout length per env; one discriminator round per rollout of ``n_envs * n_steps`` steps."""
     batch_size: int = 256
@@ -84,6 +86,8 @@ class GaifoConfig(Config):
                 f"gaifo.disc_net_arch must be positive layer sizes, got {self.disc_net_arch}")
         require(self.reward_transform in REWARD_TRANSFORMS,
                 f"gaifo.reward_transform {self.reward_transform!r} unknown; use one of {REWARD_TRANSFORMS}")
+        require(self.vec_env in ("dummy", "subproc"),
+                f"gaifo.vec_env {self.vec_env!r} unknown; use 'dummy' or 'subproc'")
         require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")
         rollout = self.n_envs * self.n_steps
         require(rollout % self.batch_size == 0,

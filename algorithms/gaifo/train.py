@@ -1,0 +1,203 @@
+"""GAIfO trainer: SB3 PPO on a transition discriminator's reward (Torabi, Warnell & Stone 2019; the
+comparison point of Karnan et al. 2022, Sec. V).
+
+As in the VOILA paper, GAIfO sees the same frozen RAE latent as VOILA (policy input
+``[z_t, z_{t-1}, a_{t-1}]``, 3x256 MLPs), gets ten times VOILA's environment steps (the harness sets
+``gaifo.total_steps = 10 * voila.total_steps`` in every profile), and the evaluated policy is the one
+with the best mean on-policy return during training. Which return: by default the return under GAIfO's
+own (discriminator) reward, averaged over the episodes that finished during one rollout, because an
+imitator from observation has no task reward; ``best_by=env_return`` selects on the env's reward instead
+(privileged). The choice, the best value and its step are written to ``best/meta.json`` and
+``TrainedPolicy.meta``.
+
+Run folder ``out_dir``: ``logs/`` (progress.csv + TensorBoard), ``checkpoints/`` (resumable: PPO zip +
+discriminator state), ``best/`` (selected policy), ``final/``, ``config.json``.
+
+    python -m algorithms.gaifo.train voila/Road-01-v0 --demo demo.mp4 --out runs/gaifo --set total_steps=20000
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+from tqdm.auto import tqdm
+
+from algorithms.gaifo.config import GaifoConfig
+from algorithms.gaifo.discriminator import DiscriminatorTrainer, consecutive_pairs
+from algorithms.gaifo.relabel import GaifoRoundCallback
+
+CHECKPOINT_RE = re.compile(r"gaifo_(\d+)_steps\.zip$")
+
+
+# -- TODO(common): stand-ins until algorithms/common provides them (see .requests-common.md) ------------
+class TrainedPolicy:
+    """What a trainer hands to evaluation: ``policy_fn(obs) -> action``, ``make_eval_env(world_id)``, meta."""
+
+    def __init__(self, policy_fn: Callable, make_eval_env: Callable[[str], gym.Env], meta: dict):
+        self.policy_fn, self.make_eval_env, self.meta = policy_fn, make_eval_env, meta
+
+
+class _TqdmCallback(BaseCallback):
+    """Progress bar over env steps (SB3's own needs ``rich``)."""
+
+    def __init__(self, total: int, initial: int):
+        super().__init__()
+        self.total, self.initial = total, initial
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(total=self.total, initial=self.initial, desc="gaifo", unit="step")
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.model.n_envs)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
+def latest_checkpoint(directory: Path) -> Path | None:
+    """Newest ``gaifo_<steps>_steps.zip`` in ``directory`` (by step count), or None."""
+    found = [(int(m.group(1)), p) for p in Path(directory).glob("gaifo_*_steps.zip")
+             if (m := CHECKPOINT_RE.search(p.name))]
+    return max(found)[1] if found else None
+# -- end stand-ins ---------------------------------------------------------------------------------------
+
+
+def _save_pair(model: PPO, disc: DiscriminatorTrainer, stem: Path, extra: dict) -> None:
+    """PPO zip + discriminator/bookkeeping state side by side (``stem.zip``, ``stem.disc.pt``)."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    model.save(str(stem) + ".zip")
+    torch.save({"disc": disc.state_dict(), **extra}, str(stem) + ".disc.pt")
+
+
+class _Bookkeeper(BaseCallback):
+    """Saves resumable checkpoints at rollout start (after the PPO update, so PPO and D match) and keeps
+    the best-return policy (saved at rollout end: exactly the policy that produced those returns)."""
+
+    def __init__(self, config: GaifoConfig, disc: DiscriminatorTrainer, out_dir: Path, state: dict):
+        super().__init__()
+        self.config, self.disc, self.out_dir, self.state = config, disc, out_dir, state
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        steps = self.model.num_timesteps
+        if steps > 0 and steps - self.state["last_checkpoint_step"] >= self.config.checkpoint_every_steps:
+            self.state["last_checkpoint_step"] = steps
+            _save_pair(self.model, self.disc, self.out_dir / "checkpoints" / f"gaifo_{steps}_steps",
+                       {"bookkeeping": dict(self.state)})
+
+    def on_round(self, rounds: GaifoRoundCallback) -> None:
+        returns = rounds.round_disc_returns if self.config.best_by == "disc_return" else rounds.round_env_returns
+        if not returns:
+            return  # no episode finished in this rollout: nothing on-policy to compare
+        value = float(np.mean(returns))
+        self.logger.record("gaifo/best_return", max(value, self.state["best_return"]))
+        if value > self.state["best_return"]:
+            self.state.update(best_return=value, best_step=int(self.model.num_timesteps),
+                              best_episodes=len(returns))
+            _save_pair(self.model, self.disc, self.out_dir / "best" / "model", {"bookkeeping": dict(self.state)})
+            (self.out_dir / "best" / "meta.json").write_text(json.dumps(self._best_meta(), indent=2))
+
+    def _best_meta(self) -> dict:
+        return {"best_by": self.config.best_by, "best_return": self.state["best_return"],
+                "best_step": self.state["best_step"], "episodes_averaged": self.state["best_episodes"],
+                "selection": "mean return of the episodes that ended in one rollout, under "
+                             + ("the discriminator reward" if self.config.best_by == "disc_return"
+                                else "the env's own reward")}
+
+
+def expert_transitions(demo_latents: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Consecutive-latent pairs of each demonstration, concatenated (never across two videos).
+
+    demo_latents: one float [N_k, L] array per demonstration -> (z_t, z_{t+1}) each float32 [sum(N_k-1), L].
+    """
+    pairs = [consecutive_pairs(z) for z in demo_latents]
+    return np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
+
+
+def train_gaifo_on_envs(
+    config: GaifoConfig,
+    env_fns: Sequence[Callable[[], gym.Env]],
+    expert_z: np.ndarray,
+    expert_z1: np.ndarray,
+    latent_dim: int,
+    out_dir: str | Path,
+    seed: int,
+    progress: bool = True,
+    ppo_class: type[PPO] = PPO,
+) -> tuple[PPO, dict]:
+    """The GAIfO loop on ready-made policy-input envs (obs float32 ``[z_t, z_{t-1}, a_{t-1}]``).
+
+    env_fns: ``config.n_envs`` factories (cycled over the training worlds by the caller). Resumes from
+    the newest checkpoint in ``out_dir/checkpoints``. Returns the selected PPO model (best on-policy
+    return; the final one if no episode ever ended) and the run's meta dict.
+    """
+    if len(env_fns) != config.n_envs:
+        raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    set_random_seed(seed)
+    monitored = [lambda fn=fn: Monitor(fn()) for fn in env_fns]
+    venv = (SubprocVecEnv(monitored) if config.vec_env == "subproc" else DummyVecEnv(monitored))
+    venv.seed(seed)
+
+    disc = DiscriminatorTrainer(latent_dim, expert_z, expert_z1, config, seed=seed)
+    state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0,
+                             "last_checkpoint_step": 0}
+    ckpt = latest_checkpoint(out_dir / "checkpoints")
+    if ckpt is not None:
+        model = ppo_class.load(str(ckpt), env=venv, device="cpu")
+        saved = torch.load(str(ckpt).replace(".zip", ".disc.pt"), weights_only=False)
+        disc.load_state_dict(saved["disc"])
+        state.update(saved["bookkeeping"])
+    else:
+        model = ppo_class(
+            "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
+            learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
+            ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)}, seed=seed,
+            device="cpu", verbose=0,
+        )
+    obs_dim = venv.observation_space.shape[0]
+    if obs_dim < 2 * latent_dim:
+        raise ValueError(f"policy observation has {obs_dim} values, fewer than 2 * latent_dim ({2 * latent_dim});"
+                         " wrap the env in LatentHistoryWrapper with the same encoder as the demonstration")
+    model.set_logger(configure(str(out_dir / "logs"), ["csv", "tensorboard"]))
+    keeper = _Bookkeeper(config, disc, out_dir, state)
+    rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round)
+    callbacks: list[BaseCallback] = [rounds, keeper]
+    remaining = config.total_steps - model.num_timesteps
+    if progress:
+        callbacks.append(_TqdmCallback(config.total_steps, model.num_timesteps))
+    if remaining > 0:
+        model.learn(remaining, callback=CallbackList(callbacks), reset_num_timesteps=ckpt is None)
+    _save_pair(model, disc, out_dir / "final" / "model", {"bookkeeping": dict(state)})
+    venv.close()
+
+    meta = {"algorithm": "gaifo", "seed": seed, "total_steps": int(model.num_timesteps),
+            "resumed_from": str(ckpt) if ckpt is not None else None, "config": config.to_dict(),
+            "best_by": config.best_by, "best_return": state["best_return"], "best_step": state["best_step"]}
+    if state["best_step"] is not None:
+        selected = ppo_class.load(str(out_dir / "best" / "model.zip"), device="cpu")
+        meta["selected"] = "best"
+    else:
+        selected = model
+        meta["selected"] = "final (no episode ended during training)"
+    (out_dir / "selection.json").write_text(json.dumps(
+        {k: meta[k] for k in ("best_by", "best_return", "best_step", "selected")}, indent=2))
+    return selected, meta

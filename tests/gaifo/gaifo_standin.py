@@ -1,0 +1,50 @@
+"""A tiny stand-in for a LatentHistoryWrapper'd world, for GAIfO tests only (no rendering, no encoder).
+
+State: planar position p (float [2]); action a in [-1, 1]^2 moves p by ``STEP_M * a``. The "latent" is
+z = [p_x, p_y, 0, 0] and the observation is the policy input layout [z_t, z_{t-1}, a_{t-1}] (float32
+[2 * LATENT + 2]). The expert drives along +x at full speed: z_{t+1} - z_t = (STEP_M, 0, 0, 0).
+Episodes end by truncation after ``max_steps`` or by termination when |p_y| > 1. Env reward is a
+constant 5.0, so any relabelled reward is distinguishable from it.
+"""
+
+import gymnasium as gym
+import numpy as np
+
+LATENT = 4
+STEP_M = 0.1
+
+
+class LatentLineEnv(gym.Env):
+    def __init__(self, max_steps: int = 30):
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * LATENT + 2,), np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.max_steps = max_steps
+
+    def _z(self) -> np.ndarray:
+        return np.array([self.p[0], self.p[1], 0.0, 0.0], dtype=np.float32)
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.p = self.np_random.uniform(-0.05, 0.05, size=2)
+        self.t = 0
+        self.prev_z = self._z()
+        self.xy = [self.p.copy()]
+        return np.concatenate([self.prev_z, self.prev_z, np.zeros(2, np.float32)]), {}
+
+    def step(self, action):
+        a = np.clip(np.asarray(action, dtype=np.float64), -1, 1)
+        z_prev = self._z()
+        self.p = self.p + STEP_M * a
+        self.t += 1
+        self.xy.append(self.p.copy())
+        obs = np.concatenate([self._z(), z_prev, a.astype(np.float32)])
+        terminated = bool(abs(self.p[1]) > 1.0)
+        truncated = self.t >= self.max_steps
+        return obs, 5.0, terminated, truncated, {"pose": np.array([*self.p, 0.0])}
+
+
+def expert_latents(n: int = 31) -> np.ndarray:
+    """The expert's latent sequence float32 [n, LATENT]: straight along +x from the origin."""
+    z = np.zeros((n, LATENT), dtype=np.float32)
+    z[:, 0] = STEP_M * np.arange(n)
+    return z

@@ -1,0 +1,135 @@
+"""GAIfO loop on the stand-in latent world: relabelling reaches PPO's update; checkpoints resume."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from gaifo_standin import LATENT, LatentLineEnv, expert_latents
+from stable_baselines3 import PPO
+
+from algorithms.gaifo import relabel
+from algorithms.gaifo.config import GaifoConfig
+from algorithms.gaifo.train import expert_transitions, latest_checkpoint, train_gaifo_on_envs
+
+
+def _config(**changes) -> GaifoConfig:
+    base = dict(total_steps=256, n_envs=2, n_steps=64, batch_size=64, n_epochs=2, net_arch=(32, 32),
+                disc_net_arch=(32,), disc_batch_size=32, disc_updates_per_round=3,
+                checkpoint_every_steps=128)
+    base.update(changes)
+    return GaifoConfig(**base)
+
+
+def _envs(n: int, max_steps: int = 20):
+    return [lambda: LatentLineEnv(max_steps=max_steps) for _ in range(n)]
+
+
+def _reference_gae(rewards, values, episode_starts, last_values, last_dones, gamma, lam):
+    """Textbook GAE(lambda), written out independently of SB3 to check its buffer."""
+    n_steps = len(rewards)
+    adv = np.zeros_like(rewards)
+    running = np.zeros(rewards.shape[1])
+    for t in reversed(range(n_steps)):
+        if t == n_steps - 1:
+            nonterminal, next_v = 1.0 - last_dones, last_values
+        else:
+            nonterminal, next_v = 1.0 - episode_starts[t + 1], values[t + 1]
+        delta = rewards[t] + gamma * next_v * nonterminal - values[t]
+        running = delta + gamma * lam * nonterminal * running
+        adv[t] = running
+    return adv
+
+
+class _RecordingPPO(PPO):
+    """PPO that records, at the start of each update, exactly what the update will consume."""
+
+    seen: list = []
+
+    def train(self) -> None:
+        buf = self.rollout_buffer
+        with torch.no_grad():
+            last_v = self.policy.predict_values(self.policy.obs_to_tensor(self._last_obs)[0]).numpy().ravel()
+        self.seen.append({k: getattr(buf, k).copy() for k in ("rewards", "advantages", "returns", "values",
+                                                              "episode_starts", "observations")}
+                         | {"last_values": last_v, "last_dones": self._last_episode_starts.astype(np.float32)})
+        super().train()
+
+
+def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch):
+    torch.set_num_threads(1)
+    captured = []
+
+    class Capturing(relabel.GaifoRoundCallback):
+        def _on_rollout_end(self):
+            before = self.model.rollout_buffer.rewards.copy()
+            super()._on_rollout_end()
+            z_t = self.model.rollout_buffer.observations[:, :, :LATENT].reshape(-1, LATENT)
+            captured.append({"bootstrap": before - self._env_rewards,
+                             "disc_reward": self.disc.reward(z_t, self._next_z.reshape(-1, LATENT)),
+                             "next_z": self._next_z.copy()})
+
+    monkeypatch.setattr("algorithms.gaifo.train.GaifoRoundCallback", Capturing)
+    _RecordingPPO.seen = []
+    cfg = _config(total_steps=128)
+    ez, ez1 = expert_transitions([expert_latents()])
+    train_gaifo_on_envs(cfg, _envs(2, max_steps=20), ez, ez1, LATENT, tmp_path, seed=0, progress=False,
+                        ppo_class=_RecordingPPO)
+    assert len(_RecordingPPO.seen) == len(captured) == 1
+    seen, cap = _RecordingPPO.seen[0], captured[0]
+    disc_reward = cap["disc_reward"].reshape(cfg.n_steps, cfg.n_envs)
+    # truncations happened (20-step episodes in 64-step rollouts) and carry SB3's value bootstrap
+    truncated = np.abs(cap["bootstrap"]) > 1e-6
+    assert truncated.any()
+    np.testing.assert_allclose(seen["rewards"], disc_reward + cap["bootstrap"], rtol=1e-5, atol=1e-6)
+    assert not np.allclose(seen["rewards"][~truncated], 5.0)  # env's constant reward is gone
+    expected = _reference_gae(seen["rewards"], seen["values"], seen["episode_starts"], seen["last_values"],
+                              seen["last_dones"], cfg.gamma, cfg.gae_lambda)
+    np.testing.assert_allclose(seen["advantages"], expected, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(seen["returns"], expected + seen["values"], rtol=1e-4, atol=1e-5)
+    stale = _reference_gae(np.where(truncated, 5.0 + cap["bootstrap"], 5.0), seen["values"],
+                           seen["episode_starts"], seen["last_values"], seen["last_dones"], cfg.gamma,
+                           cfg.gae_lambda)
+    assert np.abs(seen["advantages"] - stale).max() > 1.0
+    # z_{t+1} is the next step's z_t within an episode; at episode ends it is the terminal obs, not the reset
+    obs_z = seen["observations"][:, :, :LATENT]
+    starts = seen["episode_starts"][1:].astype(bool)
+    np.testing.assert_array_equal(cap["next_z"][:-1][~starts], obs_z[1:][~starts])
+    assert not np.allclose(cap["next_z"][:-1][starts], obs_z[1:][starts])
+
+
+def test_run_records_logs_best_selection_and_resumes(tmp_path):
+    torch.set_num_threads(1)
+    ez, ez1 = expert_transitions([expert_latents()])
+    cfg = _config(total_steps=256)
+    model, meta = train_gaifo_on_envs(cfg, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
+    assert meta["selected"] == "best" and meta["best_by"] == "disc_return"
+    best = json.loads((tmp_path / "best" / "meta.json").read_text())
+    assert best["best_step"] == meta["best_step"] and np.isfinite(best["best_return"])
+    header = (tmp_path / "logs" / "progress.csv").read_text().splitlines()[0].split(",")
+    for key in ("gaifo/disc_loss", "gaifo/disc_acc_expert", "gaifo/disc_acc_agent", "gaifo/reward_mean",
+                "gaifo/ep_len_mean", "gaifo/disc_return_mean"):
+        assert key in header
+    assert list((tmp_path / "logs").glob("events.out.tfevents*"))
+    ckpt = latest_checkpoint(tmp_path / "checkpoints")
+    # rollouts of 128 steps start at 0 and 128; a checkpoint is due at the 128-step rollout start
+    assert ckpt is not None and ckpt.name == "gaifo_128_steps.zip"
+
+    # resume: a longer budget continues from the newest checkpoint instead of starting over
+    cfg2 = _config(total_steps=384)
+    _, meta2 = train_gaifo_on_envs(cfg2, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
+    assert meta2["resumed_from"] == str(ckpt)
+    assert meta2["total_steps"] == 384
+    disc_before = torch.load(str(ckpt).replace(".zip", ".disc.pt"), weights_only=False)["disc"]["net"]
+    disc_after = torch.load(tmp_path / "final" / "model.disc.pt", weights_only=False)["disc"]["net"]
+    assert any(not torch.equal(disc_before[k], disc_after[k]) for k in disc_before)
+
+
+def test_wrong_env_count_and_obs_size_fail_clearly(tmp_path):
+    ez, ez1 = expert_transitions([expert_latents()])
+    with pytest.raises(ValueError, match="n_envs"):
+        train_gaifo_on_envs(_config(), _envs(3), ez, ez1, LATENT, tmp_path, seed=0, progress=False)
+    big = 3 * LATENT
+    with pytest.raises(ValueError, match="LatentHistoryWrapper"):
+        train_gaifo_on_envs(_config(), _envs(2), np.zeros((5, big)), np.zeros((5, big)), big, tmp_path,
+                            seed=0, progress=False)
