@@ -18,8 +18,12 @@ discriminator state), ``best/`` (selected policy), ``final/``, ``config.json``.
 
 from __future__ import annotations
 
+import argparse
+import functools
 import json
 import re
+import sys
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -35,6 +39,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from tqdm.auto import tqdm
 
+from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer, consecutive_pairs
 from algorithms.gaifo.relabel import GaifoRoundCallback
@@ -43,13 +48,6 @@ CHECKPOINT_RE = re.compile(r"gaifo_(\d+)_steps\.zip$")
 
 
 # -- TODO(common): stand-ins until algorithms/common provides them (see .requests-common.md) ------------
-class TrainedPolicy:
-    """What a trainer hands to evaluation: ``policy_fn(obs) -> action``, ``make_eval_env(world_id)``, meta."""
-
-    def __init__(self, policy_fn: Callable, make_eval_env: Callable[[str], gym.Env], meta: dict):
-        self.policy_fn, self.make_eval_env, self.meta = policy_fn, make_eval_env, meta
-
-
 class _TqdmCallback(BaseCallback):
     """Progress bar over env steps (SB3's own needs ``rich``)."""
 
@@ -201,3 +199,88 @@ def train_gaifo_on_envs(
     (out_dir / "selection.json").write_text(json.dumps(
         {k: meta[k] for k in ("best_by", "best_return", "best_step", "selected")}, indent=2))
     return selected, meta
+
+
+def train_gaifo(
+    config: GaifoConfig,
+    train_worlds: Sequence[str],
+    demo_paths: Sequence[str | Path],
+    encoder: Any,
+    out_dir: str | Path,
+    seed: int,
+    progress: bool = True,
+    rig: Any = None,
+    max_episode_steps: int | None = None,
+) -> TrainedPolicy:
+    """Train GAIfO on ``train_worlds`` against the demonstration videos in ``demo_paths``.
+
+    encoder: the frozen, shared FrozenEncoder (``encode(frames uint8 [N,H,W,3]) -> float32 [N, L]``); the
+    demonstrations are decoded at ``encoder.resolution_px`` and encoded with it. rig: the imitator's
+    camera (default: each world's ``imitator_rig``). The ``config.n_envs`` envs cycle over the worlds.
+    Returns the policy with the best on-policy return (see the module docstring).
+    """
+    from envs.demos import load_demo
+
+    from envs.registry import get_world
+
+    if not train_worlds:
+        raise ValueError("train_gaifo: train_worlds is empty; pass at least one world id, e.g. voila/Road-01-v0")
+    if not demo_paths:
+        raise ValueError("train_gaifo: demo_paths is empty; record one with `python -m envs record-demo`")
+    started = time.time()
+    demo_latents = [encoder.encode(load_demo(p, resolution=encoder.resolution_px).frames) for p in demo_paths]
+    expert_z, expert_z1 = expert_transitions(demo_latents)
+
+    def rig_of(world_id: str) -> Any:
+        return rig if rig is not None else get_world(world_id).imitator_rig
+
+    def make_env(world_id: str) -> gym.Env:
+        return make_policy_env(world_id, rig_of(world_id), encoder, max_episode_steps=max_episode_steps)
+
+    env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
+    model, meta = train_gaifo_on_envs(config, env_fns, expert_z, expert_z1, encoder.latent_dim, out_dir, seed,
+                                      progress=progress)
+    meta.update(train_worlds=list(train_worlds), demo_paths=[str(p) for p in demo_paths],
+                expert_transitions=int(len(expert_z)), latent_dim=int(encoder.latent_dim),
+                wall_time_s=round(time.time() - started, 1), out_dir=str(out_dir))
+    (Path(out_dir) / "meta.json").write_text(json.dumps(meta, indent=2, default=str))
+    return TrainedPolicy(sb3_policy_fn(model), make_env, meta)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """CLI: train GAIfO on one or more worlds from demonstration videos; prints the run's meta as JSON."""
+    from algorithms.common.rae import RAEConfig, load_or_train_rae
+
+    parser = argparse.ArgumentParser(prog="python -m algorithms.gaifo.train", description=__doc__.split("\n")[0])
+    parser.add_argument("worlds", nargs="+", help="training world ids, e.g. voila/Road-01-v0 voila/Road-02-v0")
+    parser.add_argument("--demo", action="append", required=True, help="demonstration video (repeatable)")
+    parser.add_argument("--out", required=True, help="run folder (resumes if it holds checkpoints)")
+    parser.add_argument("--rig", default=None, help="imitator rig (default: each world's imitator rig)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rae-cpu", action="store_true", help="use RAEConfig.cpu() (small conv, 64 px)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="GaifoConfig override, e.g. --set total_steps=20000 (prefix rae. for the RAE)")
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+
+    config, rae_config = GaifoConfig(), RAEConfig.cpu() if args.rae_cpu else RAEConfig()
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            parser.error(f"--set {item!r}: expected KEY=VALUE, e.g. --set total_steps=20000")
+        if key.startswith("rae."):
+            rae_config.override(key[4:], value)
+        else:
+            config.override(key, value)
+    from envs.registry import get_world
+
+    rig = args.rig or get_world(args.worlds[0]).imitator_rig
+    encoder = load_or_train_rae(args.worlds, rig, rae_config, seed=args.seed)
+    trained = train_gaifo(config, args.worlds, args.demo, encoder, args.out, args.seed,
+                          progress=not args.no_progress, rig=args.rig)
+    print(json.dumps({k: v for k, v in trained.meta.items() if k != "config"}, indent=2, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
