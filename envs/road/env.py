@@ -1,0 +1,86 @@
+"""Road-following env: highway-env world model, pybullet egocentric camera (Karnan et al., ICRA 2022, Sec. V-A).
+
+Controls are (steering, throttle) in [-1, 1]; actions change them (the paper's action space). The car
+spawns near the start with a seeded lateral offset and heading error, so driving straight fails.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from envs.base import EgoCameraEnv
+from envs.road import scene, tracks, world
+from envs.scene.builder import Prim
+from envs.scene.camera import Lighting
+
+SPAWN_LATERAL_M = 0.7
+"""Spawn offset from the lane centre is uniform in +-this [m]."""
+SPAWN_HEADING_RAD = 0.12
+"""Spawn heading error is uniform in +-this [rad] (about 7 deg: 12 m of drift over a track if uncorrected)."""
+LOOKAHEAD_M = 7.0
+"""Pure-pursuit look-ahead of the scripted expert [m]."""
+
+
+class RoadEnv(EgoCameraEnv):
+    """One straight neighbourhood street; observation = egocentric RGB frame of the chosen rig."""
+
+    dt_s = 0.15
+    control_step = (0.25, 0.2)
+
+    def __init__(self, world_id: str, track: int, **kwargs):
+        self.track = tracks.make_track(track)
+        self.sim = world.RoadWorld(self.track)
+        super().__init__(world_id, **kwargs)
+
+    # ------------------------------------------------------------------ hooks
+    def _scene(self) -> tuple[list[Prim], Lighting]:
+        return scene.build_prims(self.track), scene.lighting(self.track)
+
+    def _sim_reset(self, rng: np.random.Generator) -> np.ndarray:
+        x = self.track.start_x_m + float(rng.uniform(-1.0, 1.0))
+        lateral = float(rng.uniform(-SPAWN_LATERAL_M, SPAWN_LATERAL_M))
+        heading = float(rng.uniform(-SPAWN_HEADING_RAD, SPAWN_HEADING_RAD))
+        self.sim.spawn(x, lateral, heading, world.CRUISE_SPEED_MPS)
+        return np.array([0.0, self._cruise_throttle()])
+
+    def _sim_step(self, controls: np.ndarray, dt_s: float) -> None:
+        self.sim.step(float(controls[0]), float(controls[1]), dt_s)
+
+    def _sim_status(self) -> tuple[bool, bool, bool]:
+        position = self.sim.ego.position
+        return (self.sim.collided(), not self.sim.on_road(position),
+                bool(position[0] >= self.track.route_end_x_m))
+
+    def _sim_pose(self) -> np.ndarray:
+        return self.sim.pose()
+
+    def _sim_speed_mps(self) -> float:
+        return float(self.sim.ego.speed)
+
+    def _sim_progress_m(self) -> float:
+        return float(self.sim.progress_m(self.sim.ego.position))
+
+    # ------------------------------------------------------------------ expert and route
+    @staticmethod
+    def _cruise_throttle() -> float:
+        return world.CRUISE_SPEED_MPS * world.DRAG_PER_S / world.MAX_ACCEL_MPS2
+
+    def expert_action(self, lateral_offset_m: float = 0.0) -> np.ndarray:
+        """Pure pursuit towards the lane centre shifted by ``lateral_offset_m`` [m, positive left]."""
+        x, y, yaw = self.sim.pose()
+        target_x = x + LOOKAHEAD_M
+        target_y = self.track.ego_lane_y_m + float(lateral_offset_m)
+        alpha = math.atan2(target_y - y, target_x - x) - yaw
+        alpha = math.atan2(math.sin(alpha), math.cos(alpha))
+        # invert highway-env's bicycle model: heading rate = v sin(beta) / (L/2), beta = atan(tan(delta) / 2)
+        curvature = 2.0 * math.sin(alpha) / LOOKAHEAD_M
+        sin_beta = float(np.clip(curvature * world.EgoCar.LENGTH / 2, -0.99, 0.99))
+        delta = math.atan(2.0 * math.tan(math.asin(sin_beta)))
+        target = np.array([delta / world.MAX_STEERING_RAD, self._cruise_throttle()])
+        return self.action_towards(target)
+
+    def reference_route_xy(self) -> np.ndarray:
+        xs = np.arange(self.track.start_x_m, self.track.route_end_x_m + 1e-9, 0.5)
+        return np.stack([xs, np.full_like(xs, self.track.ego_lane_y_m)], axis=1)
