@@ -1,0 +1,156 @@
+"""The algorithm registry: name -> how to train it for one cell and how to roll it out on one world.
+
+Learned algorithms call the trainers of CONTRACTS.md (``train_voila``, ``train_gaifo``) and evaluate through
+the one shared loop ``algorithms.common.evaluation.evaluate_policy_on_world``; the references (``expert``,
+``suboptimal``, ``random``; paper Table I) need no training and roll out with ``envs.experts.run_reference``.
+Adding an algorithm is one :class:`AlgorithmEntry` in :data:`ALGORITHMS`.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from benchmarks.cells import CellContext
+
+
+class UnknownAlgorithmError(KeyError):
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+@dataclass(frozen=True)
+class EvalEpisode:
+    """One evaluation rollout: xy float64 [T, 2] (x_m, y_m), as the Hausdorff metric wants it."""
+
+    xy: np.ndarray
+    collided: bool
+    length_steps: int
+    return_: float = math.nan
+
+
+@dataclass(frozen=True)
+class ReferencePolicy:
+    """What a reference "trains" into: just its kind (its actions come from the env's scripted expert)."""
+
+    kind: str
+    meta: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class AlgorithmEntry:
+    name: str
+    description: str
+    train: Callable[[CellContext], Any]
+    """cell context -> trained policy (``TrainedPolicy`` or :class:`ReferencePolicy`)."""
+    evaluate: Callable[[Any, CellContext, str, list[int]], list[EvalEpisode]]
+    """(trained, cell context, world id, episode seeds) -> one :class:`EvalEpisode` per seed."""
+    needs_demo: bool = True
+    """Gets demonstration videos of the training worlds (prepared by the parent process)."""
+    needs_encoder: bool = True
+    """Uses the shared RAE (prepared by the parent process, loaded from the cache in the cell)."""
+
+
+# -- learned -----------------------------------------------------------------------------------------
+def _train_voila(ctx: CellContext, policy_input: str = "latent") -> Any:
+    from algorithms.voila.train import train_voila
+
+    config = copy.deepcopy(ctx.config.voila)
+    config.override("policy_input", policy_input)
+    encoder = ctx.load_encoder() if policy_input == "latent" else None
+    return train_voila(config, list(ctx.train_worlds), ctx.demo_path_list(), encoder, ctx.train_dir,
+                       seed=ctx.seed, progress=ctx.progress)
+
+
+def _train_voila_lidar(ctx: CellContext) -> Any:
+    return _train_voila(ctx, policy_input="lidar")
+
+
+def _train_gaifo(ctx: CellContext) -> Any:
+    from algorithms.gaifo.train import train_gaifo
+
+    return train_gaifo(copy.deepcopy(ctx.config.gaifo), list(ctx.train_worlds), ctx.demo_path_list(),
+                       ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, progress=ctx.progress)
+
+
+def _evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list[int]) -> list[EvalEpisode]:
+    from algorithms.common.evaluation import evaluate_policy_on_world
+
+    episodes = []
+    for seed in seeds:  # one call per seed: every algorithm sees the same spawns on a world
+        kwargs: dict[str, Any] = {"make_env": trained.make_eval_env}
+        if ctx.config.eval.max_steps:
+            kwargs["max_steps"] = ctx.config.eval.max_steps
+        (traj,) = evaluate_policy_on_world(trained.policy_fn, world_id, ctx.imitator_rigs[world_id], 1, seed,
+                                           **kwargs)
+        episodes.append(EvalEpisode(np.asarray(traj.xy, dtype=np.float64), bool(traj.collided),
+                                    int(traj.length_steps), float(traj.return_)))
+    return episodes
+
+
+# -- references --------------------------------------------------------------------------------------
+def _train_reference(kind: str) -> Callable[[CellContext], ReferencePolicy]:
+    def train(ctx: CellContext) -> ReferencePolicy:
+        return ReferencePolicy(kind, {"reference": kind})
+
+    train.__name__ = train.__qualname__ = f"train_{kind}"
+    return train
+
+
+def evaluate_reference(trained: ReferencePolicy, ctx: CellContext, world_id: str,
+                       seeds: list[int]) -> list[EvalEpisode]:
+    import gymnasium
+
+    import envs  # noqa: F401  (registers the worlds)
+    from envs.experts import run_reference
+
+    make_kwargs: dict[str, Any] = {"rig": ctx.imitator_rigs[world_id], "resolution": ctx.config.rae.resolution_px}
+    if ctx.config.eval.max_steps:
+        make_kwargs["max_episode_steps"] = ctx.config.eval.max_steps
+    episodes = []
+    for seed in seeds:
+        env = gymnasium.make(world_id, **make_kwargs)
+        try:
+            ep = run_reference(env, trained.kind, seed=seed)
+        finally:
+            env.close()
+        xy = np.asarray(ep.poses, dtype=np.float64)[:, :2]
+        episodes.append(EvalEpisode(xy, bool(ep.collided), int(len(ep.actions))))
+    return episodes
+
+
+# Module-level callables (not lambdas or closures) so a cell pickles by reference into any worker.
+train_expert = _train_reference("expert")
+train_suboptimal = _train_reference("suboptimal")
+train_random = _train_reference("random")
+
+ALGORITHMS: dict[str, AlgorithmEntry] = {
+    e.name: e
+    for e in (
+        AlgorithmEntry("voila", "VOILA: keypoint-match reward + SAC on RAE latents", _train_voila,
+                       _evaluate_learned),
+        AlgorithmEntry("voila-lidar", "VOILA's reward, SAC on the lidar scan (paper Table I)",
+                       _train_voila_lidar, _evaluate_learned),
+        AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
+                       _evaluate_learned),
+        AlgorithmEntry("expert", "scripted expert from randomised spawns (no training)", train_expert,
+                       evaluate_reference, needs_demo=False, needs_encoder=False),
+        AlgorithmEntry("suboptimal", "zig-zag reference (no training)", train_suboptimal, evaluate_reference,
+                       needs_demo=False, needs_encoder=False),
+        AlgorithmEntry("random", "random-action reference (no training)", train_random, evaluate_reference,
+                       needs_demo=False, needs_encoder=False),
+    )
+}
+
+
+def get_algorithm(name: str) -> AlgorithmEntry:
+    try:
+        return ALGORITHMS[name]
+    except KeyError:
+        raise UnknownAlgorithmError(f"unknown algorithm {name!r}; valid: {', '.join(ALGORITHMS)}") from None

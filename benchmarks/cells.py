@@ -1,0 +1,240 @@
+"""One cell, start to finish, in whatever process runs it: claim, train, evaluate, score, commit.
+
+A cell gets everything as data (:class:`CellTask`): the resolved config, world splits and rigs, the
+expert trajectories and the demonstration paths the parent prepared. It writes into
+``runs/.partial/<cell>/`` and publishes by one ``os.rename`` (see :mod:`benchmarks.store`), so a killed
+cell leaves no result behind and a rerun does it again, exactly once.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import socket
+import time
+import traceback
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from benchmarks.algorithms import AlgorithmEntry, EvalEpisode
+from benchmarks.config import ExperimentConfig
+from benchmarks.metrics import hausdorff_m
+from benchmarks.store import CellLock, Layout, atomic_write_text, commit_cell, git_commit, package_versions, write_json
+
+EPISODE_COLUMNS = ("suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode",
+                   "hausdorff_m", "collided", "length_steps", "return", "eval_seed", "trajectory_key")
+"""``episodes.csv`` / ``summary.csv``: one row per cell x world x episode (DESIGN.md columns first)."""
+
+
+@dataclass
+class CellContext:
+    """What an algorithm's ``train``/``evaluate`` may use. Picklable: it travels to workers."""
+
+    suite: str
+    profile: str
+    algorithm: str
+    condition: str
+    seed: int
+    config: ExperimentConfig
+    train_worlds: tuple[str, ...]
+    eval_worlds: tuple[str, ...]
+    splits: dict[str, str]
+    imitator_rigs: dict[str, str]
+    demo_paths: dict[str, str]
+    """Training world -> demonstration video (empty for references)."""
+    expert_xy: dict[str, np.ndarray]
+    """Eval world -> expert path float64 [N, 2]."""
+    encoder_spec: dict[str, Any] | None = None
+    """Arguments of ``load_or_train_rae`` (the parent trained it; here it is a cache hit)."""
+    train_dir: Path = Path(".")
+    progress: bool = True
+
+    def demo_path_list(self) -> list[Path]:
+        """Demonstrations in ``train_worlds`` order."""
+        return [Path(self.demo_paths[w]) for w in self.train_worlds]
+
+    def load_encoder(self) -> Any:
+        if self.encoder_spec is None:
+            raise RuntimeError(f"cell {self.algorithm}: no shared encoder was prepared for this cell")
+        from algorithms.common.rae import load_or_train_rae
+
+        spec = self.encoder_spec
+        return load_or_train_rae(list(spec["world_ids"]), spec["rig"], self.config.rae, seed=spec["seed"])
+
+
+@dataclass
+class CellTask:
+    """A cell plus where to put it; the unit an executor sends to a worker."""
+
+    cell_id: str
+    entry: AlgorithmEntry
+    context: CellContext
+    results_root: str
+    torch_threads: int = 1
+    stale_after_s: float = 600.0
+
+
+@dataclass
+class CellResult:
+    cell_id: str
+    status: str
+    """``ok``, ``skipped`` (finished before), ``busy`` (another live run holds it) or ``failed``."""
+    train_s: float = 0.0
+    eval_s: float = 0.0
+    wall_s: float = 0.0
+    hausdorff_by_split: dict[str, float] = field(default_factory=dict)
+    error: str = ""
+    host: str = ""
+    pid: int = 0
+
+    def line(self) -> str:
+        """The one summary line printed when the cell finishes."""
+        if self.status == "ok":
+            scores = "  ".join(f"{k} {v:.2f} m" for k, v in sorted(self.hausdorff_by_split.items()))
+            return (f"[ok]     {self.cell_id:<32} train {self.train_s:7.1f} s  eval {self.eval_s:6.1f} s  "
+                    f"hausdorff {scores}")
+        if self.status == "failed":
+            return f"[FAILED] {self.cell_id:<32} {self.error}"
+        if self.status == "busy":
+            return f"[busy]   {self.cell_id:<32} claimed by another live run ({self.error})"
+        return f"[skip]   {self.cell_id:<32} already finished"
+
+
+def eval_seeds(seed: int, world_id: str, n_episodes: int) -> list[int]:
+    """Episode seeds for one world: a function of (seed, world) only, so every algorithm with the same
+    training seed is evaluated from the same spawns."""
+    seq = np.random.SeedSequence([seed, zlib.crc32(world_id.encode())])
+    return [int(s) for s in seq.generate_state(n_episodes, dtype=np.uint32)]
+
+
+def _set_seeds(seed: int, threads: int) -> None:
+    import random
+
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    try:
+        import torch
+
+        torch.manual_seed(seed)
+        torch.set_num_threads(max(1, threads))
+    except ImportError:  # references do not need torch
+        pass
+
+
+def _episodes_frame(ctx: CellContext, world_id: str, world_index: int, seeds: list[int],
+                    episodes: list[EvalEpisode]) -> pd.DataFrame:
+    rows = []
+    for i, (s, ep) in enumerate(zip(seeds, episodes, strict=True)):
+        rows.append({
+            "suite": ctx.suite, "profile": ctx.profile, "algorithm": ctx.algorithm, "condition": ctx.condition,
+            "world": world_id, "split": ctx.splits[world_id], "seed": ctx.seed, "episode": i,
+            "hausdorff_m": hausdorff_m(ep.xy, ctx.expert_xy[world_id]), "collided": ep.collided,
+            "length_steps": ep.length_steps, "return": ep.return_, "eval_seed": s,
+            "trajectory_key": f"w{world_index:02d}_e{i:02d}",
+        })
+    return pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
+
+
+def run_cell(task: CellTask) -> CellResult:
+    """Run one cell unless it is finished or claimed; never raises for the cell's own errors."""
+    layout = Layout(Path(task.results_root))
+    ctx = task.context
+    result = CellResult(task.cell_id, "skipped", host=socket.gethostname(), pid=os.getpid())
+    if layout.is_finished(task.cell_id):
+        return result
+    lock = CellLock.acquire(layout.lock(task.cell_id), stale_after_s=task.stale_after_s)
+    if lock is None:
+        result.status, result.error = "busy", layout.lock(task.cell_id).name
+        return result
+    started = time.perf_counter()
+    staging = layout.partial / task.cell_id
+    handler: logging.Handler | None = None
+    try:
+        if layout.is_finished(task.cell_id):  # finished by another run while we were getting the lock
+            return result
+        staging.mkdir(parents=True, exist_ok=True)
+        for stale in ("metrics.json", "episodes.csv", "trajectories.npz", "meta.json"):
+            (staging / stale).unlink(missing_ok=True)  # left by an attempt that was killed before committing
+        handler = logging.FileHandler(staging / "log.txt")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        logging.getLogger().addHandler(handler)
+        logging.getLogger().setLevel(logging.INFO)
+        log = logging.getLogger("benchmarks.cell")
+        log.info("cell %s start (pid %d on %s)", task.cell_id, os.getpid(), socket.gethostname())
+
+        ctx.train_dir = staging / "train"
+        ctx.train_dir.mkdir(exist_ok=True)
+        write_json(staging / "config.json", ctx.config.to_dict())
+        _set_seeds(ctx.seed, task.torch_threads)
+
+        t0 = time.perf_counter()
+        trained = task.entry.train(ctx)
+        result.train_s = time.perf_counter() - t0
+        log.info("trained in %.1f s", result.train_s)
+
+        t0 = time.perf_counter()
+        frames, trajectories = [], {}
+        n_ep = ctx.config.eval.episodes_per_world
+        bar = tqdm(total=n_ep * len(ctx.eval_worlds), desc=f"eval {task.cell_id}", unit="ep", leave=False,
+                   disable=not ctx.progress)
+        for wi, world_id in enumerate(ctx.eval_worlds):
+            seeds = eval_seeds(ctx.seed, world_id, n_ep)
+            episodes = task.entry.evaluate(trained, ctx, world_id, seeds)
+            if len(episodes) != len(seeds):
+                raise RuntimeError(f"{ctx.algorithm}.evaluate returned {len(episodes)} episodes for "
+                                   f"{len(seeds)} seeds on {world_id}")
+            frame = _episodes_frame(ctx, world_id, wi, seeds, episodes)
+            frames.append(frame)
+            trajectories.update({k: ep.xy for k, ep in zip(frame["trajectory_key"], episodes, strict=True)})
+            bar.update(len(seeds))
+        bar.close()
+        result.eval_s = time.perf_counter() - t0
+        table = pd.concat(frames, ignore_index=True)
+        result.hausdorff_by_split = {str(k): float(v) for k, v in table.groupby("split")["hausdorff_m"].mean().items()}
+        log.info("evaluated in %.1f s: %s", result.eval_s, result.hausdorff_by_split)
+
+        atomic_write_text(staging / "episodes.csv", table.to_csv(index=False))
+        np.savez_compressed(staging / "trajectories.npz", **trajectories)
+        result.wall_s = time.perf_counter() - started
+        write_json(staging / "metrics.json", {
+            "hausdorff_m_mean": float(table["hausdorff_m"].mean()),
+            "hausdorff_m_by_split": result.hausdorff_by_split,
+            "hausdorff_m_by_world": {str(k): float(v) for k, v in table.groupby("world")["hausdorff_m"].mean().items()},
+            "collision_rate": float(table["collided"].mean()),
+            "n_episodes": len(table),
+        })
+        write_json(staging / "meta.json", {
+            "cell": task.cell_id, "suite": ctx.suite, "profile": ctx.profile, "algorithm": ctx.algorithm,
+            "condition": ctx.condition, "seed": ctx.seed, "train_worlds": list(ctx.train_worlds),
+            "eval_worlds": list(ctx.eval_worlds), "demo_paths": ctx.demo_paths,
+            "trained_meta": getattr(trained, "meta", {}), "train_s": result.train_s, "eval_s": result.eval_s,
+            "wall_s": result.wall_s, "host": result.host, "pid": result.pid, "torch_threads": task.torch_threads,
+            "finished": time.time(), "git": git_commit(), "packages": package_versions(),
+        })
+        log.info("cell %s done", task.cell_id)
+        logging.getLogger().removeHandler(handler)
+        handler.close()
+        handler = None
+        if not lock.held():
+            raise RuntimeError("lost the cell's lock to another run (judged stale); result discarded")
+        if commit_cell(staging, layout.cell(task.cell_id)):
+            (layout.failures / f"{task.cell_id}.txt").unlink(missing_ok=True)
+            result.status = "ok"
+        return result
+    except Exception as err:  # a cell's failure is data: record it, keep the other cells going
+        result.status = "failed"
+        result.error = f"{type(err).__name__}: {err}".splitlines()[0][:300]
+        result.wall_s = time.perf_counter() - started
+        atomic_write_text(layout.failures / f"{task.cell_id}.txt", traceback.format_exc())
+        return result
+    finally:
+        if handler is not None:
+            logging.getLogger().removeHandler(handler)
+            handler.close()
+        lock.release()

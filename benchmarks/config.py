@@ -1,0 +1,78 @@
+"""The experiment's one config: every algorithm's section plus evaluation, demonstrations and seeds.
+
+Precedence (DESIGN.md): code defaults < profile (benchmarks/profiles.py) < ``--set key=value``. The
+resolved config is saved with every cell (``runs/<cell>/config.json``) and with the run
+(``experiment.json``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+
+from algorithms.common.config import Config, require
+from algorithms.common.rae import RAEConfig
+from algorithms.gaifo.config import GaifoConfig
+from algorithms.voila.config import VoilaConfig
+
+
+@dataclasses.dataclass
+class EvalConfig(Config):
+    """Evaluation rollouts of every trained policy and reference on every world of a suite."""
+
+    episodes_per_world: int = 5
+    """Episodes per world, each from a randomised spawn (paper: averages of five trials)."""
+    max_steps: int = 0
+    """Cap on one evaluation episode [steps]; 0 = the world's own time limit."""
+
+    def validate(self) -> None:
+        require(self.episodes_per_world >= 1,
+                f"eval.episodes_per_world must be >= 1, got {self.episodes_per_world}")
+        require(self.max_steps >= 0, f"eval.max_steps must be >= 0 (0 = the world's limit), got {self.max_steps}")
+
+
+@dataclasses.dataclass
+class DemoConfig(Config):
+    """The demonstration videos (one expert episode per training world, frames only)."""
+
+    resolution_px: int = 128
+    """Square size of the recorded demonstration frames [px]."""
+    seed: int = 0
+    """Seed of the demonstrator's episode (its spawn)."""
+
+    def validate(self) -> None:
+        require(16 <= self.resolution_px <= 2048, f"demo.resolution_px must be in 16..2048, got {self.resolution_px}")
+
+
+@dataclasses.dataclass
+class ExperimentConfig(Config):
+    """Everything a suite run depends on besides the suite itself."""
+
+    rae: RAEConfig = dataclasses.field(default_factory=RAEConfig)
+    """The shared representation (one RAE per run, used by VOILA and GAIfO alike)."""
+    voila: VoilaConfig = dataclasses.field(default_factory=VoilaConfig)
+    """VOILA: keypoint reward + SAC."""
+    gaifo: GaifoConfig = dataclasses.field(default_factory=GaifoConfig)
+    """GAIfO: transition discriminator + PPO (paper: 10x VOILA's environment steps)."""
+    eval: EvalConfig = dataclasses.field(default_factory=EvalConfig)
+    """Evaluation rollouts."""
+    demo: DemoConfig = dataclasses.field(default_factory=DemoConfig)
+    """Demonstration recording."""
+    seeds: int = 5
+    """Training seeds per (algorithm, condition): cells use seeds 0..seeds-1."""
+    rae_seed: int = 0
+    """Seed of the shared RAE (frames collected and trained once per run, before cells start)."""
+    torch_threads: int = 0
+    """Torch threads per cell; 0 = the machine's cores divided by the workers (at least 1)."""
+
+    def validate(self) -> None:
+        require(self.seeds >= 1, f"seeds must be >= 1, got {self.seeds}")
+        require(self.torch_threads >= 0, f"torch_threads must be >= 0 (0 = auto), got {self.torch_threads}")
+
+    def content_hash(self) -> str:
+        """Hash of everything but ``seeds`` (more seeds extend a run; anything else is another run)."""
+        data = self.to_dict()
+        data.pop("seeds")
+        return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
+

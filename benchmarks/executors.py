@@ -1,0 +1,91 @@
+"""Executors: send :class:`~benchmarks.cells.CellTask` s to workers, hand back results as they finish.
+
+- ``local``: one process per worker (``--workers N``, default the core count). ``N == 1`` runs cells in
+  this process. Workers are *spawned*, not forked: the parent has already run torch (the shared RAE) and
+  forking a process that has started OpenMP threads can deadlock the child.
+- ``ray``: each cell is a Ray task (``num_cpus=1``) on ``ray.init(address=...)`` or, without an address, a
+  local Ray instance with ``--workers`` CPUs. The results directory must be on storage every node sees.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+
+from benchmarks.cells import CellResult, CellTask, run_cell
+
+BACKENDS = ("local", "ray")
+
+OnResult = Callable[[CellResult], None]
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1)
+
+
+def _crashed(task: CellTask, err: BaseException) -> CellResult:
+    return CellResult(task.cell_id, "failed", error=f"worker crashed: {type(err).__name__}: {err}".splitlines()[0])
+
+
+def run_local(tasks: Iterable[CellTask], workers: int, on_result: OnResult) -> list[CellResult]:
+    tasks = list(tasks)
+    results: list[CellResult] = []
+    if workers <= 1:
+        for task in tasks:
+            results.append(run_cell(task))
+            on_result(results[-1])
+        return results
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(run_cell, task): task for task in tasks}
+        for future in as_completed(futures):
+            try:
+                result = future.result()
+            except Exception as err:  # e.g. BrokenProcessPool when a worker is killed
+                result = _crashed(futures[future], err)
+            results.append(result)
+            on_result(result)
+    return results
+
+
+def run_ray(tasks: Iterable[CellTask], workers: int, on_result: OnResult, address: str | None = None) -> list[CellResult]:
+    try:
+        import ray
+    except ImportError:
+        raise RuntimeError("--backend ray needs the cluster extra: pip install -e '.[cluster]'") from None
+    tasks = list(tasks)
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address:
+            ray.init(address=address, log_to_driver=True)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+    pending = {remote.remote(task): task for task in tasks}
+    results: list[CellResult] = []
+    try:
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            ref = done[0]
+            task = pending.pop(ref)
+            try:
+                result = ray.get(ref)
+            except Exception as err:  # RayTaskError, WorkerCrashedError, ...
+                result = _crashed(task, err)
+            results.append(result)
+            on_result(result)
+    finally:
+        if started_here:
+            ray.shutdown()
+    return results
+
+
+def execute(tasks: Iterable[CellTask], backend: str, workers: int, on_result: OnResult,
+            address: str | None = None) -> list[CellResult]:
+    if backend == "local":
+        return run_local(tasks, workers, on_result)
+    if backend == "ray":
+        return run_ray(tasks, workers, on_result, address=address)
+    raise ValueError(f"unknown backend {backend!r}; use one of {BACKENDS}")

@@ -1,0 +1,235 @@
+"""Paper-style figures from computed numbers (matplotlib, Agg), and ``python -m benchmarks.figures DIR``.
+
+Each plot function takes numbers and returns a ``Figure`` (rliable's style); :func:`redraw` reads a results
+folder, rebuilds ``summary.csv`` and the tables, and saves every figure, without training anything.
+
+- :func:`track_bars`: per-world bars of mean Hausdorff distance with 95% intervals, one panel per
+  condition, training worlds marked (Karnan et al. 2022, Fig. 4a/4b: VOILA vs GAIfO with/without mismatch).
+- :func:`trajectory_overlay`: top-down paths, expert black, VOILA green, VOILA-lidar red (Fig. 1).
+- :func:`learning_curves`: training return against environment steps per algorithm (from the cells' CSV logs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from benchmarks.store import Layout, StoreError, atomic_write_text, read_json  # noqa: E402
+from benchmarks.tables import collect_summary, hausdorff_table, short_world, write_tables  # noqa: E402
+
+COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
+          "suboptimal": "tab:orange", "random": "tab:gray"}
+CONDITION_STYLE = {"mismatched": "-", "matched": "--", "none": ":"}
+
+
+def _color(algorithm: str) -> str:
+    return COLORS.get(algorithm, "tab:purple")
+
+
+def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo"),
+               conditions: Sequence[str] | None = None) -> Figure:
+    """Grouped bars per world: one panel per condition, one bar per algorithm, 95% CI error bars.
+
+    table: tidy rows with ``algorithm, condition, world, split, mean_m, ci_low_m, ci_high_m`` (per-world
+    rows; aggregate rows whose world starts with ``all`` are ignored). Training worlds are shaded and
+    their labels starred.
+    """
+    rows = table[~table["world"].astype(str).str.startswith("all") & table["algorithm"].isin(algorithms)]
+    if rows.empty:
+        raise ValueError(f"track_bars: no per-world rows for algorithms {list(algorithms)}")
+    conditions = list(conditions or [c for c in ("matched", "mismatched", "none") if c in set(rows["condition"])])
+    worlds = list(dict.fromkeys(rows["world"]))
+    split = dict(zip(rows["world"], rows["split"], strict=False))
+    fig, axes = plt.subplots(1, len(conditions), figsize=(max(5.0, 0.7 * len(worlds)) * len(conditions), 3.8),
+                             squeeze=False, sharey=True)
+    width = 0.8 / max(1, len(algorithms))
+    x = np.arange(len(worlds))
+    for ax, condition in zip(axes[0], conditions, strict=True):
+        for i, algorithm in enumerate(algorithms):
+            sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("world")
+            if sel.empty:
+                continue
+            mean = np.array([sel["mean_m"].get(w, np.nan) for w in worlds], dtype=float)
+            low = np.array([sel["ci_low_m"].get(w, np.nan) for w in worlds], dtype=float)
+            high = np.array([sel["ci_high_m"].get(w, np.nan) for w in worlds], dtype=float)
+            yerr = np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+            ax.bar(x + (i - (len(algorithms) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
+                   color=_color(algorithm), label=algorithm.upper())
+        for j, w in enumerate(worlds):
+            if split.get(w) == "train":
+                ax.axvspan(j - 0.45, j + 0.45, color="0.9", zorder=0)
+        ax.set_xticks(x, [short_world(w) + ("*" if split.get(w) == "train" else "") for w in worlds],
+                      rotation=45, ha="right")
+        title = {"matched": "without viewpoint mismatch", "mismatched": "with viewpoint mismatch"}.get(condition,
+                                                                                                    condition)
+        ax.set_title(title)
+        ax.set_ylabel("Hausdorff distance [m]")
+        ax.legend(fontsize="small")
+    fig.text(0.01, 0.01, "* shaded: training worlds", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def trajectory_overlay(expert_xy: np.ndarray, paths: Mapping[str, Sequence[np.ndarray]], title: str = "") -> Figure:
+    """Top-down view: the expert's path (black) and each label's paths (label = ``algorithm (condition)``).
+
+    expert_xy: float [N, 2] (x_m, y_m); paths: label -> list of float [T, 2]. Colour by algorithm (VOILA
+    green, VOILA-lidar red as in the paper's Fig. 1), line style by condition.
+    """
+    fig, ax = plt.subplots(figsize=(5.0, 5.0))
+    expert_xy = np.asarray(expert_xy, dtype=float)
+    ax.plot(expert_xy[:, 0], expert_xy[:, 1], color="black", lw=2.0, label="expert demonstration")
+    for label, trajectories in paths.items():
+        algorithm, _, rest = label.partition(" (")
+        style = CONDITION_STYLE.get(rest.rstrip(")"), "-")
+        for k, xy in enumerate(trajectories):
+            xy = np.asarray(xy, dtype=float)
+            ax.plot(xy[:, 0], xy[:, 1], style, color=_color(algorithm), lw=1.2, alpha=0.8,
+                    label=label if k == 0 else None)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    return fig
+
+
+def learning_curves(curves: pd.DataFrame, ylabel: str = "training return") -> Figure:
+    """Mean over seeds (line) and range (band) of ``value`` against ``step`` per (algorithm, condition).
+
+    curves: tidy rows ``algorithm, condition, seed, step, value``.
+    """
+    groups = list(curves.groupby(["algorithm", "condition"], sort=True))
+    if not groups:
+        raise ValueError("learning_curves: no rows")
+    fig, axes = plt.subplots(1, len(groups), figsize=(4.0 * len(groups), 3.2), squeeze=False)
+    for ax, ((algorithm, condition), group) in zip(axes[0], groups, strict=True):
+        # seeds log at different steps: put them on one grid before averaging
+        grid = np.linspace(group["step"].min(), group["step"].max(), 50)
+        ys = np.array([np.interp(grid, g["step"], g["value"]) for _, g in group.sort_values("step").groupby("seed")])
+        ax.plot(grid, ys.mean(axis=0), color=_color(algorithm))
+        ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=_color(algorithm), alpha=0.2)
+        ax.set_title(f"{algorithm} ({condition}), {len(ys)} seed(s)")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(ylabel)
+    fig.tight_layout()
+    return fig
+
+
+# -- reading saved results ---------------------------------------------------------------------------
+STEP_COLUMNS = ("time/total_timesteps", "total_timesteps", "timesteps", "step")
+VALUE_COLUMNS = ("rollout/ep_rew_mean", "train/ep_rew_mean", "ep_rew_mean", "eval/mean_reward", "return")
+
+
+def load_learning_curves(layout: Layout) -> pd.DataFrame:
+    """Tidy ``algorithm, condition, seed, step, value`` from each cell's SB3 ``progress.csv`` under train/."""
+    rows = []
+    for cell in layout.finished_cells():
+        meta_path = layout.cell(cell) / "meta.json"
+        if not meta_path.is_file():
+            continue
+        meta = read_json(meta_path)
+        for csv in sorted((layout.cell(cell) / "train").rglob("progress.csv")):
+            try:
+                log = pd.read_csv(csv)
+            except (pd.errors.EmptyDataError, pd.errors.ParserError):
+                continue
+            step = next((c for c in STEP_COLUMNS if c in log.columns), None)
+            value = next((c for c in VALUE_COLUMNS if c in log.columns), None)
+            if step is None or value is None:
+                continue
+            log = log[[step, value]].dropna()
+            rows.append(pd.DataFrame({"algorithm": meta["algorithm"], "condition": meta["condition"],
+                                      "seed": meta["seed"], "step": log[step].to_numpy(float),
+                                      "value": log[value].to_numpy(float)}))
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
+        columns=["algorithm", "condition", "seed", "step", "value"])
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def expert_key(world_id: str) -> str:
+    return world_id.replace("/", "__")
+
+
+def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
+    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files."""
+    layout = Layout(Path(root))
+    summary = collect_summary(layout)
+    if summary.empty:
+        raise StoreError(f"{root}: no finished cells under {layout.runs}; run python -m benchmarks.run first")
+    written = []
+    atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
+    written.append(layout.summary_csv)
+    table = hausdorff_table(summary, seed=seed)
+    written += write_tables(table, layout.root)
+
+    if figure_algorithms is None:
+        exp = layout.experiment_json
+        figure_algorithms = read_json(exp).get("figure_algorithms") if exp.is_file() else None
+    present = list(dict.fromkeys(summary["algorithm"]))
+    algorithms = [a for a in (figure_algorithms or present) if a in present] or present
+    written.append(_save(track_bars(table, algorithms), layout.figures / "hausdorff_per_world.png"))
+
+    experts_npz = layout.root / "experts.npz"
+    if experts_npz.is_file():
+        experts = np.load(experts_npz)
+        first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
+        trajectories = {c: np.load(layout.cell(c) / "trajectories.npz") for c in layout.finished_cells()}
+        for world, group in first.groupby("world", sort=False):
+            if expert_key(world) not in experts:
+                continue
+            paths: dict[str, list[np.ndarray]] = {}
+            for row in group.itertuples(index=False):
+                cell = f"{row.algorithm}__{row.condition}__seed{row.seed}"
+                if cell in trajectories and row.trajectory_key in trajectories[cell]:
+                    label = f"{row.algorithm} ({row.condition})"
+                    paths.setdefault(label, []).append(trajectories[cell][row.trajectory_key])
+            fig = trajectory_overlay(experts[expert_key(world)], paths, title=short_world(world))
+            written.append(_save(fig, layout.figures / f"trajectories_{short_world(world)}.png"))
+
+    curves = load_learning_curves(layout)
+    if not curves.empty:
+        written.append(_save(learning_curves(curves), layout.figures / "learning_curves.png"))
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.figures",
+                                     description="Redraw summary, tables and figures of a results folder "
+                                                 "(RESULTS/<suite>/<profile>) without training.")
+    parser.add_argument("dir", type=Path, help="a results folder, e.g. results/mismatch/quick")
+    args = parser.parse_args(argv)
+    if not args.dir.is_dir():
+        print(f"error: {args.dir} is not a results folder; pass RESULTS/<suite>/<profile>", file=sys.stderr)
+        return 2
+    try:
+        written = redraw(args.dir)
+    except StoreError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    for path in written:
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

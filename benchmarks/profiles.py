@@ -1,0 +1,106 @@
+"""Profiles scale budgets, never the method: ``smoke``, ``quick`` and ``paper``.
+
+A profile is a dict of dotted ``ExperimentConfig`` keys; :func:`resolve_config` applies code defaults <
+profile < ``--set key=value`` through ``Config.override``, so a misspelled key or a bad value fails with
+one line. GAIfO gets ten times VOILA's environment steps in every profile (paper Sec. V: 1M PPO vs 100k
+SAC steps); a ``--set voila.total_steps=N`` without a ``gaifo.total_steps`` keeps that ratio.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from algorithms.common.config import ConfigError
+from benchmarks.config import ExperimentConfig
+
+GAIFO_STEPS_PER_VOILA_STEP = 10
+
+
+class UnknownProfileError(KeyError):
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    description: str
+    settings: dict[str, Any]
+
+
+SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing", {
+    "seeds": 1,
+    "rae.arch": "small_conv", "rae.resolution_px": 64, "rae.latent_dim": 16, "rae.n_frames": 64,
+    "rae.rollout_max_steps": 32, "rae.train_steps": 10, "rae.batch_size": 32,
+    "demo.resolution_px": 64,
+    "voila.total_steps": 120, "voila.learning_starts": 40, "voila.batch_size": 32, "voila.buffer_size": 1000,
+    "voila.net_arch": (64, 64), "voila.checkpoint_every_steps": 100,
+    "voila.reward.detector": "sift", "voila.reward.resolution_px": 64,
+    "gaifo.total_steps": 1200, "gaifo.n_envs": 1, "gaifo.n_steps": 64, "gaifo.batch_size": 32,
+    "gaifo.n_epochs": 2, "gaifo.net_arch": (64, 64), "gaifo.disc_net_arch": (64, 64),
+    "gaifo.disc_updates_per_round": 2, "gaifo.disc_batch_size": 32, "gaifo.checkpoint_every_steps": 640,
+    "eval.episodes_per_world": 1, "eval.max_steps": 40,
+})
+
+# PROVISIONAL: sized from FEASIBILITY.md figures, not yet measured on this project's code (the lead
+# measures once the algorithms exist). Estimate for `mismatch` on 2 cores: VOILA 10k SAC steps at ~25
+# steps/s = ~400 s per cell x 4 cells; GAIfO 100k PPO steps at ~150 steps/s (rendering bound) = ~670 s
+# x 4 cells; evaluation 12 tracks x 3 episodes per cell; about 45-60 min with --workers 2.
+QUICK = Profile("quick", "the paper's qualitative claims on a 2-core machine in about an hour per suite", {
+    "seeds": 2,
+    "rae.arch": "small_conv", "rae.resolution_px": 64, "rae.latent_dim": 50, "rae.n_frames": 2000,
+    "rae.train_steps": 1500, "rae.batch_size": 64,
+    "demo.resolution_px": 128,
+    "voila.total_steps": 10_000, "voila.learning_starts": 1000, "voila.batch_size": 256,
+    "voila.buffer_size": 50_000, "voila.net_arch": (256, 256, 256), "voila.checkpoint_every_steps": 2000,
+    "voila.reward.detector": "xfeat", "voila.reward.resolution_px": 128,
+    "gaifo.total_steps": 100_000, "gaifo.n_envs": 4, "gaifo.n_steps": 512, "gaifo.batch_size": 256,
+    "gaifo.net_arch": (256, 256, 256), "gaifo.checkpoint_every_steps": 20_000,
+    "eval.episodes_per_world": 3, "eval.max_steps": 0,
+})
+
+PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds, 256 px RAE, 512 latent", {
+    "seeds": 5,
+    "rae.arch": "resnet18", "rae.resolution_px": 256, "rae.latent_dim": 512,
+    "demo.resolution_px": 256,
+    "voila.total_steps": 100_000, "voila.net_arch": (256, 256, 256),
+    "voila.reward.detector": "xfeat", "voila.reward.resolution_px": 256,
+    "gaifo.total_steps": 1_000_000, "gaifo.net_arch": (256, 256, 256),
+    "eval.episodes_per_world": 5, "eval.max_steps": 0,
+})
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, PAPER)}
+
+
+def get_profile(name: str) -> Profile:
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise UnknownProfileError(f"unknown profile {name!r}; valid profiles: {', '.join(PROFILES)}") from None
+
+
+def parse_set(items: list[str] | None) -> dict[str, str]:
+    """``["a.b=1", ...]`` -> ``{"a.b": "1"}`` (values stay strings: Config.override parses them)."""
+    parsed: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set voila.total_steps=20000")
+        parsed[key.strip()] = value.strip()
+    return parsed
+
+
+def resolve_config(profile: Profile | str, overrides: dict[str, Any] | None = None,
+                   seeds: int | None = None) -> ExperimentConfig:
+    """Code defaults < ``profile`` < ``overrides`` (dotted keys) < ``seeds``; validated at every step."""
+    profile = get_profile(profile) if isinstance(profile, str) else profile
+    config = ExperimentConfig()
+    config.apply(profile.settings)
+    overrides = dict(overrides or {})
+    config.apply(overrides)
+    if "voila.total_steps" in overrides and "gaifo.total_steps" not in overrides:
+        config.override("gaifo.total_steps", GAIFO_STEPS_PER_VOILA_STEP * config.voila.total_steps)
+    if seeds is not None:
+        config.override("seeds", seeds)
+    return config

@@ -1,0 +1,85 @@
+"""Summary and tables: ``summary.csv`` from the finished cells, ``tables.{csv,md,tex}`` from the summary.
+
+The tidy table has one row per (algorithm, condition, world) plus, per (algorithm, condition), one row per
+split (``world = "all <split>"``) and one aggregate row (``world = split = "all"``): mean Hausdorff
+distance [m] and its 95% bootstrap interval over every episode of every seed in the group.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from benchmarks.cells import EPISODE_COLUMNS
+from benchmarks.metrics import summarise
+from benchmarks.store import Layout, atomic_write_text
+
+TABLE_COLUMNS = ("algorithm", "condition", "world", "split", "n", "mean_m", "ci_low_m", "ci_high_m")
+
+
+def collect_summary(layout: Layout) -> pd.DataFrame:
+    """Concatenate ``runs/*/episodes.csv`` of every finished cell (one row per cell x world x episode)."""
+    frames = [pd.read_csv(layout.cell(c) / "episodes.csv") for c in layout.finished_cells()
+              if (layout.cell(c) / "episodes.csv").is_file()]
+    if not frames:
+        return pd.DataFrame(columns=list(EPISODE_COLUMNS))
+    summary = pd.concat(frames, ignore_index=True)
+    return summary.sort_values(["algorithm", "condition", "seed", "world", "episode"], kind="stable",
+                               ignore_index=True)
+
+
+def hausdorff_table(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """The tidy table (columns :data:`TABLE_COLUMNS`) from a summary frame."""
+    if summary.empty:
+        return pd.DataFrame(columns=list(TABLE_COLUMNS))
+    per_world = summarise(summary, ["algorithm", "condition", "world", "split"], seed=seed)
+    per_split = summarise(summary, ["algorithm", "condition", "split"], seed=seed)
+    per_split.insert(2, "world", "all " + per_split["split"].astype(str))
+    overall = summarise(summary, ["algorithm", "condition"], seed=seed)
+    overall.insert(2, "world", "all")
+    overall.insert(3, "split", "all")
+    table = pd.concat([per_world, per_split, overall], ignore_index=True)
+    return table[list(TABLE_COLUMNS)]
+
+
+def short_world(world_id: str) -> str:
+    """``voila/Road-01-v0`` -> ``Road-01`` (table and axis labels)."""
+    name = world_id.split("/", 1)[-1]
+    return name[:-3] if name.endswith("-v0") else name
+
+
+def _wide(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows = worlds (then split and overall rows), columns = ``algorithm (condition)``, cells = mean [lo, hi]."""
+    cell = table.apply(lambda r: f"{r.mean_m:.3f} [{r.ci_low_m:.3f}, {r.ci_high_m:.3f}]", axis=1)
+    frame = table.assign(entry=table["algorithm"] + " (" + table["condition"] + ")", cell=cell,
+                         row=table["world"].map(short_world))
+    order = list(dict.fromkeys(frame["row"]))
+    wide = frame.pivot_table(index=["row", "split"], columns="entry", values="cell", aggfunc="first")
+    wide = wide.reset_index()
+    wide["row"] = pd.Categorical(wide["row"], categories=order, ordered=True)
+    wide = wide.sort_values("row").rename(columns={"row": "world"}).fillna("-")
+    wide.columns.name = None
+    return wide.reset_index(drop=True)
+
+
+def to_markdown(frame: pd.DataFrame) -> str:
+    cols = [str(c) for c in frame.columns]
+    lines = ["| " + " | ".join(cols) + " |", "| " + " | ".join("---" for _ in cols) + " |"]
+    lines += ["| " + " | ".join(str(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join(lines) + "\n"
+
+
+def write_tables(table: pd.DataFrame, root: Path) -> list[Path]:
+    """Write ``tables.csv`` (tidy), ``tables.md`` and ``tables.tex`` (wide) under ``root``."""
+    root = Path(root)
+    paths = [root / "tables.csv", root / "tables.md", root / "tables.tex"]
+    atomic_write_text(paths[0], table.to_csv(index=False))
+    wide = _wide(table) if not table.empty else pd.DataFrame(columns=["world", "split"])
+    header = ("Hausdorff distance to the expert trajectory [m], mean [95% bootstrap CI] over episodes and "
+              "seeds; lower is better.\n\n")
+    atomic_write_text(paths[1], header + to_markdown(wide))
+    atomic_write_text(paths[2], wide.to_latex(index=False, escape=True,
+                                              caption="Hausdorff distance [m], mean [95\\% CI]; lower is better.",
+                                              label="tab:hausdorff"))
+    return paths
