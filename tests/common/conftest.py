@@ -33,8 +33,10 @@ class StandInCameraEnv(gymnasium.Env):
     Dict(image, lidar) observation with a 8-beam fake scan of the distance to the road edges.
     """
 
-    def __init__(self, resolution=32, lidar=False, max_steps=30):
+    def __init__(self, rig="car", resolution=32, lidar=False, max_steps=30, reward_resolution=None):
+        self.rig = rig
         self.resolution = resolution
+        self.reward_resolution = reward_resolution
         self.lidar = lidar
         self.max_steps = max_steps
         image = gymnasium.spaces.Box(0, 255, (resolution, resolution, 3), np.uint8)
@@ -67,7 +69,10 @@ class StandInCameraEnv(gymnasium.Env):
         return {"image": frame, "lidar": scan}
 
     def _info(self):
-        return {"pose": self.pose.copy(), "collision": bool(abs(self.pose[1]) > 2.0), "speed_mps": 1.0}
+        info = {"pose": self.pose.copy(), "collision": bool(abs(self.pose[1]) > 2.0), "speed_mps": 1.0}
+        if self.reward_resolution is not None and self.reward_resolution != self.resolution:
+            info["reward_frame"] = np.zeros((self.reward_resolution, self.reward_resolution, 3), np.uint8) + self._frame()[0, 0]
+        return info
 
     def reset(self, seed=None, options=None):
         super().reset(seed=seed)
@@ -86,6 +91,28 @@ class StandInCameraEnv(gymnasium.Env):
         terminated = info["collision"]
         truncated = self.t >= self.max_steps
         return self._obs(), float(-abs(self.pose[1])), terminated, truncated, info
+
+
+STANDIN_ID = "voila-test/StandIn-v0"
+if STANDIN_ID not in gymnasium.registry:
+    gymnasium.register(STANDIN_ID, entry_point=StandInCameraEnv, max_episode_steps=40)
+
+
+class RecordingReward:
+    """A RewardFunction stand-in: reward = mean green level of frame_t1 / 255; done when it is > 0.95."""
+
+    def __init__(self):
+        self.calls = []
+
+    def reset(self, frame):
+        self.calls.append(("reset", frame.shape))
+
+    def step(self, frame_t, action, frame_t1, done):
+        from algorithms.common.reward_api import RewardOutput
+
+        self.calls.append(("step", frame_t.shape, frame_t1.shape, bool(done)))
+        g = float(frame_t1[..., 1].mean()) / 255.0
+        return RewardOutput(g, {"green": g, "steer": float(abs(action[0]))}, done=g > 0.95)
 
 
 @pytest.fixture

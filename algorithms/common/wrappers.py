@@ -1,0 +1,159 @@
+"""Gymnasium wrappers shared by VOILA and GAIfO: the imitation reward and the policy's history input.
+
+Stack order (innermost first)::
+
+    env (image obs, or Dict(image, lidar)) -> ImitationRewardWrapper(reward_fn)
+        -> LatentHistoryWrapper(encoder)   # obs = [z_t, z_{t-1}, a_{t-1}]  (VOILA Sec. IV-C)
+        or LidarHistoryWrapper()           # obs = [scan_t, scan_{t-1}, a_{t-1}] (the lidar variant)
+
+The reward always reads camera frames (``info["reward_frame"]`` when the env renders one at the
+reward's own resolution, else the image observation); the policy reads only what the history wrapper
+gives it. No wrapper reads ``info["pose"]``: that is for evaluation only.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from algorithms.common.reward_api import RewardFunction, RewardOutput
+
+__all__ = [
+    "RewardFunction",
+    "RewardOutput",
+    "ImitationRewardWrapper",
+    "LatentHistoryWrapper",
+    "LidarHistoryWrapper",
+    "image_of",
+]
+
+
+def image_of(obs: Any) -> np.ndarray:
+    """The camera image in an observation: the obs itself, or ``obs["image"]`` for Dict observations."""
+    if isinstance(obs, dict):
+        if "image" not in obs:
+            raise KeyError(f"observation dict has no 'image' key (keys: {sorted(obs)}); make the env with an image")
+        return obs["image"]
+    return obs
+
+
+def _reward_frame(obs: Any, info: dict) -> np.ndarray:
+    frame = info.get("reward_frame")
+    return image_of(obs) if frame is None else frame
+
+
+class ImitationRewardWrapper(gymnasium.Wrapper):
+    """Replace the env reward with ``reward_fn``'s; the env's own reward goes to ``info["env_reward"]``.
+
+    ``terminated`` becomes ``env terminated or RewardOutput.done``; ``info["reward_terms"]`` holds the
+    reward's named terms (VOILA: F, V, matches, retrieval_index, ...), plus ``info["reward_done"]``.
+    The env's ``terminated`` (collision, off-road) is the ``done`` the reward sees; a time-limit
+    truncation is not a failure and is not passed as done.
+    """
+
+    def __init__(self, env: gymnasium.Env, reward_fn: RewardFunction):
+        super().__init__(env)
+        if not isinstance(reward_fn, RewardFunction):
+            raise TypeError(
+                f"ImitationRewardWrapper: {type(reward_fn).__name__} is not a RewardFunction; "
+                "it needs reset(frame) and step(frame_t, action, frame_t1, done) methods"
+            )
+        self.reward_fn = reward_fn
+        self._frame: np.ndarray | None = None
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._frame = _reward_frame(obs, info)
+        self.reward_fn.reset(self._frame)
+        return obs, info
+
+    def step(self, action):
+        if self._frame is None:
+            raise RuntimeError("ImitationRewardWrapper.step called before reset(); call env.reset() first")
+        obs, env_reward, terminated, truncated, info = self.env.step(action)
+        frame = _reward_frame(obs, info)
+        out = self.reward_fn.step(self._frame, np.asarray(action), frame, bool(terminated))
+        self._frame = frame
+        info = dict(info)
+        info["env_reward"] = float(env_reward)
+        info["reward_terms"] = dict(out.terms)
+        info["reward_done"] = bool(out.done)
+        return obs, float(out.reward), bool(terminated or out.done), truncated, info
+
+
+class _HistoryWrapper(gymnasium.Wrapper):
+    """obs -> float32 [f(obs_t), f(obs_{t-1}), a_{t-1}]; at reset both slots hold f(obs_0) and a = 0."""
+
+    def __init__(self, env: gymnasium.Env, feature_dim: int, low: float, high: float):
+        super().__init__(env)
+        act = env.action_space
+        if not isinstance(act, gymnasium.spaces.Box) or len(act.shape) != 1:
+            raise TypeError(f"{type(self).__name__}: needs a 1-d Box action space, got {act}")
+        self._n_act = act.shape[0]
+        self._feature_dim = feature_dim
+        n = 2 * feature_dim + self._n_act
+        low_vec = np.concatenate([np.full(2 * feature_dim, low), act.low]).astype(np.float32)
+        high_vec = np.concatenate([np.full(2 * feature_dim, high), act.high]).astype(np.float32)
+        self.observation_space = gymnasium.spaces.Box(low_vec, high_vec, (n,), np.float32)
+        self._out = np.zeros(n, dtype=np.float32)  # reused buffer; a copy is returned each step
+
+    def _features(self, obs: Any) -> np.ndarray:  # float32 [feature_dim]
+        raise NotImplementedError
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        f = self._features(obs)
+        d = self._feature_dim
+        self._out[:d] = f
+        self._out[d : 2 * d] = f
+        self._out[2 * d :] = 0.0
+        return self._out.copy(), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        d = self._feature_dim
+        self._out[d : 2 * d] = self._out[:d]  # z_t becomes z_{t-1}
+        self._out[:d] = self._features(obs)
+        self._out[2 * d :] = np.clip(np.asarray(action, dtype=np.float32), self.action_space.low, self.action_space.high)
+        return self._out.copy(), reward, terminated, truncated, info
+
+
+class LatentHistoryWrapper(_HistoryWrapper):
+    """obs -> float32 ``[z_t, z_{t-1}, a_{t-1}]`` of size ``2 * latent_dim + 2`` (VOILA Sec. IV-C).
+
+    encoder: a frozen encoder with ``encode_one(frame uint8 [H, W, 3]) -> float32 [latent_dim]`` and
+    ``latent_dim`` (``algorithms.common.rae.FrozenEncoder``). One frame is encoded per step.
+    """
+
+    def __init__(self, env: gymnasium.Env, encoder: Any):
+        self.encoder = encoder
+        # latents are unbounded in principle; SB3 only needs a Box
+        super().__init__(env, encoder.latent_dim, -np.inf, np.inf)
+
+    def _features(self, obs: Any) -> np.ndarray:
+        return self.encoder.encode_one(image_of(obs))
+
+
+class LidarHistoryWrapper(_HistoryWrapper):
+    """obs Dict(image, lidar) -> float32 ``[scan_t, scan_{t-1}, a_{t-1}]``, scans divided by range_max_m.
+
+    For the lidar variant (VOILA Sec. V): the policy reads lidar while the reward still reads camera
+    frames (the reward wrapper sits inside this one). Scans are normalised to [0, 1].
+    """
+
+    def __init__(self, env: gymnasium.Env):
+        space = env.observation_space
+        if not isinstance(space, gymnasium.spaces.Dict) or "lidar" not in space.spaces:
+            raise TypeError(
+                f"LidarHistoryWrapper: the env's observation space {space} has no 'lidar' entry; "
+                "make the env with lidar=True"
+            )
+        lidar = space.spaces["lidar"]
+        self._range_max = np.maximum(lidar.high.astype(np.float32), 1e-6)
+        super().__init__(env, int(np.prod(lidar.shape)), 0.0, 1.0)
+
+    def _features(self, obs: Any) -> np.ndarray:
+        scan = np.asarray(obs["lidar"], dtype=np.float32).reshape(-1)
+        return np.clip(scan / self._range_max, 0.0, 1.0)
