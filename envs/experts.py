@@ -1,0 +1,88 @@
+"""Reference drivers for any :class:`~envs.base.EgoCameraEnv` world (road or hallway).
+
+- ``expert``: the scripted route tracker at zero lateral offset (the demonstrator; the Hausdorff reference).
+- ``suboptimal``: the same tracker chasing a sinusoidal lateral offset (a zig-zag along the route).
+- ``random``: a randomly initialised, seeded policy (a small random-weight network over a downsampled frame),
+  i.e. what an untrained learner does; it is not uniform noise, so it drives with some consistency.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import gymnasium
+import numpy as np
+from tqdm import tqdm
+
+KINDS = ("expert", "suboptimal", "random")
+ZIGZAG_AMPLITUDE_M = 0.8
+"""Lateral amplitude of the suboptimal zig-zag [m] (stays inside a 3.5 m lane for a 1.8 m car)."""
+ZIGZAG_WAVELENGTH_M = 30.0
+"""Distance along the route of one zig-zag period [m]."""
+
+
+@dataclasses.dataclass
+class Episode:
+    """One reference episode: frames uint8 [N,H,W,3], poses float64 [N,3], actions float32 [N-1,2]."""
+
+    frames: np.ndarray
+    poses: np.ndarray
+    actions: np.ndarray
+    collided: bool
+
+
+class RandomPolicy:
+    """Random-weight two-layer tanh network over an 8x8 grey thumbnail of the frame, seeded."""
+
+    def __init__(self, seed: int, hidden: int = 16):
+        rng = np.random.default_rng(seed)
+        self.w1 = rng.normal(0, 1 / 8, size=(hidden, 64))
+        self.b1 = rng.normal(0, 0.5, size=hidden)
+        self.w2 = rng.normal(0, 1 / math.sqrt(hidden), size=(2, hidden))
+
+    def __call__(self, frame: np.ndarray) -> np.ndarray:
+        grey = cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2GRAY)
+        thumb = cv2.resize(grey, (8, 8), interpolation=cv2.INTER_AREA).astype(np.float64).reshape(-1) / 255.0 - 0.5
+        return np.tanh(self.w2 @ np.tanh(self.w1 @ thumb + self.b1)).astype(np.float32)
+
+
+def _image(obs) -> np.ndarray:
+    return obs["image"] if isinstance(obs, dict) else obs
+
+
+def run_reference(env: gymnasium.Env, kind: str, seed: int, max_steps: int | None = None,
+                  progress: bool = False) -> Episode:
+    """Drive one episode of ``env`` with the reference ``kind`` from ``reset(seed=seed)``.
+
+    ``max_steps`` caps the episode (default: until terminated/truncated, which the env's time limit bounds).
+    """
+    if kind not in KINDS:
+        raise ValueError(f"unknown reference kind {kind!r}; use one of {', '.join(KINDS)}")
+    base = env.unwrapped
+    obs, info = env.reset(seed=seed)
+    policy = RandomPolicy(seed) if kind == "random" else None
+    frames, poses, actions = [_image(obs)], [info["pose"]], []
+    collided = False
+    limit = max_steps if max_steps is not None else 10_000
+    bar = tqdm(total=limit if max_steps else None, desc=f"{kind} {base.world_id}", disable=not progress, leave=False)
+    for _ in range(limit):
+        if kind == "expert":
+            action = base.expert_action(0.0)
+        elif kind == "suboptimal":
+            phase = 2 * math.pi * info["progress_m"] / ZIGZAG_WAVELENGTH_M
+            action = base.expert_action(ZIGZAG_AMPLITUDE_M * math.sin(phase))
+        else:
+            action = policy(frames[-1])
+        obs, _, terminated, truncated, info = env.step(action)
+        frames.append(_image(obs))
+        poses.append(info["pose"])
+        actions.append(np.asarray(action, np.float32))
+        collided = collided or bool(info["collision"])
+        bar.update(1)
+        if terminated or truncated:
+            break
+    bar.close()
+    return Episode(frames=np.stack(frames), poses=np.stack(poses).astype(np.float64),
+                   actions=np.asarray(actions, np.float32).reshape(-1, 2), collided=collided)
