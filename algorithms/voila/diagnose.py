@@ -77,42 +77,16 @@ class Demo:
 
 
 def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int) -> Demo:
-    """The demonstration with its poses: from ``envs.demos`` (the video path training uses) when the
-    rig is a registered name, else by rolling the scripted expert out in memory."""
-    import gymnasium
+    """The demonstration with its poses, through the same video path training uses (envs.demos)."""
+    from envs import demos
 
-    import envs  # noqa: F401  (registers the ids)
-
-    try:
-        from envs import demos
-    except ImportError:
-        demos = None
-    if demos is not None and rig.name in _registered_rig_names(world_id):
-        path = demos.cached_demo(world_id, rig.name, resolution=resolution_px, seed=seed)
-        demo = demos.load_demo(path)
-        if demo.poses is not None:
-            return Demo(np.asarray(demo.frames), np.asarray(demo.poses, np.float64), str(path))
-    env = gymnasium.make(world_id, rig=rig, resolution=resolution_px)
-    try:
-        obs, info = env.reset(seed=seed)
-        frames, poses = [obs], [info["pose"]]
-        done = False
-        while not done:
-            obs, _, terminated, truncated, info = env.step(env.unwrapped.expert_action())
-            frames.append(obs)
-            poses.append(info["pose"])
-            done = terminated or truncated
-    finally:
-        env.close()
-    return Demo(
-        np.stack(frames), np.stack(poses).astype(np.float64), f"{world_id} expert rollout ({rig.name})"
-    )
-
-
-def _registered_rig_names(world_id: str) -> tuple[str, ...]:
-    from envs import registry
-
-    return registry.get_world(world_id).rigs
+    path = demos.cached_demo(world_id, rig, resolution=resolution_px, seed=seed)
+    demo = demos.load_demo(path)
+    if demo.poses is None:
+        raise SystemExit(
+            f"{path}: no pose sidecar {demos.sidecar_path(path)}; delete the video to re-record it"
+        )
+    return Demo(np.asarray(demo.frames), np.asarray(demo.poses, np.float64), str(path))
 
 
 def shifted_poses(poses: np.ndarray, lateral_m: float = 0.0, yaw_deg: float = 0.0) -> np.ndarray:
