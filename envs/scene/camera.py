@@ -117,3 +117,13 @@ def render(client_id: int, view: list[float], rig: Rig, resolution_px: int, ligh
     )
     frame = np.asarray(rgba, dtype=np.uint8).reshape(resolution_px, resolution_px, 4)
     return np.ascontiguousarray(frame[:, :, :3])
+
+
+def segmentation(client_id: int, view: list[float], rig: Rig, resolution_px: int, near_m: float = 0.05,
+                 far_m: float = 120.0) -> np.ndarray:
+    """Body id per pixel, int32 [H, W] (-1 for sky): lets tests and diagnostics ask what a rig sees."""
+    projection = pybullet.computeProjectionMatrixFOV(fov=rig.fov_deg, aspect=1.0, nearVal=near_m, farVal=far_m)
+    _, _, _, _, seg = pybullet.getCameraImage(
+        width=resolution_px, height=resolution_px, viewMatrix=view, projectionMatrix=projection,
+        renderer=pybullet.ER_TINY_RENDERER, shadow=0, physicsClientId=client_id)
+    return np.asarray(seg, dtype=np.int32).reshape(resolution_px, resolution_px)
