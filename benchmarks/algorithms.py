@@ -110,14 +110,13 @@ def evaluate_reference(trained: ReferencePolicy, ctx: CellContext, world_id: str
     import envs  # noqa: F401  (registers the worlds)
     from envs.experts import run_reference
 
-    make_kwargs: dict[str, Any] = {"rig": ctx.imitator_rigs[world_id], "resolution": ctx.config.rae.resolution_px}
-    if ctx.config.eval.max_steps:
-        make_kwargs["max_episode_steps"] = ctx.config.eval.max_steps
+    max_steps = ctx.config.eval.max_steps or None
     episodes = []
     for seed in seeds:
-        env = gymnasium.make(world_id, **make_kwargs)
+        # frames are not scored: render at the policy resolution, the cheapest one the suite uses
+        env = gymnasium.make(world_id, rig=ctx.imitator_rigs[world_id], resolution=ctx.config.rae.resolution_px)
         try:
-            ep = run_reference(env, trained.kind, seed=seed)
+            ep = run_reference(env, trained.kind, seed=seed, max_steps=max_steps)
         finally:
             env.close()
         xy = np.asarray(ep.poses, dtype=np.float64)[:, :2]

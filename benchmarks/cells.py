@@ -25,12 +25,16 @@ from tqdm.auto import tqdm
 from benchmarks.algorithms import AlgorithmEntry, EvalEpisode
 from benchmarks.config import ExperimentConfig
 from benchmarks.metrics import hausdorff_m
-from benchmarks.store import CellLock, Layout, atomic_write_text, commit_cell, git_commit, package_versions, write_json
-
-EPISODE_COLUMNS = ("suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode",
-                   "hausdorff_m", "collided", "length_steps", "return", "eval_seed", "trajectory_key")
-"""``episodes.csv`` / ``summary.csv``: one row per cell x world x episode (DESIGN.md columns first)."""
-
+from benchmarks.store import (
+    EPISODE_COLUMNS,
+    CellLock,
+    Layout,
+    atomic_write_text,
+    commit_cell,
+    git_commit,
+    package_versions,
+    write_json,
+)
 
 @dataclass
 class CellContext:

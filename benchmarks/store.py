@@ -24,6 +24,7 @@ import os
 import shutil
 import socket
 import subprocess
+import tempfile
 import threading
 import time
 import uuid
@@ -38,6 +39,9 @@ PACKAGES = ("torch", "stable-baselines3", "gymnasium", "highway-env", "pybullet"
 STALE_AFTER_S = 600.0
 """A lock from another host whose heartbeat is older than this is stale [s]."""
 HEARTBEAT_EVERY_S = 30.0
+EPISODE_COLUMNS = ("suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode",
+                   "hausdorff_m", "collided", "length_steps", "return", "eval_seed", "trajectory_key")
+"""``episodes.csv`` / ``summary.csv``: one row per cell x world x episode (DESIGN.md columns first)."""
 
 
 class StoreError(RuntimeError):
@@ -102,8 +106,13 @@ def check_results_dir(path: Path) -> None:
     if not probe.is_dir():
         what = "the results directory" if probe == path else f"its parent {probe}"
         raise StoreError(f"results dir {path}: {what} is a file, not a directory; pass --results-dir DIR")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise StoreError(f"results dir {path}: {probe} is not writable; pass a writable --results-dir DIR")
+    # os.access says yes to root and knows nothing of read-only mounts: try a file (removed at once)
+    try:
+        fd, name = tempfile.mkstemp(prefix=".write-probe-", dir=probe)
+        os.close(fd)
+        os.unlink(name)
+    except OSError:
+        raise StoreError(f"results dir {path}: {probe} is not writable; pass a writable --results-dir DIR") from None
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -11,9 +11,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.cells import EPISODE_COLUMNS
 from benchmarks.metrics import summarise
-from benchmarks.store import Layout, atomic_write_text
+from benchmarks.store import EPISODE_COLUMNS, Layout, atomic_write_text
 
 TABLE_COLUMNS = ("algorithm", "condition", "world", "split", "n", "mean_m", "ci_low_m", "ci_high_m")
 

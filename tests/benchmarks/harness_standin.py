@@ -1,0 +1,112 @@
+"""A tiny stand-in world provider and algorithms for the harness's own tests (never used by the product).
+
+Two straight 10 m "worlds" (one train, one held out) and an algorithm whose rollouts are the expert's path
+plus seeded lateral noise, so cells take milliseconds (or ``STANDIN_SLEEP_S`` seconds, to be killed mid-way)
+and the Hausdorff numbers are known: on world B the stand-in is offset by ``OFFSET_B_M`` more.
+
+``install()`` registers the suite ``standin`` (and ``standin-fail``, with an algorithm that raises) and the
+algorithms in the product's registries of *this* process; cells carry their AlgorithmEntry, whose
+functions live in this module, so spawned and Ray workers import them from here.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.algorithms import ALGORITHMS, AlgorithmEntry, EvalEpisode
+from benchmarks.suites import SUITES, Entry, Suite
+
+HERE = Path(__file__).resolve().parent
+WORLDS = {"standin/Line-A": "train", "standin/Line-B": "heldout"}
+OFFSET_B_M = 1.0
+NOISE_M = 0.05
+
+
+class StandInProvider:
+    def check(self, world_id: str) -> None:
+        if world_id not in WORLDS:
+            raise KeyError(f"unknown world {world_id!r}; valid ids: {', '.join(WORLDS)}")
+
+    def valid_ids(self) -> list[str]:
+        return list(WORLDS)
+
+    def split(self, world_id: str) -> str:
+        return WORLDS[world_id]
+
+    def imitator_rig(self, world_id: str) -> str:
+        return "low"
+
+    def demonstrator_rig(self, world_id: str) -> str:
+        return "high"
+
+    def expert_xy(self, world_id: str, seed: int) -> np.ndarray:
+        x = np.linspace(0.0, 10.0, 21)
+        return np.stack([x, np.zeros_like(x)], axis=1)
+
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int) -> Path:
+        return Path(f"/nonexistent/{world_id.replace('/', '_')}-{rig}.mp4")
+
+
+def train_line(ctx):
+    """Sleeps (to be killable mid-cell), logs an SB3-style progress.csv, returns its noise level."""
+    time.sleep(float(os.environ.get("STANDIN_SLEEP_S", "0")))
+    steps = np.arange(1, 6) * 10
+    lines = ["time/total_timesteps,rollout/ep_rew_mean"] + [f"{s},{s / 10 + ctx.seed}" for s in steps]
+    (ctx.train_dir / "progress.csv").write_text("\n".join(lines) + "\n")
+    demos = [str(p) for p in ctx.demo_path_list()] if ctx.demo_paths else []  # references get none
+    return {"noise_m": NOISE_M, "demos": demos, "pid": os.getpid()}
+
+
+def evaluate_line(trained, ctx, world_id, seeds):
+    episodes = []
+    for s in seeds:
+        rng = np.random.default_rng(s)
+        xy = ctx.expert_xy[world_id].copy()
+        xy[:, 1] += rng.normal(0.0, trained["noise_m"], size=len(xy)) + (OFFSET_B_M if world_id.endswith("B") else 0)
+        episodes.append(EvalEpisode(xy, collided=False, length_steps=len(xy) - 1, return_=1.0))
+    return episodes
+
+
+def train_broken(ctx):
+    raise RuntimeError("stand-in failure on purpose")
+
+
+LINE = AlgorithmEntry("line", "stand-in learner", train_line, evaluate_line, needs_demo=True, needs_encoder=False)
+LINE_REF = AlgorithmEntry("line-ref", "stand-in reference", train_line, evaluate_line, needs_demo=False,
+                          needs_encoder=False)
+BROKEN = AlgorithmEntry("broken", "always fails", train_broken, evaluate_line, needs_demo=False,
+                        needs_encoder=False)
+
+
+def suite(name: str = "standin", entries=None) -> Suite:
+    entries = entries or (Entry("line", "matched"), Entry("line", "mismatched"), Entry("line-ref", "none"))
+    return Suite(name, "stand-in", ("standin/Line-A",), tuple(WORLDS), tuple(entries),
+                 figure_algorithms=("line", "line-ref"), provider=StandInProvider())
+
+
+def install() -> None:
+    for entry in (LINE, LINE_REF, BROKEN):
+        ALGORITHMS[entry.name] = entry
+    SUITES["standin"] = suite()
+    SUITES["standin-fail"] = suite("standin-fail", (Entry("line", "matched"), Entry("broken", "none")))
+
+
+def uninstall() -> None:
+    for name in ("line", "line-ref", "broken"):
+        ALGORITHMS.pop(name, None)
+    for name in ("standin", "standin-fail"):
+        SUITES.pop(name, None)
+
+
+if __name__ == "__main__":  # python harness_standin.py ARGS...: the CLI with the stand-ins installed
+    import sys
+
+    import harness_standin  # the importable module, not __main__: workers unpickle entries by module name
+    from benchmarks.run import main
+
+    harness_standin.install()
+    sys.exit(main(sys.argv[1:]))
