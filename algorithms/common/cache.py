@@ -1,4 +1,4 @@
-"""Where cached artefacts (RAE weights, demonstrations) live: ``$VOILA_CACHE`` or ``~/.cache/voila``."""
+"""Where cached artefacts (RAE weights, demonstrations) live: ``$VOILA_CACHE`` or ``~/.cache/voila-bench``."""
 
 from __future__ import annotations
 
@@ -10,11 +10,11 @@ from typing import Any
 
 
 def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
-    """The cache root: ``cache_dir`` if given, else ``$VOILA_CACHE``, else ``~/.cache/voila``."""
+    """The cache root: ``cache_dir`` if given, else ``$VOILA_CACHE``, else ``~/.cache/voila-bench``."""
     if cache_dir is not None:
         return Path(cache_dir)
     env = os.environ.get("VOILA_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "voila"
+    return Path(env) if env else Path.home() / ".cache" / "voila-bench"  # same default as envs.demos
 
 
 def content_key(payload: Any, *blobs: bytes, length: int = 16) -> str:
