@@ -43,12 +43,13 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
     control_step: tuple[float, float] = (0.25, 0.25)
     """Largest change of each normalised control per step (action = +-1)."""
 
-    def __init__(self, world_id: str, rig: str | Rig | Mapping[str, Any] = "car", resolution: int = 64,
+    def __init__(self, world_id: str, rig: str | Rig | Mapping[str, Any] | None = None, resolution: int = 64,
                  reward_resolution: int | None = None, lidar: bool = False, render_mode: str | None = None,
                  shadows: bool | None = None):
         self.world_id = world_id
         self.world = registry.get_world(world_id)
-        self.rig = registry.get_rig(world_id, rig)
+        # no rig given: the world's imitator rig (road "car", hallway "robot")
+        self.rig = registry.get_rig(world_id, self.world.imitator_rig if rig is None else rig)
         if not isinstance(resolution, int) or not 8 <= resolution <= 1024:
             raise ValueError(f"resolution={resolution!r}: use an int number of pixels in 8..1024 (e.g. 64, 84, 128)")
         if reward_resolution is not None and (not isinstance(reward_resolution, int) or not 8 <= reward_resolution <= 1024):
