@@ -187,19 +187,20 @@ def build_floor(plan: FloorPlan, perturb_seed: int | None = None) -> FloorSpec:
     normals_sum = [edges[i - 1].n + edges[i].n for i in range(k)]  # miter offsets at each vertex
     prims: list[Prim] = []
 
-    # carpet and ceiling: one tile per ~4.5 m of straight corridor plus a square at every corner
-    def surface(cx: float, cy: float, half_x: float, half_y: float, yaw: float) -> None:
-        prims.append(Prim("box", (cx, cy, -0.01), (half_x, half_y, 0.01), yaw, texture=seeds(plan.carpet_kind),
-                          tag="carpet", solid=False))
-        prims.append(Prim("box", (cx, cy, H + 0.01), (half_x, half_y, 0.01), yaw, texture=seeds("hall_ceiling"),
-                          tag="ceiling", solid=False))
-
+    # carpet: one tile per ~4.5 m of straight corridor plus a square at every corner (the 0.24 m camera
+    # sees mostly floor, so it gets many distinct tiles); ceiling: one panel per corridor, corner to
+    # corner, alternate corridors 2 mm apart so overlapping corners do not flicker (fewer bodies: faster)
     for i, e in enumerate(edges):
         for s0, s1 in _split(h, e.length_m - h, 4.5):
             cx, cy = _at(e, 0.5 * (s0 + s1), 0.0)
-            surface(cx, cy, 0.5 * (s1 - s0), h, e.yaw_rad)
-        vx, vy = vertices[i]
-        surface(float(vx), float(vy), h, h, 0.0)
+            prims.append(Prim("box", (cx, cy, -0.01), (0.5 * (s1 - s0), h, 0.01), e.yaw_rad,
+                              texture=seeds(plan.carpet_kind), tag="carpet", solid=False))
+        vx, vy = (float(v) for v in vertices[i])
+        prims.append(Prim("box", (vx, vy, -0.01), (h, h, 0.01), 0.0, texture=seeds(plan.carpet_kind),
+                          tag="carpet", solid=False))
+        cx, cy = _at(e, 0.5 * e.length_m, 0.0)
+        prims.append(Prim("box", (cx, cy, H + 0.01 + 0.002 * (i % 2)), (0.5 * e.length_m + h, h, 0.01), e.yaw_rad,
+                          texture=seeds("hall_ceiling"), tag="ceiling", solid=False))
 
     # walls: outer (left of travel, +h) with stub openings, inner (-h) closed
     walls: list[tuple[int, int, float, float]] = []  # (edge, side, s0, s1) of each wall piece facing the corridor
