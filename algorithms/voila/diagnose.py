@@ -242,7 +242,9 @@ def diagnose_world(
 ) -> dict[str, Any]:
     """Record/load the demo from ``demo_rig``, render ``rig`` along on/offset/rotated paths, diagnose."""
     rig_a, rig_b = parse_rig(demo_rig, world_id), parse_rig(rig, world_id)
-    demo = record_expert_demo(world_id, rig_a, demo_resolution_px, seed)
+    # record at the reward's resolution, as the trainer does (algorithms.voila.train)
+    demo_px = demo_resolution_px or config.resolution_px
+    demo = record_expert_demo(world_id, rig_a, demo_px, seed)
     render_px = max(config.resolution_px, 64)
     paths = {
         "on": render_path(world_id, rig_b, demo.poses, render_px),
