@@ -3,6 +3,7 @@
     python -m envs list [--json]
     python -m envs record-demo voila/Road-01-v0 --rig truck --out demo.mp4 [--resolution 128 --seed 0]
     python -m envs strip voila/Road-01-v0 voila/Road-02-v0 --rigs car truck --out strip.png [--frames 4]
+    python -m envs strip voila/Road-01-v0 voila/Hallway-v0 --rigs imitator demonstrator --out strip.png
 
 ``strip`` writes a PNG with one row per (world, rig) and frames along the expert's episode in columns,
 so both rigs' views of the same poses sit above each other. Unknown ids or rigs exit with code 2.
@@ -47,15 +48,18 @@ def strip_image(world_ids: list[str], rigs: list[str], n_frames: int = 4, resolu
     """Frame strip uint8 [rows*R, n_frames*R, 3]: per world, the expert's poses rendered from every rig."""
     rows = []
     for world_id in world_ids:
-        registry.get_world(world_id)
-        for rig in rigs:  # validate every rig before the (slow) episodes
+        info = registry.get_world(world_id)
+        # "imitator"/"demonstrator" name each world's own rigs, so road and hallway share one strip
+        aliases = {"imitator": info.imitator_rig, "demonstrator": info.demonstrator_rig}
+        world_rigs = [aliases.get(rig, rig) for rig in rigs]
+        for rig in world_rigs:  # validate every rig before the (slow) episodes
             registry.get_rig(world_id, rig)
-        env = gymnasium.make(world_id, rig=rigs[0], resolution=16)
+        env = gymnasium.make(world_id, rig=world_rigs[0], resolution=16)
         try:
             poses = run_reference(env, "expert", seed).poses
             picks = np.linspace(0, len(poses) - 1, n_frames + 1)[:-1].round().astype(int)
             base = env.unwrapped
-            for rig in rigs:
+            for rig in world_rigs:
                 rows.append(np.concatenate([base.render_pose(poses[i], resolution, rig, time_s=i * base.dt_s)
                                             for i in picks], axis=1))
         finally:
