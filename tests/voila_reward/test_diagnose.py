@@ -54,3 +54,13 @@ def test_missing_empty_or_undecodable_demo_video_is_a_clear_error(tmp_path, cont
         path.write_bytes(content)
     with pytest.raises(DemoError, match="broken.mp4"):
         VoilaReward.from_demo_file(path, VoilaRewardConfig(detector="orb", resolution_px=64))
+
+
+def test_rig_by_height_pitch_fov_keeps_the_imitator_rig_for_the_rest():
+    from algorithms.voila.diagnose import parse_rig
+
+    rig = parse_rig("height=0.3,pitch=10", "voila/Road-01-v0")
+    car = parse_rig("car", "voila/Road-01-v0")
+    assert (rig.height_m, rig.pitch_deg, rig.fov_deg) == (0.3, 10.0, car.fov_deg)
+    with pytest.raises(SystemExit, match="KEY=VALUE"):
+        parse_rig("altitude=3", "voila/Road-01-v0")
