@@ -36,6 +36,7 @@ from benchmarks.store import (
     write_json,
 )
 
+
 @dataclass
 class CellContext:
     """What an algorithm's ``train``/``evaluate`` may use. Picklable: it travels to workers."""

@@ -12,7 +12,9 @@ folder, rebuilds ``summary.csv`` and the tables, and saves every figure, without
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -159,7 +161,7 @@ def load_learning_curves(layout: Layout) -> pd.DataFrame:
 
 def _save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.png")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp.png")  # two runs may redraw at once
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
     tmp.replace(path)

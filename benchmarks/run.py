@@ -17,6 +17,7 @@ import argparse
 import io
 import sys
 import time
+import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,7 +27,7 @@ from tqdm.auto import tqdm
 
 from algorithms.common.config import ConfigError
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
-from benchmarks.cells import CellContext, CellResult, CellTask
+from benchmarks.cells import CellContext, CellResult, CellTask, run_cell
 from benchmarks.config import ExperimentConfig
 from benchmarks.executors import BACKENDS, default_workers, execute
 from benchmarks.figures import expert_key, redraw
@@ -98,7 +99,7 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **{expert_key(w): xy for w, xy in experts.items()})
     layout.root.mkdir(parents=True, exist_ok=True)
-    tmp = layout.root / ".experts.npz.tmp"
+    tmp = layout.root / f".experts.npz.{uuid.uuid4().hex}.tmp"  # unique: two runs may prepare at once
     tmp.write_bytes(buffer.getvalue())
     tmp.replace(layout.root / "experts.npz")
 
@@ -148,7 +149,7 @@ def validate_run(suite: Suite, profile: str, config: ExperimentConfig, results_d
 
 def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int = 1,
                   backend: str = "local", address: str | None = None, progress: bool = True,
-                  say: Callable[[str], None] = print) -> RunReport:
+                  say: Callable[[str], None] = print, poll_s: float = 2.0) -> RunReport:
     """Prepare shared artifacts, run every unfinished cell, then write summary, tables and figures."""
     started = time.perf_counter()
     write_json(layout.experiment_json, experiment_record(suite, profile, config))
@@ -170,10 +171,32 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
 
     execute(tasks, backend, workers, on_result, address=address)
     bar.close()
+    _wait_for_busy(report, tasks, say, poll_s=poll_s)
     if layout.finished_cells():
         report.outputs = redraw(layout.root, suite.figure_algorithms)
     report.wall_s = time.perf_counter() - started
     return report
+
+
+def _wait_for_busy(report: RunReport, tasks: list[CellTask], say: Callable[[str], None], poll_s: float) -> None:
+    """Cells another live run holds: wait until it commits them (or its claim goes stale and we run them
+    here), so that every run ends with the whole grid in its summary."""
+    by_id = {t.cell_id: t for t in tasks}
+    busy = [r for r in report.results if r.status == "busy"]
+    if busy:
+        say(f"waiting for {len(busy)} cell(s) held by another run: {', '.join(r.cell_id for r in busy)}")
+    while busy:
+        time.sleep(poll_s)
+        still = []
+        for old in busy:
+            new = run_cell(by_id[old.cell_id])  # finished -> skipped; stale claim -> runs it here
+            if new.status == "busy":
+                still.append(old)
+                continue
+            report.results[report.results.index(old)] = new
+            if new.status != "skipped":
+                say(new.line())
+        busy = still
 
 
 def run_suite(suite: Suite, profile: str, config: ExperimentConfig, results_dir: Path, workers: int = 1,

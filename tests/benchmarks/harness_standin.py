@@ -106,6 +106,7 @@ if __name__ == "__main__":  # python harness_standin.py ARGS...: the CLI with th
     import sys
 
     import harness_standin  # the importable module, not __main__: workers unpickle entries by module name
+
     from benchmarks.run import main
 
     harness_standin.install()

@@ -1,0 +1,187 @@
+"""The run CLI on stand-in worlds: outputs, rerun skipping, failures, bad input, SIGKILL resume, two writers."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import harness_standin
+import pandas as pd
+import pytest
+
+from benchmarks.run import main
+
+STANDIN = Path(harness_standin.__file__)
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def standin():
+    harness_standin.install()
+    yield
+    harness_standin.uninstall()
+
+
+def _cli(results: Path, *extra: str, suite: str = "standin") -> list[str]:
+    return ["--suite", suite, "--profile", "smoke", "--results-dir", str(results), "--quiet", *extra]
+
+
+def _spawn(results: Path, *extra: str, sleep_s: float = 0.0) -> subprocess.Popen:
+    env = {**os.environ, "STANDIN_SLEEP_S": str(sleep_s), "PYTHONPATH": str(STANDIN.parent)}
+    return subprocess.Popen([sys.executable, str(STANDIN), *_cli(results, *extra)], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _check_complete(root: Path, cells: int, worlds: int = 2, episodes: int = 1) -> pd.DataFrame:
+    runs = root / "runs"
+    finished = sorted(p.name for p in runs.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert len(finished) == cells
+    assert not list(runs.glob("*.lock")), "a claim was left behind"
+    assert not list((runs / ".partial").glob("*")) if (runs / ".partial").exists() else True
+    summary = pd.read_csv(root / "summary.csv")
+    assert len(summary) == cells * worlds * episodes
+    assert not summary.duplicated(["algorithm", "condition", "seed", "world", "episode"]).any()
+    return summary
+
+
+def test_list_shows_grid_and_writes_nothing(tmp_path, capsys):
+    assert main(["--list", "--suite", "mismatch", "--profile", "smoke", "--results-dir", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
+    assert "voila__mismatched__seed0" in out and "gaifo__matched__seed0" in out and "paper" in out
+    assert "12 worlds" in out
+    assert not (tmp_path / "r").exists()
+
+
+def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_path, capsys):
+    assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
+    root = tmp_path / "standin" / "smoke"
+    summary = _check_complete(root, cells=6, episodes=3)
+    for column in ("suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode", "hausdorff_m"):
+        assert column in summary.columns
+    # the stand-in is the expert path plus 5 cm noise, and 1 m further off on the held-out world
+    by_split = summary.groupby("split")["hausdorff_m"].mean()
+    assert 0.05 < by_split["train"] < 0.3 and 1.0 < by_split["heldout"] < 1.3
+    cell = root / "runs" / "line__mismatched__seed1"
+    meta = json.loads((cell / "meta.json").read_text())
+    assert meta["seed"] == 1 and meta["git"]["commit"] and meta["packages"]["numpy"]
+    assert json.loads((cell / "config.json").read_text())["eval"]["episodes_per_world"] == 3
+    tables = pd.read_csv(root / "tables.csv")
+    assert {"all", "all train", "all heldout"} <= set(tables["world"])
+    assert "line (mismatched)" in (root / "tables.md").read_text()
+    assert "tabular" in (root / "tables.tex").read_text()
+    for name in ("hausdorff_per_world", "trajectories_Line-A", "trajectories_Line-B", "learning_curves"):
+        assert (root / "figures" / f"{name}.png").stat().st_size > 1000
+    capsys.readouterr()
+
+    stamp = (cell / "meta.json").stat().st_mtime_ns
+    assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
+    assert capsys.readouterr().out.count("[skip]") == 6
+    assert (cell / "meta.json").stat().st_mtime_ns == stamp
+
+    # another config in the same folder is refused rather than mixed in
+    assert main(_cli(tmp_path, "--set", "eval.episodes_per_world=2")) == 2
+    assert "different config hash" in capsys.readouterr().err
+
+
+def test_failing_cell_is_recorded_others_kept(standin, tmp_path, capsys):
+    assert main(_cli(tmp_path, "--workers", "1", suite="standin-fail")) == 1
+    err = capsys.readouterr().err
+    assert "broken__none__seed0" in err and "stand-in failure on purpose" in err
+    root = tmp_path / "standin-fail" / "smoke"
+    assert (root / "runs" / "line__matched__seed0" / "metrics.json").is_file()
+    assert not (root / "runs" / "broken__none__seed0").exists()
+    assert "RuntimeError" in (root / "failures" / "broken__none__seed0.txt").read_text()
+    assert len(pd.read_csv(root / "summary.csv")) == 2
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--suite", "nope"], "unknown suite 'nope'"),
+    (["--profile", "huge"], "unknown profile 'huge'"),
+    (["--worlds", "voila/Road-99-v0"], "unknown world"),
+    (["--set", "voila.total_stepz=5"], "unknown config key"),
+    (["--set", "voila.total_steps=many"], "expected int"),
+    (["--set", "noequals"], "expected KEY=VALUE"),
+    (["--backend", "slurm"], "unknown backend"),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(standin, tmp_path, capsys, args, message):
+    results = tmp_path / "results"
+    base = ["--suite", "standin", "--profile", "smoke", "--results-dir", str(results), "--quiet"]
+    assert main(base + args) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err and err.startswith("error: ")
+    assert not results.exists()
+
+
+def test_results_dir_that_is_a_file_or_unwritable(standin, tmp_path, capsys):
+    afile = tmp_path / "file"
+    afile.write_text("keep me")
+    assert main(_cli(afile)) == 2
+    assert "is a file" in capsys.readouterr().err
+    assert afile.read_text() == "keep me"
+    unwritable = Path("/proc/1") if os.geteuid() == 0 else tmp_path / "ro"
+    if os.geteuid() != 0:
+        unwritable.mkdir()
+        unwritable.chmod(0o500)
+    assert main(_cli(unwritable / "results")) == 2
+    err = capsys.readouterr().err
+    assert "not writable" in err and err.count("\n") == 1
+
+
+def test_sigkill_mid_cell_resumes_every_cell_exactly_once(tmp_path):
+    root = tmp_path / "standin" / "smoke"
+    proc = _spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=1.5)
+    deadline = time.time() + 60
+    while time.time() < deadline:  # wait for one finished cell and one claimed mid-way
+        runs = root / "runs"
+        done = [p for p in runs.iterdir() if p.is_dir() and not p.name.startswith(".")] if runs.exists() else []
+        if done and list(runs.glob("*.lock")):
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.fail(f"the run never reached a second cell: {proc.communicate()}")
+    time.sleep(0.3)  # well inside the 1.5 s train step of the claimed cell
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    finished_before = {p.name: (p / "meta.json").stat().st_mtime_ns for p in done}
+    assert list((root / "runs").glob("*.lock")), "the killed cell's claim should still be there (stale)"
+
+    again = _spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=0.0)
+    out, err = again.communicate(timeout=120)
+    assert again.returncode == 0, err
+    assert out.count("[skip]") == len(finished_before)
+    assert out.count("[ok]") == 6 - len(finished_before)
+    _check_complete(root, cells=6)
+    for name, stamp in finished_before.items():  # finished cells were not redone
+        assert (root / "runs" / name / "meta.json").stat().st_mtime_ns == stamp
+
+
+def test_two_concurrent_runs_share_the_grid_without_corruption(tmp_path):
+    procs = [_spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=0.5) for _ in range(2)]
+    outputs = [p.communicate(timeout=180) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], [o[1] for o in outputs]
+    ok = sum(out.count("[ok]") for out, _ in outputs)
+    assert ok == 6, outputs  # every cell done by exactly one of the two runs
+    assert all(out.count("[ok]") < 6 for out, _ in outputs), "one run did everything: not concurrent"
+    summary = _check_complete(tmp_path / "standin" / "smoke", cells=6)
+    assert sorted(summary["seed"].unique()) == [0, 1]
+
+
+@pytest.mark.ray
+def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
+    pytest.importorskip("ray")
+    from benchmarks.profiles import resolve_config
+    from benchmarks.run import run_suite
+
+    # Ray workers are fresh processes started by the local raylet: they find the stand-ins on PYTHONPATH
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(STANDIN.parent), os.environ.get("PYTHONPATH", "")]))
+    lines = []
+    report = run_suite(harness_standin.suite(), "smoke", resolve_config("smoke"), tmp_path, workers=2,
+                       backend="ray", progress=False, say=lines.append)
+    assert [r.status for r in report.results] == ["ok"] * 3, [r.error for r in report.results]
+    pids = {json.loads((report.root / "runs" / r.cell_id / "meta.json").read_text())["pid"] for r in report.results}
+    assert os.getpid() not in pids  # the cells really ran in Ray workers
+    _check_complete(report.root, cells=3)
