@@ -19,9 +19,16 @@ REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
 - ``log_d``: ``log D = -softplus(-l)`` (negative; favours ending episodes early).
 """
 
-BEST_BY = ("disc_return", "env_return")
-"""Which on-policy return picks the evaluated checkpoint: the discriminator-reward return that PPO
-optimises (default, no privileged signal) or the environment's own task reward (privileged)."""
+BEST_BY = ("env_return", "disc_return")
+"""Which on-policy return picks the evaluated checkpoint (Karnan et al. 2022, Sec. V: "the policy that
+achieved maximum on-policy returns during training"):
+
+- ``env_return`` (default): the env's task reward (road: progress along the route [m]). Privileged, but
+  it can only favour the baseline, so it cannot make VOILA look better than it is.
+- ``disc_return``: the discriminator-reward return PPO optimises. Not comparable across rounds: as D
+  sharpens, the same behaviour earns less, so it tends to pick early policies (on the stand-in world of
+  tests/gaifo it chose step ~12k policies with Hausdorff 0.1-1.5 m while the final ones were 0.06-0.11 m).
+"""
 
 
 @dataclasses.dataclass
@@ -58,14 +65,15 @@ class GaifoConfig(Config):
     """Discriminator Adam learning rate."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
-    gradient_penalty: float = 10.0
-    """Weight of the gradient penalty (||grad_x D(x)|| - 1)^2 on expert/agent interpolates; 0 disables."""
+    gradient_penalty: float = 1.0
+    """Weight of the gradient penalty (||grad_x logit(x)|| - 1)^2 on expert/agent interpolates; 0 disables.
+    (0 let D saturate and PPO stall on the stand-in world; 1 learned; 10 learned more slowly.)"""
     spectral_norm: bool = False
     """Apply spectral normalisation to every discriminator linear layer."""
     reward_transform: str = "softplus"
     """Reward from the logit: ``softplus`` = -log(1 - D), ``logit`` = log D - log(1 - D), ``log_d`` = log D."""
-    best_by: str = "disc_return"
-    """Return that selects the evaluated checkpoint: ``disc_return`` (GAIfO's own reward) or ``env_return``."""
+    best_by: str = "env_return"
+    """Return that selects the evaluated checkpoint: ``env_return`` (task reward) or ``disc_return`` (see BEST_BY)."""
     checkpoint_every_steps: int = 50_000
     """Save a resumable checkpoint (PPO + discriminator + bookkeeping) every this many env steps."""
 

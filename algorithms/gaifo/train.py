@@ -4,11 +4,12 @@ comparison point of Karnan et al. 2022, Sec. V).
 As in the VOILA paper, GAIfO sees the same frozen RAE latent as VOILA (policy input
 ``[z_t, z_{t-1}, a_{t-1}]``, 3x256 MLPs), gets ten times VOILA's environment steps (the harness sets
 ``gaifo.total_steps = 10 * voila.total_steps`` in every profile), and the evaluated policy is the one
-with the best mean on-policy return during training. Which return: by default the return under GAIfO's
-own (discriminator) reward, averaged over the episodes that finished during one rollout, because an
-imitator from observation has no task reward; ``best_by=env_return`` selects on the env's reward instead
-(privileged). The choice, the best value and its step are written to ``best/meta.json`` and
-``TrainedPolicy.meta``.
+with the best mean on-policy return during training. Which return (``GaifoConfig.best_by``): by default
+the env's task reward (road: progress along the route), averaged over the episodes that ended during one
+rollout. It is privileged information, but it can only help the baseline; the discriminator-reward
+return (``best_by=disc_return``) is not comparable across rounds because D keeps sharpening (see
+``algorithms.gaifo.config.BEST_BY``). The choice, the best value and its step are written to
+``best/meta.json``, ``selection.json`` and ``TrainedPolicy.meta``.
 
 Run folder ``out_dir``: ``logs/`` (progress.csv + TensorBoard), ``checkpoints/`` (resumable: PPO zip +
 discriminator state), ``best/`` (selected policy), ``final/``, ``config.json``.
@@ -220,7 +221,6 @@ def train_gaifo(
     Returns the policy with the best on-policy return (see the module docstring).
     """
     from envs.demos import load_demo
-
     from envs.registry import get_world
 
     if not train_worlds:

@@ -3,8 +3,8 @@
 State: planar position p (float [2]); action a in [-1, 1]^2 moves p by ``STEP_M * a``. The "latent" is
 z = [p_x, p_y, 0, 0] and the observation is the policy input layout [z_t, z_{t-1}, a_{t-1}] (float32
 [2 * LATENT + 2]). The expert drives along +x at full speed: z_{t+1} - z_t = (STEP_M, 0, 0, 0).
-Episodes end by truncation after ``max_steps`` or by termination when |p_y| > 1. Env reward is a
-constant 5.0, so any relabelled reward is distinguishable from it.
+Episodes end by truncation after ``max_steps`` or by termination when |p_y| > 1. The env (task) reward
+is 5 + progress along x [m] (the offset keeps it distinguishable from any relabelled reward).
 """
 
 import gymnasium as gym
@@ -29,7 +29,8 @@ class LatentLineEnv(gym.Env):
         self.t = 0
         self.prev_z = self._z()
         self.xy = [self.p.copy()]
-        return np.concatenate([self.prev_z, self.prev_z, np.zeros(2, np.float32)]), {}
+        obs = np.concatenate([self.prev_z, self.prev_z, np.zeros(2, np.float32)])
+        return obs, {"pose": np.array([*self.p, 0.0])}
 
     def step(self, action):
         a = np.clip(np.asarray(action, dtype=np.float64), -1, 1)
@@ -40,7 +41,7 @@ class LatentLineEnv(gym.Env):
         obs = np.concatenate([self._z(), z_prev, a.astype(np.float32)])
         terminated = bool(abs(self.p[1]) > 1.0)
         truncated = self.t >= self.max_steps
-        return obs, 5.0, terminated, truncated, {"pose": np.array([*self.p, 0.0])}
+        return obs, 5.0 + float(self.p[0] - z_prev[0]), terminated, truncated, {"pose": np.array([*self.p, 0.0])}
 
 
 def expert_latents(n: int = 31) -> np.ndarray:
@@ -48,3 +49,8 @@ def expert_latents(n: int = 31) -> np.ndarray:
     z = np.zeros((n, LATENT), dtype=np.float32)
     z[:, 0] = STEP_M * np.arange(n)
     return z
+
+
+def expert_xy(n: int = 31) -> np.ndarray:
+    """The expert's path float64 [n, 2] (the Hausdorff reference)."""
+    return expert_latents(n)[:, :2].astype(np.float64)

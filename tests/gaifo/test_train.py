@@ -67,7 +67,7 @@ def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch)
             z_t = self.model.rollout_buffer.observations[:, :, :LATENT].reshape(-1, LATENT)
             captured.append({"bootstrap": before - self._env_rewards,
                              "disc_reward": self.disc.reward(z_t, self._next_z.reshape(-1, LATENT)),
-                             "next_z": self._next_z.copy()})
+                             "next_z": self._next_z.copy(), "env_rewards": self._env_rewards.copy()})
 
     monkeypatch.setattr("algorithms.gaifo.train.GaifoRoundCallback", Capturing)
     _RecordingPPO.seen = []
@@ -82,12 +82,12 @@ def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch)
     truncated = np.abs(cap["bootstrap"]) > 1e-6
     assert truncated.any()
     np.testing.assert_allclose(seen["rewards"], disc_reward + cap["bootstrap"], rtol=1e-5, atol=1e-6)
-    assert not np.allclose(seen["rewards"][~truncated], 5.0)  # env's constant reward is gone
+    assert np.abs(seen["rewards"] - cap["env_rewards"])[~truncated].min() > 1.0  # env reward (>= 4.9) gone
     expected = _reference_gae(seen["rewards"], seen["values"], seen["episode_starts"], seen["last_values"],
                               seen["last_dones"], cfg.gamma, cfg.gae_lambda)
     np.testing.assert_allclose(seen["advantages"], expected, rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(seen["returns"], expected + seen["values"], rtol=1e-4, atol=1e-5)
-    stale = _reference_gae(np.where(truncated, 5.0 + cap["bootstrap"], 5.0), seen["values"],
+    stale = _reference_gae(cap["env_rewards"] + cap["bootstrap"], seen["values"],
                            seen["episode_starts"], seen["last_values"], seen["last_dones"], cfg.gamma,
                            cfg.gae_lambda)
     assert np.abs(seen["advantages"] - stale).max() > 1.0
@@ -103,7 +103,7 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
     ez, ez1 = expert_transitions([expert_latents()])
     cfg = _config(total_steps=256)
     model, meta = train_gaifo_on_envs(cfg, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
-    assert meta["selected"] == "best" and meta["best_by"] == "disc_return"
+    assert meta["selected"] == "best" and meta["best_by"] == "env_return"
     best = json.loads((tmp_path / "best" / "meta.json").read_text())
     assert best["best_step"] == meta["best_step"] and np.isfinite(best["best_return"])
     header = (tmp_path / "logs" / "progress.csv").read_text().splitlines()[0].split(",")

@@ -1,0 +1,50 @@
+"""Slow learning test: GAIfO ends clearly closer to the expert than a random policy.
+
+World: the stand-in latent line world (tests/gaifo/gaifo_standin.py), not road track 1. Why: on this
+2-core CPU the road track needs an RAE plus ~1e5 rendered PPO steps (64 px render + encode ~150 steps/s
+=> many minutes per seed), too slow for a test over several seeds; the stand-in exercises the whole GAIfO
+loop (discriminator rounds, relabelling, PPO, best-return selection, shared evaluation loop) with the
+latent given exactly. Margin: every seed's mean Hausdorff distance to the expert path is below half the
+random policy's on the same spawns (measured: GAIfO 0.20/0.25/0.57 m vs random 2.64/2.85/2.79 m).
+"""
+
+import numpy as np
+import pytest
+import torch
+from gaifo_standin import LATENT, LatentLineEnv, expert_latents, expert_xy
+from scipy.spatial.distance import directed_hausdorff
+
+from algorithms.common.evaluation import evaluate_policy_on_world
+from algorithms.common.policy import sb3_policy_fn
+from algorithms.gaifo.config import GaifoConfig
+from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
+
+EPISODE_STEPS = 30
+
+
+def _hausdorff_m(a: np.ndarray, b: np.ndarray) -> float:
+    return max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
+
+
+def _mean_hausdorff(policy_fn) -> float:
+    trajs = evaluate_policy_on_world(policy_fn, "standin-line", None, n_episodes=5, seed=100,
+                                     make_env=lambda _: LatentLineEnv(EPISODE_STEPS))
+    reference = expert_xy(EPISODE_STEPS + 1)
+    return float(np.mean([_hausdorff_m(t.xy, reference) for t in trajs]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_gaifo_imitates_better_than_random(tmp_path, seed):
+    torch.set_num_threads(1)
+    expert_z, expert_z1 = expert_transitions([expert_latents(EPISODE_STEPS + 1)])
+    cfg = GaifoConfig(total_steps=30_000, n_envs=4, n_steps=256, batch_size=256, net_arch=(64, 64),
+                      disc_net_arch=(64, 64), checkpoint_every_steps=10_000)
+    model, meta = train_gaifo_on_envs(cfg, [lambda: LatentLineEnv(EPISODE_STEPS)] * 4, expert_z, expert_z1,
+                                      LATENT, tmp_path, seed=seed, progress=False)
+    assert meta["selected"] == "best"
+    gaifo_m = _mean_hausdorff(sb3_policy_fn(model))
+    rng = np.random.default_rng(seed)
+    random_m = _mean_hausdorff(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32))
+    print(f"seed {seed}: GAIfO {gaifo_m:.3f} m, random {random_m:.3f} m, best step {meta['best_step']}")
+    assert gaifo_m < 0.5 * random_m, (gaifo_m, random_m)
