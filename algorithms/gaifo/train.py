@@ -11,8 +11,12 @@ return (``best_by=disc_return``) is not comparable across rounds because D keeps
 ``algorithms.gaifo.config.BEST_BY``). The choice, the best value and its step are written to
 ``best/meta.json``, ``selection.json`` and ``TrainedPolicy.meta``.
 
-Run folder ``out_dir``: ``logs/`` (progress.csv + TensorBoard), ``checkpoints/`` (resumable: PPO zip +
-discriminator state), ``best/`` (selected policy), ``final/``, ``config.json``.
+Run folder ``out_dir``: ``config.json``, ``meta.json``, ``selection.json``; ``logs/progress.csv`` (per
+round: ``gaifo/disc_loss``, ``gaifo/disc_acc_expert``, ``gaifo/disc_acc_agent``, ``gaifo/reward_mean``,
+``gaifo/disc_return_mean``, ``gaifo/env_return_mean``, ``gaifo/ep_len_mean``, ``gaifo/best_return`` + SB3's
+PPO stats), ``logs/episodes.csv``, ``logs/tb/`` (TensorBoard); ``checkpoints/`` (common's resumable
+checkpoints, discriminator in ``.extra.pt``); ``best/`` (the selected policy + D), ``final/``. Re-running
+on the same folder resumes from the newest checkpoint.
 
     python -m algorithms.gaifo.train voila/Road-01-v0 --demo demo.mp4 --out runs/gaifo --set total_steps=20000
 """
@@ -22,7 +26,6 @@ from __future__ import annotations
 import argparse
 import functools
 import json
-import re
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -34,57 +37,34 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.logger import configure
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-from tqdm.auto import tqdm
 
+from algorithms.common.checkpoints import (
+    EpisodeTermsCallback,
+    ResumableCheckpointCallback,
+    TqdmCallback,
+    configure_logger,
+    latest_checkpoint,
+    load_checkpoint,
+)
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer, consecutive_pairs
 from algorithms.gaifo.relabel import GaifoRoundCallback
 
-CHECKPOINT_RE = re.compile(r"gaifo_(\d+)_steps\.zip$")
-
-
-# -- TODO(common): stand-ins until algorithms/common provides them (see .requests-common.md) ------------
-class _TqdmCallback(BaseCallback):
-    """Progress bar over env steps (SB3's own needs ``rich``)."""
-
-    def __init__(self, total: int, initial: int):
-        super().__init__()
-        self.total, self.initial = total, initial
-
-    def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, initial=self.initial, desc="gaifo", unit="step")
-
-    def _on_step(self) -> bool:
-        self.bar.update(self.model.n_envs)
-        return True
-
-    def _on_training_end(self) -> None:
-        self.bar.close()
-
-
-def latest_checkpoint(directory: Path) -> Path | None:
-    """Newest ``gaifo_<steps>_steps.zip`` in ``directory`` (by step count), or None."""
-    found = [(int(m.group(1)), p) for p in Path(directory).glob("gaifo_*_steps.zip")
-             if (m := CHECKPOINT_RE.search(p.name))]
-    return max(found)[1] if found else None
-# -- end stand-ins ---------------------------------------------------------------------------------------
-
 
 def _save_pair(model: PPO, disc: DiscriminatorTrainer, stem: Path, extra: dict) -> None:
-    """PPO zip + discriminator/bookkeeping state side by side (``stem.zip``, ``stem.disc.pt``)."""
+    """A selected policy (best / final, not a resume point): ``stem.zip`` + ``stem.disc.pt`` side by side."""
     stem.parent.mkdir(parents=True, exist_ok=True)
     model.save(str(stem) + ".zip")
     torch.save({"disc": disc.state_dict(), **extra}, str(stem) + ".disc.pt")
 
 
 class _Bookkeeper(BaseCallback):
-    """Saves resumable checkpoints at rollout start (after the PPO update, so PPO and D match) and keeps
-    the best-return policy (saved at rollout end: exactly the policy that produced those returns)."""
+    """Keeps the best-return policy, saved at rollout end: exactly the policy that produced those returns
+    (PPO has not yet updated on them)."""
 
     def __init__(self, config: GaifoConfig, disc: DiscriminatorTrainer, out_dir: Path, state: dict):
         super().__init__()
@@ -92,13 +72,6 @@ class _Bookkeeper(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
-
-    def _on_rollout_start(self) -> None:
-        steps = self.model.num_timesteps
-        if steps > 0 and steps - self.state["last_checkpoint_step"] >= self.config.checkpoint_every_steps:
-            self.state["last_checkpoint_step"] = steps
-            _save_pair(self.model, self.disc, self.out_dir / "checkpoints" / f"gaifo_{steps}_steps",
-                       {"bookkeeping": dict(self.state)})
 
     def on_round(self, rounds: GaifoRoundCallback) -> None:
         returns = rounds.round_disc_returns if self.config.best_by == "disc_return" else rounds.round_env_returns
@@ -157,14 +130,12 @@ def train_gaifo_on_envs(
     venv.seed(seed)
 
     disc = DiscriminatorTrainer(latent_dim, expert_z, expert_z1, config, seed=seed)
-    state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0,
-                             "last_checkpoint_step": 0}
-    ckpt = latest_checkpoint(out_dir / "checkpoints")
+    state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0}
+    ckpt = latest_checkpoint(out_dir / "checkpoints", name_prefix="gaifo")
     if ckpt is not None:
-        model = ppo_class.load(str(ckpt), env=venv, device="cpu")
-        saved = torch.load(str(ckpt).replace(".zip", ".disc.pt"), weights_only=False)
-        disc.load_state_dict(saved["disc"])
-        state.update(saved["bookkeeping"])
+        model, extra = load_checkpoint(ckpt, ppo_class, venv, device="cpu")
+        disc.load_state_dict(extra["disc"])
+        state.update(extra["bookkeeping"])
     else:
         model = ppo_class(
             "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
@@ -176,20 +147,27 @@ def train_gaifo_on_envs(
     if obs_dim < 2 * latent_dim:
         raise ValueError(f"policy observation has {obs_dim} values, fewer than 2 * latent_dim ({2 * latent_dim});"
                          " wrap the env in LatentHistoryWrapper with the same encoder as the demonstration")
-    model.set_logger(configure(str(out_dir / "logs"), ["csv", "tensorboard"]))
+    model.set_logger(configure_logger(out_dir / "logs"))
     keeper = _Bookkeeper(config, disc, out_dir, state)
     rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round)
-    callbacks: list[BaseCallback] = [rounds, keeper]
+    callbacks: list[BaseCallback] = [
+        rounds,  # first: relabels before anything reads the rollout
+        keeper,
+        # on-policy: saved at rollout start, right after the PPO update, with D as it was for that rollout
+        ResumableCheckpointCallback(out_dir / "checkpoints", config.checkpoint_every_steps, name_prefix="gaifo",
+                                    save_replay_buffer=False,
+                                    extra_state=lambda: {"disc": disc.state_dict(), "bookkeeping": dict(state)}),
+        EpisodeTermsCallback(out_dir / "logs" / "episodes.csv"),  # per-episode env return and length
+        TqdmCallback(config.total_steps, desc=f"gaifo seed {seed}", disable=not progress),
+    ]
     remaining = config.total_steps - model.num_timesteps
-    if progress:
-        callbacks.append(_TqdmCallback(config.total_steps, model.num_timesteps))
     if remaining > 0:
         model.learn(remaining, callback=CallbackList(callbacks), reset_num_timesteps=ckpt is None)
     _save_pair(model, disc, out_dir / "final" / "model", {"bookkeeping": dict(state)})
     venv.close()
 
     meta = {"algorithm": "gaifo", "seed": seed, "total_steps": int(model.num_timesteps),
-            "resumed_from": str(ckpt) if ckpt is not None else None, "config": config.to_dict(),
+            "resumed_from": str(ckpt.model_path) if ckpt is not None else None, "config": config.to_dict(),
             "best_by": config.best_by, "best_return": state["best_return"], "best_step": state["best_step"]}
     if state["best_step"] is not None:
         selected = ppo_class.load(str(out_dir / "best" / "model.zip"), device="cpu")

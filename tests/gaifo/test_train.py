@@ -110,17 +110,20 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
     for key in ("gaifo/disc_loss", "gaifo/disc_acc_expert", "gaifo/disc_acc_agent", "gaifo/reward_mean",
                 "gaifo/ep_len_mean", "gaifo/disc_return_mean"):
         assert key in header
-    assert list((tmp_path / "logs").glob("events.out.tfevents*"))
+    assert list((tmp_path / "logs" / "tb").rglob("events.out.tfevents*"))
     ckpt = latest_checkpoint(tmp_path / "checkpoints")
     # rollouts of 128 steps start at 0 and 128; a checkpoint is due at the 128-step rollout start
-    assert ckpt is not None and ckpt.name == "gaifo_128_steps.zip"
+    assert ckpt is not None and ckpt.model_path.name == "gaifo_128_steps.zip"
+    rows_before = len((tmp_path / "logs" / "progress.csv").read_text().splitlines())
 
     # resume: a longer budget continues from the newest checkpoint instead of starting over
     cfg2 = _config(total_steps=384)
     _, meta2 = train_gaifo_on_envs(cfg2, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
-    assert meta2["resumed_from"] == str(ckpt)
+    assert meta2["resumed_from"] == str(ckpt.model_path)
     assert meta2["total_steps"] == 384
-    disc_before = torch.load(str(ckpt).replace(".zip", ".disc.pt"), weights_only=False)["disc"]["net"]
+    # 384 - 128 = two more rounds, appended to the same progress.csv
+    assert len((tmp_path / "logs" / "progress.csv").read_text().splitlines()) == rows_before + 2
+    disc_before = torch.load(ckpt.extra_path, weights_only=False)["extra"]["disc"]["net"]
     disc_after = torch.load(tmp_path / "final" / "model.disc.pt", weights_only=False)["disc"]["net"]
     assert any(not torch.equal(disc_before[k], disc_after[k]) for k in disc_before)
 
@@ -133,3 +136,24 @@ def test_wrong_env_count_and_obs_size_fail_clearly(tmp_path):
     with pytest.raises(ValueError, match="LatentHistoryWrapper"):
         train_gaifo_on_envs(_config(), _envs(2), np.zeros((5, big)), np.zeros((5, big)), big, tmp_path,
                             seed=0, progress=False)
+
+
+def test_resume_restores_ppo_and_discriminator_exactly(tmp_path):
+    torch.set_num_threads(1)
+    ez, ez1 = expert_transitions([expert_latents()])
+    train_gaifo_on_envs(_config(total_steps=384), _envs(2), ez, ez1, LATENT, tmp_path, seed=3, progress=False)
+    ckpt = latest_checkpoint(tmp_path / "checkpoints")
+    assert ckpt.steps == 256  # rollout starts at 128 and 256 were due; keep_last=2 keeps both
+    saved = torch.load(ckpt.extra_path, weights_only=False)["extra"]
+    # a budget already reached: load the newest checkpoint, train nothing, write it out as final
+    _, meta = train_gaifo_on_envs(_config(total_steps=256), _envs(2), ez, ez1, LATENT, tmp_path, seed=3,
+                                  progress=False)
+    assert meta["resumed_from"] == str(ckpt.model_path) and meta["total_steps"] == 256
+    final = torch.load(tmp_path / "final" / "model.disc.pt", weights_only=False)
+    for key, value in saved["disc"]["net"].items():
+        assert torch.equal(final["disc"]["net"][key], value), key
+    assert final["disc"]["rng"] == saved["disc"]["rng"]
+    assert final["bookkeeping"]["best_step"] == saved["bookkeeping"]["best_step"]
+    ppo_ckpt = PPO.load(ckpt.model_path, device="cpu").policy.state_dict()
+    ppo_final = PPO.load(tmp_path / "final" / "model.zip", device="cpu").policy.state_dict()
+    assert all(torch.equal(ppo_ckpt[k], ppo_final[k]) for k in ppo_ckpt)
