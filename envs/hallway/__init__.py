@@ -2,13 +2,17 @@
 
 Rigs: ``robot`` (the imitator: a Jackal's front camera at 0.24 m) and ``human`` (the demonstrator: a phone
 held at 1.22 m while walking: wider field of view, slight downward tilt, seeded bob, sway and jitter).
+The robot camera is tilted up 12 deg: level, it sees mostly carpet, which the phone sees from 1 m higher;
+tilted, it sees the walls the phone sees too (measured with ``python -m algorithms.voila.diagnose
+voila/Hallway-v0 --demo-rig human --rig robot --detector xfeat --resolution 128``: retrieval accuracy
+0.68 at 3 deg, 0.88 at 12 deg; on-path beats 0.75 m offset on 90% vs 100% of frames).
 """
 
 from envs.registry import WorldInfo, register_rigs, register_world
 from envs.scene.camera import Rig
 
 HALLWAY_RIGS = {
-    "robot": Rig(name="robot", height_m=0.24, pitch_deg=3.0, fov_deg=70.0),
+    "robot": Rig(name="robot", height_m=0.24, pitch_deg=12.0, fov_deg=70.0),
     "human": Rig(name="human", height_m=1.22, pitch_deg=-8.0, fov_deg=80.0, sway_m=0.03, bob_m=0.025,
                  jitter_deg=1.2, step_hz=1.8),
 }
