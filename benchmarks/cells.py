@@ -8,6 +8,7 @@ cell leaves no result behind and a rerun does it again, exactly once.
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import socket
@@ -214,14 +215,17 @@ def run_cell(task: CellTask) -> CellResult:
             "collision_rate": float(table["collided"].mean()),
             "n_episodes": len(table),
         })
-        write_json(staging / "meta.json", {
+        meta = {
             "cell": task.cell_id, "suite": ctx.suite, "profile": ctx.profile, "algorithm": ctx.algorithm,
             "condition": ctx.condition, "seed": ctx.seed, "train_worlds": list(ctx.train_worlds),
             "eval_worlds": list(ctx.eval_worlds), "demo_paths": ctx.demo_paths,
             "trained_meta": getattr(trained, "meta", {}), "train_s": result.train_s, "eval_s": result.eval_s,
             "wall_s": result.wall_s, "host": result.host, "pid": result.pid, "torch_threads": task.torch_threads,
             "finished": time.time(), "git": git_commit(), "packages": package_versions(),
-        })
+        }
+        # trainers record their out_dir: name it where it will live once the cell is committed
+        text = json.dumps(meta, indent=2, sort_keys=True, default=str).replace(str(staging), str(layout.cell(task.cell_id)))
+        atomic_write_text(staging / "meta.json", text + "\n")
         log.info("cell %s done", task.cell_id)
         logging.getLogger().removeHandler(handler)
         handler.close()
