@@ -189,17 +189,18 @@ def build_floor(plan: FloorPlan, perturb_seed: int | None = None) -> FloorSpec:
 
     # carpet: one tile per ~4.5 m of straight corridor plus a square at every corner (the 0.24 m camera
     # sees mostly floor, so it gets many distinct tiles); ceiling: one panel per corridor, corner to
-    # corner, alternate corridors 2 mm apart so overlapping corners do not flicker (fewer bodies: faster)
+    # corner (fewer bodies: faster). Surfaces reach under the walls (no background seam at the skirting)
+    # and overlapping ones sit a few mm apart so they do not flicker.
     for i, e in enumerate(edges):
         for s0, s1 in _split(h, e.length_m - h, 4.5):
             cx, cy = _at(e, 0.5 * (s0 + s1), 0.0)
-            prims.append(Prim("box", (cx, cy, -0.01), (0.5 * (s1 - s0), h, 0.01), e.yaw_rad,
+            prims.append(Prim("box", (cx, cy, -0.01), (0.5 * (s1 - s0), h + th, 0.01), e.yaw_rad,
                               texture=seeds(plan.carpet_kind), tag="carpet", solid=False))
         vx, vy = (float(v) for v in vertices[i])
-        prims.append(Prim("box", (vx, vy, -0.01), (h, h, 0.01), 0.0, texture=seeds(plan.carpet_kind),
+        prims.append(Prim("box", (vx, vy, -0.013), (h + th, h + th, 0.01), 0.0, texture=seeds(plan.carpet_kind),
                           tag="carpet", solid=False))
         cx, cy = _at(e, 0.5 * e.length_m, 0.0)
-        prims.append(Prim("box", (cx, cy, H + 0.01 + 0.002 * (i % 2)), (0.5 * e.length_m + h, h, 0.01), e.yaw_rad,
+        prims.append(Prim("box", (cx, cy, H + 0.01 + 0.002 * (i % 2)), (0.5 * e.length_m + h, h + th, 0.01), e.yaw_rad,
                           texture=seeds("hall_ceiling"), tag="ceiling", solid=False))
 
     # walls: outer (left of travel, +h) with stub openings, inner (-h) closed
@@ -233,8 +234,8 @@ def build_floor(plan: FloorPlan, perturb_seed: int | None = None) -> FloorSpec:
         prims.append(Prim("box", (cx, cy, H / 2), (h + th, th / 2, H / 2), e.yaw_rad,
                           texture=seeds("hall_window" if rng.random() < 0.5 else "notice_board"), tag="wall"))
         cx, cy = _at(e, st.t_m, h + st.depth_m / 2)
-        for z, tag, kind in ((-0.01, "carpet", plan.carpet_kind), (H + 0.01, "ceiling", "hall_ceiling")):
-            prims.append(Prim("box", (cx, cy, z), (h, st.depth_m / 2, 0.01), e.yaw_rad, texture=seeds(kind),
+        for z, tag, kind in ((-0.013, "carpet", plan.carpet_kind), (H + 0.013, "ceiling", "hall_ceiling")):
+            prims.append(Prim("box", (cx, cy, z), (h + th, st.depth_m / 2 + th, 0.01), e.yaw_rad, texture=seeds(kind),
                               tag=tag, solid=False))
 
     # wall decoration: doors (movable: closed or ajar), posters low and at eye level, boards, windows

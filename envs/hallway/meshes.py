@@ -14,8 +14,10 @@ import pybullet
 from envs.scene import builder, textures
 
 # (bottom-left, bottom-right, top-right, top-left) UVs of a face seen from outside. TinyRenderer samples
-# u right-to-left and v bottom-to-top relative to the PNG rows; this order shows the image upright.
-_FACE_UVS = ((1.0, 0.0), (0.0, 0.0), (0.0, 1.0), (1.0, 1.0))
+# u right-to-left and v bottom-to-top relative to the PNG rows; this order shows the image upright. The
+# half-texel inset keeps edge lookups inside the image (at exactly 0/1 TinyRenderer drew a white seam).
+_INSET = 0.004
+_FACE_UVS = ((1.0 - _INSET, _INSET), (_INSET, _INSET), (_INSET, 1.0 - _INSET), (1.0 - _INSET, 1.0 - _INSET))
 
 
 def box_mesh(hx: float, hy: float, hz: float) -> tuple[list, list, list, list]:
