@@ -41,7 +41,9 @@ class VoilaRewardConfig(Config):
     """Constants of VOILA's reward; defaults are the paper's values where it gives one."""
 
     detector: str = "xfeat"
-    """Keypoint detector name from algorithms.voila.detectors (sift | orb | xfeat | a registered one)."""
+    """Keypoint detector name from algorithms.voila.detectors (sift | orb | xfeat | a registered one).
+    Default xfeat: under camera-height mismatch (road truck->car, hallway human->robot) it kept retrieval
+    at 0.89-0.94 where SIFT/ORB fell to 0.43-0.72 (python -m algorithms.voila.diagnose)."""
     resolution_px: int = 128
     """Square resolution [px] the reward detects at; frames of another size are resized to it."""
     ratio: float = 0.75
