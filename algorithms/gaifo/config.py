@@ -74,6 +74,8 @@ class GaifoConfig(Config):
     """Reward from the logit: ``softplus`` = -log(1 - D), ``logit`` = log D - log(1 - D), ``log_d`` = log D."""
     best_by: str = "env_return"
     """Return that selects the evaluated checkpoint: ``env_return`` (task reward) or ``disc_return`` (see BEST_BY)."""
+    max_episode_steps: int | None = None
+    """Training episode cap [steps]; None keeps the world's own time limit."""
     checkpoint_every_steps: int = 50_000
     """Save a resumable checkpoint (PPO + discriminator + bookkeeping) every this many env steps."""
 
@@ -94,6 +96,8 @@ class GaifoConfig(Config):
                 f"gaifo.disc_net_arch must be positive layer sizes, got {self.disc_net_arch}")
         require(self.reward_transform in REWARD_TRANSFORMS,
                 f"gaifo.reward_transform {self.reward_transform!r} unknown; use one of {REWARD_TRANSFORMS}")
+        require(self.max_episode_steps is None or self.max_episode_steps >= 1,
+                f"gaifo.max_episode_steps must be None or >= 1, got {self.max_episode_steps}")
         require(self.vec_env in ("dummy", "subproc"),
                 f"gaifo.vec_env {self.vec_env!r} unknown; use 'dummy' or 'subproc'")
         require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")

@@ -49,6 +49,7 @@ from algorithms.common.checkpoints import (
     latest_checkpoint,
     load_checkpoint,
 )
+from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer, consecutive_pairs
@@ -189,14 +190,15 @@ def train_gaifo(
     seed: int,
     progress: bool = True,
     rig: Any = None,
-    max_episode_steps: int | None = None,
 ) -> TrainedPolicy:
     """Train GAIfO on ``train_worlds`` against the demonstration videos in ``demo_paths``.
 
     encoder: the frozen, shared FrozenEncoder (``encode(frames uint8 [N,H,W,3]) -> float32 [N, L]``); the
     demonstrations are decoded at ``encoder.resolution_px`` and encoded with it. rig: the imitator's
-    camera (default: each world's ``imitator_rig``). The ``config.n_envs`` envs cycle over the worlds.
-    Returns the policy with the best on-policy return (see the module docstring).
+    camera (default: each world's ``imitator_rig``). World assignment: when ``n_envs`` is a multiple of
+    the number of worlds, env i runs world ``i % n_worlds`` (exactly balanced); otherwise every env is a
+    WorldSwitchEnv drawing a world per episode (as VOILA trains). One discriminator sees the pooled
+    transitions of all demonstrations. Returns the policy with the best on-policy return (see the module docstring).
     """
     from envs.demos import load_demo
     from envs.registry import get_world
@@ -213,9 +215,15 @@ def train_gaifo(
         return rig if rig is not None else get_world(world_id).imitator_rig
 
     def make_env(world_id: str) -> gym.Env:
-        return make_policy_env(world_id, rig_of(world_id), encoder, max_episode_steps=max_episode_steps)
+        return make_policy_env(world_id, rig_of(world_id), encoder, max_episode_steps=config.max_episode_steps)
 
-    env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
+    def make_switching_env() -> gym.Env:
+        return WorldSwitchEnv([make_env(w) for w in train_worlds], list(train_worlds))
+
+    if config.n_envs % len(train_worlds) == 0:
+        env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
+    else:
+        env_fns = [make_switching_env] * config.n_envs
     model, meta = train_gaifo_on_envs(config, env_fns, expert_z, expert_z1, encoder.latent_dim, out_dir, seed,
                                       progress=progress)
     meta.update(train_worlds=list(train_worlds), demo_paths=[str(p) for p in demo_paths],

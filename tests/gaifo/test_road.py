@@ -1,0 +1,67 @@
+"""train_gaifo on the real road world (tiny budgets): demos encoded, worlds assigned, policy evaluable."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from algorithms.common.config import ConfigError
+from algorithms.common.evaluation import evaluate_policy_on_world
+from algorithms.common.rae import RAEConfig, collect_frames, load_or_train_rae
+from algorithms.gaifo.config import GaifoConfig
+from algorithms.gaifo.train import train_gaifo
+
+torch.set_num_threads(1)
+WORLDS = ["voila/Road-01-v0", "voila/Road-02-v0"]
+
+
+@pytest.fixture(scope="module")
+def encoder():
+    config = RAEConfig.cpu(resolution_px=32, latent_dim=8, n_frames=32, train_steps=5, batch_size=16, device="cpu")
+    frames = collect_frames(WORLDS[:1], "car", 32, 32, seed=0, rollout_max_steps=16)
+    return load_or_train_rae(WORLDS[:1], "car", config, seed=0, frames=frames, progress=False)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    from envs.demos import cached_demo
+
+    return [cached_demo(w, "car", resolution=64, seed=0) for w in WORLDS]
+
+
+def _config(**changes):
+    base = dict(total_steps=96, n_envs=2, n_steps=24, batch_size=24, n_epochs=1, net_arch=(32, 32),
+                disc_net_arch=(32,), disc_batch_size=16, disc_updates_per_round=2, checkpoint_every_steps=48,
+                max_episode_steps=20)
+    base.update(changes)
+    return GaifoConfig(**base)
+
+
+@pytest.mark.parametrize("n_envs", [2, 1])  # 2 envs: one per world; 1 env: world switching per episode
+def test_train_on_road_then_evaluate(encoder, demos, tmp_path, n_envs):
+    out = tmp_path / "run"
+    trained = train_gaifo(_config(n_envs=n_envs, batch_size=24 if n_envs == 2 else 12), WORLDS, demos, encoder,
+                          out, seed=0, progress=False)
+    meta = trained.meta
+    assert meta["total_steps"] == 96 and meta["latent_dim"] == 8
+    from envs.demos import load_demo
+
+    n_frames = sum(len(load_demo(p).frames) for p in demos)
+    assert meta["expert_transitions"] == n_frames - len(demos)  # pairs never cross two videos
+    assert json.loads((out / "meta.json").read_text())["best_by"] == "env_return"
+    assert GaifoConfig.from_dict(json.loads((out / "config.json").read_text())).n_envs == n_envs
+    episode_rows = (out / "logs" / "episodes.csv").read_text().splitlines()[1:]
+    assert len(episode_rows) >= 96 // 20  # 20-step episodes finished and were logged
+    trajs = evaluate_policy_on_world(trained.policy_fn, "voila/Road-03-v0", "car", n_episodes=1, seed=0,
+                                     make_env=trained.make_eval_env, max_steps=5)
+    assert trajs[0].xy.shape == (trajs[0].length_steps + 1, 2) and np.isfinite(trajs[0].xy).all()
+
+
+def test_bad_arguments_fail_clearly(encoder, demos, tmp_path):
+    with pytest.raises(ValueError, match="train_worlds is empty"):
+        train_gaifo(_config(), [], demos, encoder, tmp_path, seed=0, progress=False)
+    with pytest.raises(ValueError, match="record-demo"):
+        train_gaifo(_config(), WORLDS, [], encoder, tmp_path, seed=0, progress=False)
+    with pytest.raises(ConfigError, match="max_episode_steps"):
+        _config(max_episode_steps=0)
