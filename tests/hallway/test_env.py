@@ -148,3 +148,17 @@ def test_env_checkers(lidar):
         sb3_check_env(env.unwrapped, warn=False)
     finally:
         env.close()
+
+
+def test_lidar_config_override_and_bad_key():
+    env = gymnasium.make("voila/Hallway-v0", rig="robot", resolution=16, lidar=True,
+                         lidar_config={"n_beams": 181, "range_max_m": 20.0})
+    try:
+        obs, _ = env.reset(seed=0)
+        assert obs["lidar"].shape == (181,) and env.observation_space["lidar"].high.max() == pytest.approx(20.0)
+    finally:
+        env.close()
+    from algorithms.common.config import ConfigError
+
+    with pytest.raises(ConfigError, match="unknown config key 'n_beam'"):
+        gymnasium.make("voila/Hallway-v0", lidar=True, lidar_config={"n_beam": 10})
