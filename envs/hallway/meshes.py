@@ -28,6 +28,7 @@ def box_mesh(hx: float, hy: float, hz: float) -> tuple[list, list, list, list]:
     indices: list[int] = []
 
     def face(corners, normal):
+        # corners in the mirrored order (clockwise seen from outside), hence the swapped triangle order
         base = len(vertices)
         vertices.extend(corners)
         normals.extend([normal] * 4)
@@ -39,8 +40,8 @@ def box_mesh(hx: float, hy: float, hz: float) -> tuple[list, list, list, list]:
     face([(-hx, -hy, -hz), (-hx, hy, -hz), (-hx, hy, hz), (-hx, -hy, hz)], (-1.0, 0.0, 0.0))
     face([(-hx, hy, -hz), (hx, hy, -hz), (hx, hy, hz), (-hx, hy, hz)], (0.0, 1.0, 0.0))
     face([(hx, -hy, -hz), (-hx, -hy, -hz), (-hx, -hy, hz), (hx, -hy, hz)], (0.0, -1.0, 0.0))
-    face([(-hx, -hy, hz), (hx, -hy, hz), (hx, hy, hz), (-hx, hy, hz)], (0.0, 0.0, 1.0))
-    face([(-hx, hy, -hz), (hx, hy, -hz), (hx, -hy, -hz), (-hx, -hy, -hz)], (0.0, 0.0, -1.0))
+    face([(-hx, hy, hz), (hx, hy, hz), (hx, -hy, hz), (-hx, -hy, hz)], (0.0, 0.0, 1.0))
+    face([(-hx, -hy, -hz), (hx, -hy, -hz), (hx, hy, -hz), (-hx, hy, -hz)], (0.0, 0.0, -1.0))
     return vertices, normals, uvs, indices
 
 
