@@ -1,0 +1,174 @@
+"""VOILA training throughput vs plain SB3 SAC on a dummy env with the same input size (same process).
+
+    python -m benchmarks.speed train [--steps 150] [--threads 1] [--learning-starts 50] [--world voila/Road-01-v0]
+
+Prints the per-step cost breakdown (sim + render, reward, encode, SAC gradient step, the rest =
+wrappers, logging, checkpoints) for budget sizing, then, last, the ratio of plain-SAC steps/s to
+VOILA-trainer steps/s (target from issue 4: <= 1.25). Both runs use the same SAC settings
+(VoilaConfig defaults: 3 x 256 nets, batch 256) and count steps after ``learning_starts``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import gymnasium
+import numpy as np
+
+
+class DummyLatentEnv(gymnasium.Env):
+    """Random float32 [obs_dim] observations, 100-step episodes: SAC's own cost with nothing else."""
+
+    def __init__(self, obs_dim: int):
+        self.observation_space = gymnasium.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
+        self.action_space = gymnasium.spaces.Box(-1, 1, (2,), np.float32)
+        self._t = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._t = 0
+        return self.np_random.standard_normal(self.observation_space.shape).astype(np.float32), {}
+
+    def step(self, action):
+        self._t += 1
+        obs = self.np_random.standard_normal(self.observation_space.shape).astype(np.float32)
+        return obs, float(-abs(action[0])), False, self._t >= 100, {}
+
+
+class _StepClock:
+    """SB3 callback timing env steps after learning starts (wall time / steps)."""
+
+    def __new__(cls, learning_starts: int):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class Clock(BaseCallback):
+            def __init__(self):
+                super().__init__()
+                self.t0 = None
+                self.n0 = 0
+
+            def _on_step(self) -> bool:
+                if self.t0 is None and self.num_timesteps >= learning_starts:
+                    self.t0, self.n0 = time.perf_counter(), self.num_timesteps
+                return True
+
+            def steps_per_s(self) -> float:
+                return (self.num_timesteps - self.n0) / (time.perf_counter() - self.t0)
+
+        return Clock()
+
+
+def _stage(name: str, t_start: float) -> None:
+    print(f"  [{time.perf_counter() - t_start:6.1f} s] {name}", flush=True)
+
+
+def _mean_ms(fn, items) -> float:
+    t0 = time.perf_counter()
+    for item in items:
+        fn(item)
+    return 1000 * (time.perf_counter() - t0) / max(1, len(items))
+
+
+def main(argv: list[str]) -> int:
+    import torch
+    from stable_baselines3 import SAC
+
+    import envs  # noqa: F401
+    from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from algorithms.voila.config import VoilaConfig
+    from algorithms.voila.reward import VoilaReward
+    from algorithms.voila.train import train_voila
+    from envs.demos import cached_demo
+
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.speed train")
+    parser.add_argument("--world", default="voila/Road-01-v0")
+    parser.add_argument("--steps", type=int, default=150, help="env steps per timed run (after learning starts)")
+    parser.add_argument("--learning-starts", type=int, default=50)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave torch's default)")
+    args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+
+    config = VoilaConfig(total_steps=args.learning_starts + args.steps, learning_starts=args.learning_starts,
+                         checkpoint_every_steps=10 * (args.learning_starts + args.steps))
+    rae_config = RAEConfig.cpu(n_frames=256, train_steps=50, batch_size=32)
+    print(f"setup: RAE {rae_config.arch} {rae_config.resolution_px}px latent {rae_config.latent_dim}, "
+          f"reward {config.reward.detector} {config.reward.resolution_px}px, SAC {config.net_arch} batch {config.batch_size}")
+    t_start = time.perf_counter()
+    encoder = load_or_train_rae([args.world], "car", rae_config, seed=0, progress=False)
+    demo = cached_demo(args.world, "car", resolution=config.reward.resolution_px)
+    obs_dim = 2 * encoder.latent_dim + 2
+    _stage("encoder and demonstration ready", t_start)
+
+    # -- component costs ------------------------------------------------------------------------
+    env = gymnasium.make(args.world, rig="car", resolution=encoder.resolution_px,
+                         reward_resolution=config.reward.resolution_px)
+    rng = np.random.default_rng(0)
+    obs, info = env.reset(seed=0)
+    frames, reward_frames = [obs], [info.get("reward_frame", obs)]
+    t0 = time.perf_counter()
+    n_env = 100
+    for _ in range(n_env):
+        obs, _, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 2).astype(np.float32))
+        if terminated or truncated:
+            obs, info = env.reset()
+        frames.append(obs)
+        reward_frames.append(info.get("reward_frame", obs))
+    env_ms = 1000 * (time.perf_counter() - t0) / n_env
+    env.close()
+    reward = VoilaReward.from_demo_file(demo, config.reward)
+    reward.reset(reward_frames[0])
+    action = np.zeros(2, np.float32)
+    pairs = list(zip(reward_frames[:-1], reward_frames[1:], strict=True))
+    reward_ms = _mean_ms(lambda p: reward.step(p[0], action, p[1], False), pairs)
+    encode_ms = _mean_ms(encoder.encode_one, frames)
+    _stage("component costs measured", t_start)
+
+    # -- plain SAC on a dummy env with the same input size ----------------------------------------
+    sac_kwargs = dict(learning_rate=config.learning_rate, buffer_size=config.buffer_size,
+                      learning_starts=config.learning_starts, batch_size=config.batch_size, gamma=config.gamma,
+                      policy_kwargs={"net_arch": list(config.net_arch)}, seed=0, device="auto")
+    dummy = SAC("MlpPolicy", DummyLatentEnv(obs_dim), **sac_kwargs)
+    clock = _StepClock(config.learning_starts)
+    dummy.learn(config.total_steps, callback=clock)
+    sac_sps = clock.steps_per_s()
+    t0 = time.perf_counter()
+    dummy.train(gradient_steps=20, batch_size=config.batch_size)
+    grad_ms = 1000 * (time.perf_counter() - t0) / 20
+    _stage("plain SAC run done", t_start)
+
+    # -- the real VOILA trainer -------------------------------------------------------------------
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        trained = train_voila(config, [args.world], [demo], encoder, out, seed=0, progress=False, rig="car")
+        total_s = time.perf_counter() - t0
+    _stage("VOILA trainer run done", t_start)
+    # the trainer's own steps/s includes the random-action warm-up; estimate the learning phase from the
+    # warm-up cost (no gradient steps) measured by the component timings
+    warm_s = args.learning_starts * (env_ms + reward_ms + encode_ms) / 1000
+    voila_sps = args.steps / max(1e-9, total_s - warm_s)
+    step_ms = 1000 / voila_sps
+    rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms)
+
+    rows = [
+        ("sim + render (policy + reward camera)", env_ms),
+        (f"reward ({config.reward.detector}, {config.reward.resolution_px}px)", reward_ms),
+        (f"encode ({rae_config.arch} {rae_config.resolution_px}px)", encode_ms),
+        ("SAC gradient step", grad_ms),
+        ("rest (wrappers, logging, SAC act/store)", rest_ms),
+        ("VOILA trainer step, total", step_ms),
+        ("plain SAC step on dummy env", 1000 / sac_sps),
+    ]
+    print(f"\n{'per env step':<44}{'ms':>8}")
+    for name, ms in rows:
+        print(f"{name:<44}{ms:>8.1f}")
+    print(f"\n{'throughput':<44}{'steps/s':>8}")
+    print(f"{'plain SAC, dummy env, ' + str(obs_dim) + '-d input':<44}{sac_sps:>8.1f}")
+    print(f"{'VOILA trainer (' + args.world + ')':<44}{voila_sps:>8.1f}")
+    overhead = (step_ms - 1000 / sac_sps - env_ms - reward_ms - encode_ms) / (1000 / sac_sps)
+    print(f"harness overhead beyond env+reward+encode: {100 * overhead:.0f}% of a plain SAC step")
+    print(f"meta steps_per_s (whole run incl. warm-up): {trained.meta['steps_per_s']:.1f}")
+    print(f"ratio plain SAC / VOILA trainer steps/s: {sac_sps / voila_sps:.2f}x (target <= 1.25x)")
+    return 0

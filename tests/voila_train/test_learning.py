@@ -1,0 +1,67 @@
+"""Slow learning test (issue 4): a short VOILA run on road track 1 with a matched demonstration ends
+clearly closer to the expert than a random policy.
+
+Metric: symmetric Hausdorff distance [m] (scipy directed_hausdorff both ways, max) between each
+evaluation trajectory and the expert's path. Margin stated here: the mean over seeds x episodes of
+VOILA's distance must be below MARGIN (0.75) times the random policy's mean on the same spawns.
+Budget knobs (env vars, for slower/faster machines): VOILA_SLOW_STEPS (default 1500 SAC steps),
+VOILA_SLOW_SEEDS (default 2).
+"""
+
+import os
+import time
+
+import numpy as np
+import pytest
+import torch
+from scipy.spatial.distance import directed_hausdorff
+
+from algorithms.common.evaluation import evaluate_policy_on_world
+from algorithms.common.rae import RAEConfig, load_or_train_rae
+from algorithms.voila.config import VoilaConfig
+from algorithms.voila.train import train_voila
+
+WORLD = "voila/Road-01-v0"
+MARGIN = 0.75
+EVAL_EPISODES = 3
+EVAL_SEED = 1000  # held-out spawns, not the training seeds
+
+
+def hausdorff_m(xy, expert):
+    return max(directed_hausdorff(xy, expert)[0], directed_hausdorff(expert, xy)[0])
+
+
+class RandomPolicy:
+    def __init__(self, seed):
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs):
+        return self.rng.uniform(-1, 1, 2).astype(np.float32)
+
+
+@pytest.mark.slow
+def test_voila_beats_random_on_track_1(tmp_path):
+    from envs.demos import cached_demo, expert_trajectory
+
+    torch.set_num_threads(1)
+    steps = int(os.environ.get("VOILA_SLOW_STEPS", 1500))
+    seeds = range(int(os.environ.get("VOILA_SLOW_SEEDS", 2)))
+    started = time.perf_counter()
+    expert = expert_trajectory(WORLD)
+    encoder = load_or_train_rae([WORLD], "car", RAEConfig.cpu(n_frames=1000, train_steps=600), seed=0, progress=False)
+    config = VoilaConfig(total_steps=steps, learning_starts=300, batch_size=128, checkpoint_every_steps=steps,
+                         max_episode_steps=150)
+    demo = cached_demo(WORLD, "car", resolution=config.reward.resolution_px)
+
+    voila, random_ = [], []
+    for seed in seeds:
+        trained = train_voila(config, [WORLD], [demo], encoder, tmp_path / f"s{seed}", seed=seed, progress=False)
+        trajs = evaluate_policy_on_world(trained.policy_fn, WORLD, "car", EVAL_EPISODES, seed=EVAL_SEED,
+                                         make_env=trained.make_eval_env, max_steps=150)
+        voila += [hausdorff_m(t.xy, expert) for t in trajs]
+        trajs = evaluate_policy_on_world(RandomPolicy(seed), WORLD, "car", EVAL_EPISODES, seed=EVAL_SEED, max_steps=150)
+        random_ += [hausdorff_m(t.xy, expert) for t in trajs]
+    wall_s = time.perf_counter() - started
+    print(f"\nVOILA hausdorff_m {np.round(voila, 2)} mean {np.mean(voila):.2f}; random {np.round(random_, 2)} "
+          f"mean {np.mean(random_):.2f}; {steps} steps x {len(seeds)} seeds; wall {wall_s:.0f} s")
+    assert np.mean(voila) < MARGIN * np.mean(random_)
