@@ -371,6 +371,7 @@ def load_or_train_rae(
 
     root.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{key}-", dir=root))
+    os.chmod(tmp, 0o755)  # mkdtemp makes it private; the cache is shared by everyone on the machine
     try:
         torch.save({"encoder": encoder.state_dict(), "decoder": decoder.state_dict()}, tmp / "model.pt")
         (tmp / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
