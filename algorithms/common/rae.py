@@ -195,7 +195,8 @@ class FrozenEncoder:
 
 # ------------------------------------------------------------------------------------------- data
 def collect_frames(
-    world_ids: list[str], rig: Any, n_frames: int, resolution_px: int, seed: int, rollout_max_steps: int = 200
+    world_ids: list[str], rig: Any, n_frames: int, resolution_px: int, seed: int, rollout_max_steps: int = 200,
+    progress: bool = True,
 ) -> np.ndarray:
     """uint8 [n_frames, R, R, 3] from uniform-random-action rollouts of the imitator, round-robin over worlds.
 
@@ -212,7 +213,7 @@ def collect_frames(
     for i, env in enumerate(made.values()):
         env.action_space.seed(seed + 7919 * i)
     frames: list[np.ndarray] = []
-    bar = tqdm(total=n_frames, desc="rae frames", leave=False, disable=n_frames < 500)
+    bar = tqdm(total=n_frames, desc="rae frames", leave=False, disable=not progress or n_frames < 500)
     episode = 0
     while len(frames) < n_frames:
         env = made[world_ids[episode % len(world_ids)]]
@@ -366,7 +367,8 @@ def load_or_train_rae(
         return FrozenEncoder.load(final, device=config.device)
 
     if frames is None:
-        frames = collect_frames(list(world_ids), rig, config.n_frames, config.resolution_px, seed, config.rollout_max_steps)
+        frames = collect_frames(list(world_ids), rig, config.n_frames, config.resolution_px, seed, config.rollout_max_steps,
+                                progress=progress)
     encoder, decoder, losses = train_rae(frames, config, seed, progress=progress)
 
     root.mkdir(parents=True, exist_ok=True)
