@@ -235,7 +235,7 @@ def diagnose_world(
     offset_m: float = 0.75,
     rotate_deg: float = 15.0,
     seed: int = 0,
-    demo_resolution_px: int = 128,
+    demo_resolution_px: int | None = None,
     eval_every: int = 2,
     figure: Path | None = None,
     progress: bool = True,
