@@ -58,6 +58,7 @@ class HallwayEnv(EgoCameraEnv):
         self._lidar = lidar_config or LidarConfig()
         self.pose = np.array(self.floor.start_pose, np.float64)
         self._collided = False
+        self._speed = 0.0
         self._s_unwrapped = 0.0
         super().__init__(world_id, **kwargs)
 

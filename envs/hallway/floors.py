@@ -180,8 +180,7 @@ def build_floor(plan: FloorPlan, perturb_seed: int | None = None) -> FloorSpec:
     rng = np.random.default_rng([plan.seed, 1])  # structure, decoration, textures
     seeds = _Seeds(plan.seed)
     vertices = np.asarray(plan.route_vertices, np.float64)
-    route_check = LoopRoute(vertices)  # validates clockwise order
-    del route_check
+    LoopRoute(vertices)  # raises unless the centre line runs clockwise
     edges = _edges(vertices)
     k = len(edges)
     normals_sum = [edges[i - 1].n + edges[i].n for i in range(k)]  # miter offsets at each vertex
