@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 SUITE  ?= mismatch
 PROFILE ?= smoke
 
-.PHONY: setup run test lint smoke slow speed figures clean
+.PHONY: setup run test lint slow speed strips clean
 
 setup: $(STAMP)
 
@@ -39,3 +39,7 @@ speed: setup
 
 clean:
 	rm -rf $(VENV) .tox .pytest_cache .ruff_cache
+
+strips: setup
+	$(PY) -m envs strip voila/Road-01-v0 voila/Road-02-v0 --rigs car truck --resolution 128 --out docs/img/road_strip.png
+	$(PY) -m envs strip voila/Hallway-v0 voila/Hallway-OtherFloor-v0 --rigs human robot --resolution 128 --out docs/img/hallway_strip.png
