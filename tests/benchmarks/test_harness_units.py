@@ -1,0 +1,93 @@
+"""Profiles, suites, tables and figure functions on small hand-made frames."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.figure import Figure
+
+from algorithms.common.config import ConfigError
+from benchmarks.cells import eval_seeds
+from benchmarks.figures import learning_curves, track_bars, trajectory_overlay
+from benchmarks.profiles import PROFILES, resolve_config
+from benchmarks.suites import ROAD_ALL, SUITES, get_suite
+from benchmarks.tables import hausdorff_table, write_tables
+
+
+@pytest.mark.parametrize("name", list(PROFILES))
+def test_every_profile_resolves_with_gaifo_at_ten_times_voila(name):
+    config = resolve_config(name)
+    assert config.gaifo.total_steps == 10 * config.voila.total_steps
+
+
+def test_overrides_keep_the_budget_ratio_and_fail_loudly():
+    config = resolve_config("smoke", {"voila.total_steps": "300"}, seeds=3)
+    assert (config.voila.total_steps, config.gaifo.total_steps, config.seeds) == (300, 3000, 3)
+    assert resolve_config("smoke", {"voila.total_steps": "300", "gaifo.total_steps": "640"}).gaifo.total_steps == 640
+    with pytest.raises(ConfigError, match="unknown config key 'eval.episodes'"):
+        resolve_config("smoke", {"eval.episodes": "3"})
+    assert resolve_config("paper").content_hash() != resolve_config("quick").content_hash()
+    assert resolve_config("quick", seeds=4).content_hash() == resolve_config("quick").content_hash()
+
+
+def test_suites_declare_the_papers_grids():
+    mismatch = get_suite("mismatch")
+    assert mismatch.eval_worlds == ROAD_ALL and mismatch.train_worlds == ROAD_ALL[:2]
+    ids = [c.id for c in mismatch.cells(seeds=2)]
+    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 12
+    hallway = {(e.algorithm, e.condition) for e in SUITES["hallway"].entries}
+    assert hallway == {("voila", "mismatched"), ("voila-lidar", "matched"), ("voila", "matched"),
+                       ("suboptimal", "none"), ("random", "none")}
+    with pytest.raises(KeyError, match="valid suites"):
+        get_suite("nope")
+
+
+def test_eval_seeds_depend_on_seed_and_world_only():
+    assert eval_seeds(0, "w", 3) == eval_seeds(0, "w", 3)
+    assert eval_seeds(0, "w", 3) != eval_seeds(1, "w", 3) != eval_seeds(0, "v", 3)
+    assert len(set(eval_seeds(0, "w", 5))) == 5
+
+
+def _summary() -> pd.DataFrame:
+    rows = []
+    for algorithm, base in (("voila", 1.0), ("gaifo", 3.0)):
+        for condition in ("matched", "mismatched"):
+            for world, split in (("voila/Road-01-v0", "train"), ("voila/Road-03-v0", "heldout")):
+                for episode, d in enumerate((base - 0.5, base + 0.5)):
+                    rows.append(dict(algorithm=algorithm, condition=condition, world=world, split=split, seed=0,
+                                     episode=episode, hausdorff_m=d))
+    return pd.DataFrame(rows)
+
+
+def test_table_rows_and_values_by_hand(tmp_path):
+    table = hausdorff_table(_summary())
+    # 2 algorithms x 2 conditions x (2 worlds + 2 splits + 1 overall)
+    assert len(table) == 20
+    row = table[(table.algorithm == "gaifo") & (table.condition == "matched") & (table.world == "all")].iloc[0]
+    assert (row.n, row.mean_m) == (4, 3.0)
+    per_world = table[(table.algorithm == "voila") & (table.world == "voila/Road-01-v0")].iloc[0]
+    assert per_world.mean_m == 1.0 and per_world.ci_low_m == pytest.approx(0.5) and per_world.ci_high_m == pytest.approx(1.5)
+    paths = write_tables(table, tmp_path)
+    md = paths[1].read_text()
+    assert "| Road-01 | train |" in md and "voila (mismatched)" in md and "1.000 [0.500, 1.500]" in md
+
+
+def test_figure_functions_return_figures():
+    table = hausdorff_table(_summary())
+    fig = track_bars(table, ("voila", "gaifo"))
+    assert isinstance(fig, Figure) and len(fig.axes) == 2  # matched and mismatched panels
+    labels = [t.get_text() for t in fig.axes[0].get_xticklabels()]
+    assert labels == ["Road-01*", "Road-03"]
+    bars = [c for c in fig.axes[0].containers if type(c).__name__ == "BarContainer"]
+    assert [len(b) for b in bars] == [2, 2]  # 2 algorithms x 2 worlds
+    assert bars[1][0].get_height() == pytest.approx(3.0)  # gaifo on Road-01
+    with pytest.raises(ValueError, match="no per-world rows"):
+        track_bars(table, ("nope",))
+    line = np.stack([np.linspace(0, 10, 5), np.zeros(5)], axis=1)
+    fig = trajectory_overlay(line, {"voila (mismatched)": [line + 0.3], "voila-lidar (matched)": [line - 0.2]})
+    colors = [ln.get_color() for ln in fig.axes[0].get_lines()]
+    assert colors == ["black", "tab:green", "tab:red"]
+    curves = pd.DataFrame({"algorithm": "voila", "condition": "matched", "seed": [0, 0, 1, 1],
+                           "step": [0, 10, 0, 10], "value": [0.0, 1.0, 0.0, 3.0]})
+    fig = learning_curves(curves)
+    mean_line = fig.axes[0].get_lines()[0]
+    assert mean_line.get_ydata()[-1] == pytest.approx(2.0)  # mean of the two seeds' last values
