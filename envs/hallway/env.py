@@ -19,11 +19,12 @@ from envs.scene import builder
 from envs.scene.camera import Lighting
 from envs.scene.lidar import LidarConfig
 
-SPAWN_ALONG_M = 0.3
-"""Spawn position along the loop is uniform in +-this around the start [m]."""
-SPAWN_LATERAL_M = 0.25
+SPAWN_ALONG_M = 0.2
+"""Spawn position along the loop is uniform in +-this around the start [m] (the paper's fixed start
+state, with a small seeded spread so episodes differ)."""
+SPAWN_LATERAL_M = 0.15
 """Spawn offset from the centre line is uniform in +-this [m]."""
-SPAWN_HEADING_RAD = 0.15
+SPAWN_HEADING_RAD = 0.1
 """Spawn heading error is uniform in +-this [rad]."""
 CRUISE_SPEED_MPS = 1.2
 """Expert cruise speed [m/s]: a 50 m lap takes about 180 steps of 0.25 s."""
@@ -31,9 +32,13 @@ CORNER_SPEED_MPS = 0.5
 """Slowest expert speed, at a large heading error (corners) [m/s]."""
 LOOKAHEAD_M = 1.2
 """Pure-pursuit look-ahead along the loop [m]."""
-MAX_EXPERT_OFFSET_M = 0.3
-"""Largest lateral offset the expert tracks [m]: furniture leaves a free lane of +-0.6 m around the
-centre line and the robot is 0.43 m wide, so larger zig-zags are clipped to stay collision-free."""
+MAX_EXPERT_OFFSET_M = 0.6
+"""Largest lateral offset the expert tracks [m]. Near furniture the offset shrinks further (see
+:meth:`HallwayEnv.safe_offset_m`), as ``move_base`` would plan around it, so a zig-zag stays collision-free."""
+OFFSET_CLEARANCE_M = (0.3, 0.12)
+"""(along, across) inflation of the robot footprint [m] when checking that an offset path is free."""
+OFFSET_STEP_M = 0.05
+"""Resolution of the precomputed safe-offset profile along and across the loop [m]."""
 OFF_LOOP_MARGIN_M = 0.3
 """The robot has left the loop (into a side corridor) once its centre is this far beyond the corridor
 half-width from the centre line [m]."""
@@ -124,11 +129,12 @@ class HallwayEnv(EgoCameraEnv):
 
     # ------------------------------------------------------------------ expert and route
     def expert_action(self, lateral_offset_m: float = 0.0) -> np.ndarray:
-        """Pure pursuit on the loop shifted ``lateral_offset_m`` to the left [m] (clipped to +-0.3 m)."""
-        offset = float(np.clip(lateral_offset_m, -MAX_EXPERT_OFFSET_M, MAX_EXPERT_OFFSET_M))
+        """Pure pursuit on the loop shifted ``lateral_offset_m`` to the left [m] (clipped where unsafe)."""
         route = self.floor.route
         x, y, yaw = self.pose
         s = self._s_unwrapped + LOOKAHEAD_M
+        # the robot needs a few metres to move across, so the offset must be free well ahead
+        offset = self.safe_offset_m(lateral_offset_m, self._s_unwrapped - 0.3, self._s_unwrapped + 3.0)
         tangent = route.tangent_at(s)
         target = route.point_at(s) + offset * np.array([-tangent[1], tangent[0]])
         alpha = math.atan2(target[1] - y, target[0] - x) - yaw
@@ -139,6 +145,47 @@ class HallwayEnv(EgoCameraEnv):
         target_controls = np.array([omega / self.robot_config.max_turn_rate_radps,
                                     robot.speed_control(speed, self.robot_config)])
         return self.action_towards(target_controls)
+
+    def safe_offset_m(self, offset_m: float, s_from_m: float, s_to_m: float) -> float:
+        """``offset_m`` clipped to the widest lateral offset whose path is free over arc length [s_from, s_to]."""
+        if offset_m == 0.0:  # the centre line is always free (tests check the free lane)
+            return 0.0
+        lo, hi = self._offset_profile()
+        n = len(lo)
+        idx = np.arange(math.floor(s_from_m / OFFSET_STEP_M), math.ceil(s_to_m / OFFSET_STEP_M) + 1) % n
+        return float(np.clip(offset_m, lo[idx].max(), hi[idx].min()))
+
+    def _offset_profile(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per arc-length sample (every OFFSET_STEP_M), the most negative and most positive free offset [m].
+
+        An offset c is free at s when an inflated footprint at c is collision-free with the loop's heading
+        at s and at s -+ 1 m (the robot still faces the old corridor while turning a corner), and so is
+        every smaller offset. Built once per env (privileged map knowledge, like the paper's
+        ``move_base``), lazily, because only the reference drivers use it.
+        """
+        if getattr(self, "_offset_limits", None) is None:
+            along, across = OFFSET_CLEARANCE_M
+            probe = robot.FootprintCollider(self.floor.prims, robot.JackalConfig(
+                half_length_m=self.robot_config.half_length_m + along,
+                half_width_m=self.robot_config.half_width_m + across))
+            route = self.floor.route
+            offsets = np.arange(OFFSET_STEP_M, MAX_EXPERT_OFFSET_M + 1e-9, OFFSET_STEP_M)  # [C]
+            signed = np.concatenate([offsets, -offsets])  # [2C]
+            n = int(math.ceil(route.length_m / OFFSET_STEP_M))
+            lo, hi = np.zeros(n), np.zeros(n)
+            for k in range(n):
+                s = k * OFFSET_STEP_M
+                tangent = route.tangent_at(s)
+                left = np.array([-tangent[1], tangent[0]])
+                xy = route.point_at(s)[None] + signed[:, None] * left[None]  # [2C, 2]
+                yaws = [math.atan2(t[1], t[0]) for t in (route.tangent_at(s - 1.0), tangent, route.tangent_at(s + 1.0))]
+                poses = np.concatenate([np.column_stack([xy, np.full(len(xy), yaw)]) for yaw in yaws])
+                blocked = probe.collides_many(poses).reshape(len(yaws), len(signed)).any(axis=0)
+                for part, out, sign in ((blocked[: len(offsets)], hi, 1.0), (blocked[len(offsets):], lo, -1.0)):
+                    n_free = int(np.argmax(part)) if part.any() else len(part)  # free up to the first block
+                    out[k] = sign * (offsets[n_free - 1] if n_free else 0.0)
+            self._offset_limits = (lo, hi)
+        return self._offset_limits
 
     def reference_route_xy(self) -> np.ndarray:
         """The patrol loop's centre line float64 [M, 2], clockwise from the start, closed (last = first)."""

@@ -120,6 +120,37 @@ class FootprintCollider:
     def collides(self, pose: np.ndarray) -> bool:
         return bool(self.hits(pose))
 
+    def collides_many(self, poses: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`collides`: poses float [N, 3] -> bool [N]."""
+        poses = np.asarray(poses, np.float64).reshape(-1, 3)
+        a, b = self.config.half_length_m, self.config.half_width_m
+        ru = np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], axis=1)[:, None, :]  # [N, 1, 2]
+        rv = np.stack([-np.sin(poses[:, 2]), np.cos(poses[:, 2])], axis=1)[:, None, :]
+        hit = np.zeros(len(poses), bool)
+        # broad phase: only prims that can reach the bounding circle of all poses
+        centre = poses[:, :2].mean(axis=0)
+        reach = float(np.linalg.norm(poses[:, :2] - centre, axis=1).max()) + self._robot_r
+        boxes = np.flatnonzero(np.linalg.norm(self._box_c - centre, axis=1) <= reach + self._box_r)
+        circles = np.flatnonzero(np.linalg.norm(self._circ_c - centre, axis=1) <= reach + self._circ_r)
+        if len(boxes):
+            d = self._box_c[boxes][None] - poses[:, None, :2]  # [N, B, 2]
+            e = self._box_e[boxes]
+            bu, bv = self._box_u[boxes][None], self._box_v[boxes][None]
+            separated = np.zeros(d.shape[:2], bool)
+            for axis in (ru, rv, bu, bv):
+                axis = np.broadcast_to(axis, d.shape)
+                r_robot = a * np.abs(np.sum(axis * ru, axis=2)) + b * np.abs(np.sum(axis * rv, axis=2))
+                r_box = (e[None, :, 0] * np.abs(np.sum(axis * bu, axis=2))
+                         + e[None, :, 1] * np.abs(np.sum(axis * bv, axis=2)))
+                separated |= np.abs(np.sum(d * axis, axis=2)) > r_robot + r_box
+            hit |= (~separated).any(axis=1)
+        if len(circles):
+            d = self._circ_c[circles][None] - poses[:, None, :2]  # [N, C, 2]
+            local = np.stack([np.sum(d * ru, axis=2), np.sum(d * rv, axis=2)], axis=2)
+            clamped = np.clip(local, [-a, -b], [a, b])
+            hit |= (np.linalg.norm(local - clamped, axis=2) < self._circ_r[circles][None]).any(axis=1)
+        return hit
+
 
 def move(pose: np.ndarray, v_mps: float, omega_radps: float, dt_s: float, collider: FootprintCollider
          ) -> tuple[np.ndarray, bool]:

@@ -6,6 +6,7 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
+from scipy.spatial.distance import directed_hausdorff
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import envs  # noqa: F401  (registers the worlds)
@@ -46,15 +47,22 @@ def test_expert_completes_a_clockwise_lap_without_collision(world_id):
         env.close()
 
 
-def test_suboptimal_zigzag_stays_collision_free_and_deviates():
-    env = gymnasium.make("voila/Hallway-v0", rig="robot", resolution=16)
+def _hausdorff_m(a, b):
+    return max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
+
+
+@pytest.mark.parametrize("world_id", ["voila/Hallway-v0", "voila/Hallway-Perturbed-v0"])
+def test_suboptimal_zigzag_is_collision_free_and_scores_worse_than_another_expert_run(world_id):
+    env = gymnasium.make(world_id, rig="robot", resolution=16)
     try:
-        expert = run_reference(env, "expert", seed=0)
-        zigzag = run_reference(env, "suboptimal", seed=0)
+        reference = run_reference(env, "expert", seed=0).poses[:, :2]
+        other_expert = run_reference(env, "expert", seed=1).poses[:, :2]
+        zigzag = run_reference(env, "suboptimal", seed=1)
+        assert not zigzag.collided and env.unwrapped._sim_status()[2], "the zig-zag completes the lap"
         route = env.unwrapped.floor.route
-        assert not zigzag.collided and env.unwrapped._sim_status()[2]
-        dev = lambda ep: np.mean([route.distance_m(p) for p in ep.poses[:, :2]])  # noqa: E731
-        assert dev(zigzag) > dev(expert) + 0.08
+        assert max(abs(route.project(p)[1]) for p in zigzag.poses[:, :2]) > 0.45  # it really weaves
+        # Table I's context rows: the zig-zag is clearly further from the expert than seed-to-seed spread
+        assert _hausdorff_m(zigzag.poses[:, :2], reference) > 1.5 * _hausdorff_m(other_expert, reference)
     finally:
         env.close()
 

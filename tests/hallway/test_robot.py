@@ -64,3 +64,14 @@ def test_fast_robot_does_not_tunnel_through_a_thin_wall():
 def test_bad_config_is_rejected():
     with pytest.raises(ConfigError, match="max_speed_mps"):
         robot.JackalConfig(max_speed_mps=0.0)
+
+
+def test_vectorised_check_matches_single_pose_check():
+    prims = [WALL, Prim("cylinder", (0.0, 1.0, 0.3), (0.2, 0.2, 0.3), tag="trash_can"),
+             Prim("box", (-1.0, -1.0, 0.5), (0.3, 0.2, 0.5), yaw_rad=0.6, tag="bench")]
+    collider = robot.FootprintCollider(prims, CONFIG)
+    rng = np.random.default_rng(0)
+    poses = np.column_stack([rng.uniform(-1.6, 1.2, 400), rng.uniform(-1.6, 1.5, 400), rng.uniform(-3.2, 3.2, 400)])
+    single = np.array([collider.collides(p) for p in poses])
+    np.testing.assert_array_equal(collider.collides_many(poses), single)
+    assert 50 < single.sum() < 350  # both outcomes are exercised
