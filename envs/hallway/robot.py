@@ -160,10 +160,10 @@ def move(pose: np.ndarray, v_mps: float, omega_radps: float, dt_s: float, collid
     """
     n = max(1, math.ceil(abs(v_mps) * dt_s / collider.config.collision_substep_m))
     sub = dt_s / n
-    current = np.asarray(pose, np.float64)
+    poses = [np.asarray(pose, np.float64)]
     for _ in range(n):
-        nxt = integrate(current, v_mps, omega_radps, sub)
-        if collider.collides(nxt):
-            return current, True
-        current = nxt
-    return current, False
+        poses.append(integrate(poses[-1], v_mps, omega_radps, sub))
+    blocked = collider.collides_many(np.stack(poses[1:]))  # one vectorised check of every sub-step
+    if not blocked.any():
+        return poses[-1], False
+    return poses[int(np.argmax(blocked))], True  # the last free pose before the first contact
