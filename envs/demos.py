@@ -53,6 +53,29 @@ def _write_video(path: Path, frames: np.ndarray, fps: float) -> None:
     writer.release()
 
 
+LOOP_CLEARANCE_M = 2.5
+"""A demonstration of a closed loop (the hallway patrol) stops this far before its start point [m]."""
+
+
+def _trim_loop_closure(episode):
+    """Drop the final frames of a closed-loop lap that come back within ``LOOP_CLEARANCE_M`` of the start.
+
+    Why: VOILA's first-frame search scans the whole demonstration for the best match (paper Sec. IV-B).
+    If the last frames show the start again, an episode starting there retrieves the *end* of the demo
+    and, since retrieval never moves backwards, tracks nothing afterwards. A straight road never comes
+    back, so nothing is trimmed there.
+    """
+    xy = episode.poses[:, :2]
+    distance_from_start_m = np.linalg.norm(xy - xy[0], axis=1)
+    travelled_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+    returning = (distance_from_start_m < LOOP_CLEARANCE_M) & (travelled_m > 4 * LOOP_CLEARANCE_M)
+    if not returning.any():
+        return episode
+    keep = int(np.argmax(returning))
+    return dataclasses.replace(episode, frames=episode.frames[:keep], poses=episode.poses[:keep],
+                               actions=episode.actions[: keep - 1])
+
+
 def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int = 128, seed: int = 0) -> Path:
     """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (mp4) plus its pose sidecar; returns the path."""
     out = Path(out_path)
@@ -61,7 +84,7 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     rig_obj = registry.get_rig(world_id, rig)
     env = gymnasium.make(world_id, rig=rig_obj, resolution=resolution)
     try:
-        episode = run_reference(env, "expert", seed)
+        episode = _trim_loop_closure(run_reference(env, "expert", seed))
         fps = 1.0 / env.unwrapped.dt_s
     finally:
         env.close()
