@@ -33,15 +33,19 @@ SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing"
     "seeds": 1,
     "rae.arch": "small_conv", "rae.resolution_px": 64, "rae.latent_dim": 16, "rae.n_frames": 64,
     "rae.rollout_max_steps": 32, "rae.train_steps": 10, "rae.batch_size": 32,
-    "demo.resolution_px": 64,
+    # the reward runs as in the real profiles (XFeat at 128 px): at 64 px SIFT finds so few matches that
+    # every episode ends at once (< 10 matches), so both conditions would see the same constant reward
+    "demo.resolution_px": 128,
     "voila.total_steps": 60, "voila.learning_starts": 20, "voila.batch_size": 32, "voila.buffer_size": 1000,
     "voila.net_arch": (64, 64), "voila.checkpoint_every_steps": 50,
-    "voila.reward.detector": "sift", "voila.reward.resolution_px": 64,
+    "voila.reward.detector": "xfeat", "voila.reward.resolution_px": 128,
     # gaifo.batch_size first: every key is validated as it is set, and it must divide n_envs * n_steps
     "gaifo.batch_size": 32, "gaifo.total_steps": 600, "gaifo.n_envs": 1, "gaifo.n_steps": 64,
     "gaifo.n_epochs": 2, "gaifo.net_arch": (64, 64), "gaifo.disc_net_arch": (64, 64),
     "gaifo.disc_updates_per_round": 2, "gaifo.disc_batch_size": 32, "gaifo.checkpoint_every_steps": 320,
-    "eval.episodes_per_world": 1, "eval.max_steps": 40,
+    # whole episodes (about 100 steps on a road): a truncated rollout's Hausdorff distance mostly
+    # measures the part of the track it never reached
+    "eval.episodes_per_world": 1, "eval.max_steps": 0,
 })
 
 # PROVISIONAL: sized from FEASIBILITY.md figures, not yet measured on this project's code (the lead
