@@ -9,6 +9,7 @@ arrays; each takes a ``numpy.random.Generator`` and the side length in pixels.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import os
 import tempfile
@@ -71,6 +72,7 @@ def texture_file(spec: TextureSpec) -> Path:
     return path
 
 
+@functools.cache
 def _generator_version(kind: str) -> str:
     """Short hash of the generator's code, so editing a generator invalidates its cached files."""
     import inspect
