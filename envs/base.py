@@ -139,8 +139,12 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
             prims, self._lighting = self._scene()
             if self._shadows is not None:
                 self._lighting = Lighting(**{**self._lighting.to_dict(), "shadows": bool(self._shadows)})
-            self.bodies = builder.build(self._client, prims)
+            self.bodies = self._build_bodies(self._client, prims)
         return self._client
+
+    def _build_bodies(self, client_id: int, prims) -> list[int]:
+        """Create the scene's bodies; a world whose primitives need other meshes overrides this."""
+        return builder.build(client_id, prims)
 
     @property
     def lighting(self) -> Lighting:

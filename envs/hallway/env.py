@@ -15,8 +15,6 @@ import numpy as np
 
 from envs.base import EgoCameraEnv
 from envs.hallway import floors, meshes, robot
-from envs.scene import builder
-from envs.scene.camera import Lighting
 from envs.scene.lidar import LidarConfig
 
 SPAWN_ALONG_M = 0.2
@@ -68,16 +66,9 @@ class HallwayEnv(EgoCameraEnv):
         super().__init__(world_id, **kwargs)
 
     # ------------------------------------------------------------------ scene (whole-image textures)
-    @property
-    def client_id(self) -> int:
-        """The pybullet client; built with :func:`envs.hallway.meshes.build_scene` (textured box faces)."""
-        if self._client is None:
-            self._client = builder.new_client()
-            prims, self._lighting = self._scene()
-            if self._shadows is not None:
-                self._lighting = Lighting(**{**self._lighting.to_dict(), "shadows": bool(self._shadows)})
-            self.bodies = meshes.build_scene(self._client, prims)
-        return self._client
+    def _build_bodies(self, client_id: int, prims) -> list[int]:
+        """Textured boxes as meshes showing the whole image per face (pybullet's cube shows 1/16, mirrored)."""
+        return meshes.build_scene(client_id, prims)
 
     def _scene(self):
         return list(self.floor.prims), self.floor.lighting
