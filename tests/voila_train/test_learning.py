@@ -14,21 +14,17 @@ import time
 import numpy as np
 import pytest
 import torch
-from scipy.spatial.distance import directed_hausdorff
 
 from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.rae import RAEConfig, load_or_train_rae
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.train import train_voila
+from benchmarks.metrics import hausdorff_m
 
 WORLD = "voila/Road-01-v0"
 MARGIN = 0.75
 EVAL_EPISODES = 3
 EVAL_SEED = 1000  # held-out spawns, not the training seeds
-
-
-def hausdorff_m(xy, expert):
-    return max(directed_hausdorff(xy, expert)[0], directed_hausdorff(expert, xy)[0])
 
 
 class RandomPolicy:

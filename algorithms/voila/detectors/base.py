@@ -23,6 +23,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import cv2
 import numpy as np
 
 
@@ -120,3 +121,34 @@ def ratio_test_matches(knn: Sequence[Sequence[Any]], ratio: float) -> np.ndarray
 
 def empty_features(descriptor_dim: int, dtype: Any) -> Features:
     return Features(np.zeros((0, 2), np.float32), np.zeros((0, descriptor_dim), dtype))
+
+
+class OpenCVRatioTestDetector(Detector):
+    """Shared body of the OpenCV detectors: detect on the grey frame, brute-force 2-NN + Lowe's ratio test.
+
+    A subclass builds ``self._feature2d`` (e.g. ``cv2.SIFT_create()``) and ``self._matcher`` and sets
+    ``descriptor_dim`` / ``descriptor_dtype``; ``ratio`` is checked here so every such detector says the same.
+    """
+
+    name = "opencv"
+    descriptor_dim = 0
+    descriptor_dtype: Any = np.float32
+
+    def __init__(self, ratio: float) -> None:
+        if not 0.0 < ratio <= 1.0:
+            raise DetectorError(f"{self.name} ratio must be in (0, 1], got {ratio}; Lowe's value is 0.75")
+        self.ratio = ratio
+
+    def detect(self, frame: np.ndarray) -> Features:
+        grey = cv2.cvtColor(check_frame(frame), cv2.COLOR_RGB2GRAY)
+        keypoints, descriptors = self._feature2d.detectAndCompute(grey, None)
+        if descriptors is None or not keypoints:
+            return empty_features(self.descriptor_dim, self.descriptor_dtype)
+        xy = np.asarray([kp.pt for kp in keypoints], dtype=np.float32)
+        return Features(xy, descriptors.astype(self.descriptor_dtype, copy=False))
+
+    def match(self, query: Features, train: Features) -> np.ndarray:
+        if len(query) == 0 or len(train) == 0:
+            return np.zeros((0, 2), np.int64)
+        knn = self._matcher.knnMatch(query.descriptors, train.descriptors, k=2)
+        return ratio_test_matches(knn, self.ratio)

@@ -10,20 +10,15 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from algorithms.voila.detectors.base import (
-    Detector,
-    DetectorError,
-    Features,
-    check_frame,
-    empty_features,
-    ratio_test_matches,
-    register_detector,
-)
+from algorithms.voila.detectors.base import OpenCVRatioTestDetector, register_detector
 
 
 @register_detector("orb")
-class OrbDetector(Detector):
+class OrbDetector(OpenCVRatioTestDetector):
     """ORB with small patches for low-resolution frames; Hamming 2-NN matching with the ratio test."""
+
+    descriptor_dim = 32
+    descriptor_dtype = np.uint8
 
     def __init__(
         self,
@@ -33,27 +28,11 @@ class OrbDetector(Detector):
         patch_size_px: int = 15,
         fast_threshold: int = 10,
     ) -> None:
-        if not 0.0 < ratio <= 1.0:
-            raise DetectorError(f"orb ratio must be in (0, 1], got {ratio}; Lowe's value is 0.75")
-        self.ratio = ratio
-        self._orb = cv2.ORB_create(
+        super().__init__(ratio)
+        self._feature2d = cv2.ORB_create(
             nfeatures=max_keypoints if max_keypoints > 0 else 500,
             edgeThreshold=edge_threshold_px,
             patchSize=patch_size_px,
             fastThreshold=fast_threshold,
         )
         self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
-
-    def detect(self, frame: np.ndarray) -> Features:
-        grey = cv2.cvtColor(check_frame(frame), cv2.COLOR_RGB2GRAY)
-        keypoints, descriptors = self._orb.detectAndCompute(grey, None)
-        if descriptors is None or not keypoints:
-            return empty_features(32, np.uint8)
-        xy = np.asarray([kp.pt for kp in keypoints], dtype=np.float32)
-        return Features(xy, descriptors)
-
-    def match(self, query: Features, train: Features) -> np.ndarray:
-        if len(query) == 0 or len(train) == 0:
-            return np.zeros((0, 2), np.int64)
-        knn = self._matcher.knnMatch(query.descriptors, train.descriptors, k=2)
-        return ratio_test_matches(knn, self.ratio)
