@@ -48,20 +48,22 @@ SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing"
     "eval.episodes_per_world": 1, "eval.max_steps": 0,
 })
 
-# PROVISIONAL: sized from FEASIBILITY.md figures, not yet measured on this project's code (the lead
-# measures once the algorithms exist). Estimate for `mismatch` on 2 cores: VOILA 10k SAC steps at ~25
-# steps/s = ~400 s per cell x 4 cells; GAIfO 100k PPO steps at ~150 steps/s (rendering bound) = ~670 s
-# x 4 cells; evaluation 12 tracks x 3 episodes per cell; about 45-60 min with --workers 2.
+# Sized from measured costs on this 2-core machine (session 2): VOILA trains at ~10-12 SAC steps/s on one
+# core (two renders, XFeat against 3 demo frames, one SAC gradient step per env step), so 4000 steps is
+# ~6-7 min per cell; on Road-01 returns were still rising at 4000 steps (episodes.csv: mean return -3.8 in
+# the first 500 steps, 9.4 at 2500-3000; expert ~31). GAIfO keeps 10x the steps (40k PPO steps, ~6 min).
+# Evaluation: 3 episodes per world. `mismatch` at 3 seeds: 12 learned cells + references, ~50 min with
+# --workers 2; `hallway`: 9 learned cells, ~40 min (results/REPORT.md has the measured wall times).
 QUICK = Profile("quick", "the paper's qualitative claims on a 2-core machine in about an hour per suite", {
-    "seeds": 2,
-    "rae.arch": "small_conv", "rae.resolution_px": 64, "rae.latent_dim": 50, "rae.n_frames": 2000,
-    "rae.train_steps": 1500, "rae.batch_size": 64,
+    "seeds": 3,
+    "rae.arch": "small_conv", "rae.resolution_px": 64, "rae.latent_dim": 50, "rae.n_frames": 1500,
+    "rae.train_steps": 1000, "rae.batch_size": 64,
     "demo.resolution_px": 128,
-    "voila.total_steps": 10_000, "voila.learning_starts": 1000, "voila.batch_size": 256,
+    "voila.total_steps": 4000, "voila.learning_starts": 500, "voila.batch_size": 128,
     "voila.buffer_size": 50_000, "voila.net_arch": (256, 256, 256), "voila.checkpoint_every_steps": 2000,
     "voila.reward.detector": "xfeat", "voila.reward.resolution_px": 128,
-    "gaifo.total_steps": 100_000, "gaifo.n_envs": 4, "gaifo.n_steps": 512, "gaifo.batch_size": 256,
-    "gaifo.net_arch": (256, 256, 256), "gaifo.checkpoint_every_steps": 20_000,
+    "gaifo.total_steps": 40_000, "gaifo.n_envs": 4, "gaifo.n_steps": 512, "gaifo.batch_size": 256,
+    "gaifo.net_arch": (256, 256, 256), "gaifo.checkpoint_every_steps": 8192,
     "eval.episodes_per_world": 3, "eval.max_steps": 0,
 })
 

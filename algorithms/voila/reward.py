@@ -50,6 +50,8 @@ class VoilaRewardConfig(Config):
     """Lowe's ratio-test threshold for the 2-NN matchers (sift, orb); the paper's / Lowe's 0.75."""
     min_cossim: float = 0.82
     """Cosine-similarity floor of XFeat's mutual-NN matcher (rejects non-matches)."""
+    mnn_ratio: float = 1.0
+    """Lowe's ratio test on top of XFeat's mutual-NN matcher (1 = off, the default; detectors/xfeat.py says why)."""
     max_keypoints: int = 0
     """Keypoint cap per frame; 0 = the detector's own default (sift: all, orb: 500, xfeat: 1024)."""
     window: int = 3
@@ -73,6 +75,7 @@ class VoilaRewardConfig(Config):
         )
         require(0.0 < self.ratio <= 1.0, f"ratio must be in (0, 1], got {self.ratio}")
         require(-1.0 <= self.min_cossim < 1.0, f"min_cossim must be in [-1, 1), got {self.min_cossim}")
+        require(0.0 < self.mnn_ratio <= 1.0, f"mnn_ratio must be in (0, 1] (1 = off), got {self.mnn_ratio}")
         require(
             self.max_keypoints >= 0, f"max_keypoints must be >= 0 (0 = default), got {self.max_keypoints}"
         )
@@ -84,7 +87,7 @@ class VoilaRewardConfig(Config):
 
 def build_detector(config: VoilaRewardConfig) -> Detector:
     """The configured detector, given only the parameters its constructor accepts."""
-    offered: dict[str, Any] = {"ratio": config.ratio, "min_cossim": config.min_cossim}
+    offered: dict[str, Any] = {"ratio": config.ratio, "min_cossim": config.min_cossim, "mnn_ratio": config.mnn_ratio}
     if config.max_keypoints > 0:
         offered["max_keypoints"] = config.max_keypoints
     accepted = inspect.signature(DETECTORS[config.detector]).parameters
@@ -92,7 +95,8 @@ def build_detector(config: VoilaRewardConfig) -> Detector:
 
 
 def _detector_key(config: VoilaRewardConfig) -> tuple:
-    return (config.detector, config.resolution_px, config.ratio, config.min_cossim, config.max_keypoints)
+    return (config.detector, config.resolution_px, config.ratio, config.min_cossim, config.mnn_ratio,
+            config.max_keypoints)
 
 
 def resize_frame(frame: np.ndarray, resolution_px: int) -> np.ndarray:
