@@ -5,6 +5,7 @@ imitator's and the expert's trajectories (lower is better), averaged over five t
 
 - :func:`hausdorff_m`: symmetric Hausdorff distance = max of both directed distances (scipy), metres.
 - :func:`bootstrap_ci`: mean and 95% bootstrap interval of a sample (``scipy.stats.bootstrap``, seeded).
+- :func:`difference_ci`: difference of two independent samples' means with a bootstrap interval.
 - :func:`summarise`: one row per group (mean, interval, n) from a tidy frame with a ``hausdorff_m`` column.
 """
 
@@ -60,6 +61,30 @@ def bootstrap_ci(values: Sequence[float] | np.ndarray, seed: int = 0, confidence
     res = bootstrap((x,), np.mean, confidence_level=confidence, n_resamples=n_resamples,
                     method=CI_METHOD, rng=np.random.default_rng(seed))
     return mean, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def difference_ci(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, seed: int = 0,
+                  confidence: float = 0.95, n_resamples: int = 2000) -> tuple[float, float, float]:
+    """(mean(a) - mean(b), low, high): seeded bootstrap interval, a and b resampled independently.
+
+    a: float [Na], b: float [Nb] (e.g. Hausdorff distances of two algorithms' episodes). Two constant
+    samples have no spread: the interval is the difference itself.
+    """
+    x = np.asarray(a, dtype=np.float64)
+    y = np.asarray(b, dtype=np.float64)
+    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
+    if x.size == 0 or y.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    diff = float(x.mean() - y.mean())
+    if (x.size == 1 or np.all(x == x[0])) and (y.size == 1 or np.all(y == y[0])):
+        return diff, diff, diff
+
+    def mean_difference(u: np.ndarray, v: np.ndarray, axis: int = -1) -> np.ndarray:
+        return np.mean(u, axis=axis) - np.mean(v, axis=axis)
+
+    res = bootstrap((x, y), mean_difference, confidence_level=confidence, n_resamples=n_resamples,
+                    method=CI_METHOD, vectorized=True, paired=False, rng=np.random.default_rng(seed))
+    return diff, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def summarise(frame: pd.DataFrame, by: Sequence[str], value: str = "hausdorff_m", seed: int = 0,
