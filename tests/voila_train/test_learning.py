@@ -4,8 +4,11 @@ clearly closer to the expert than a random policy.
 Metric: symmetric Hausdorff distance [m] (scipy directed_hausdorff both ways, max) between each
 evaluation trajectory and the expert's path. Margin stated here: the mean over seeds x episodes of
 VOILA's distance must be below MARGIN (0.75) times the random policy's mean on the same spawns.
-Budget knobs (env vars, for slower/faster machines): VOILA_SLOW_STEPS (default 1500 SAC steps),
-VOILA_SLOW_SEEDS (default 2).
+Budget knobs (env vars, for slower/faster machines): VOILA_SLOW_STEPS (default 4000 SAC steps, the
+``quick`` profile's budget), VOILA_SLOW_SEEDS (default 2). Why 4000: at 1500 steps (~40 short episodes)
+training returns were still near their start (episodes.csv: -3.8 in the first 500 steps) and the test
+failed (65.4 m vs random 80.8 m, ratio 0.81); by 2500-4000 steps the mean training return had risen to
+~9 (the expert's is ~31) and one seed scored 51.6 m (ratio 0.64). The margin was not changed.
 """
 
 import os
@@ -36,11 +39,12 @@ class RandomPolicy:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # two 4000-step trainings: ~10 min on an idle 2-core machine, more when shared
 def test_voila_beats_random_on_track_1(tmp_path):
     from envs.demos import cached_demo, expert_trajectory
 
     torch.set_num_threads(1)
-    steps = int(os.environ.get("VOILA_SLOW_STEPS", 1500))
+    steps = int(os.environ.get("VOILA_SLOW_STEPS", 4000))
     seeds = range(int(os.environ.get("VOILA_SLOW_SEEDS", 2)))
     started = time.perf_counter()
     expert = expert_trajectory(WORLD)
