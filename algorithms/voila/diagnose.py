@@ -17,6 +17,7 @@ i is i), on a laterally offset copy of that path and on a yaw-rotated copy. Repo
 
     python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --json
     python -m algorithms.voila.diagnose voila/Hallway-v0 --demo-rig human --rig height=0.3,pitch=10
+    python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --set window_start=0
 """
 
 from __future__ import annotations
@@ -286,12 +287,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-every", type=int, default=2, help="evaluate retrieval on every k-th frame")
     parser.add_argument("--figure", type=Path, default=None, help="write a PNG figure here")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="other VoilaRewardConfig fields, e.g. --set window_start=0 mnn_ratio=0.95")
     args = parser.parse_args(argv)
 
     import torch
 
     torch.set_num_threads(1)  # the reward runs in every env worker; diagnose like it is used
-    config = VoilaRewardConfig(detector=args.detector, resolution_px=args.resolution)
+    from algorithms.common.config import ConfigError
+
+    try:
+        config = VoilaRewardConfig(detector=args.detector, resolution_px=args.resolution)
+        for item in args.set:
+            key, sep, value = item.partition("=")
+            if not sep:
+                raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. window_start=0")
+            config.override(key, value)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     result = diagnose_world(
         args.world,
         args.demo_rig,

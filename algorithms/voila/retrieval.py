@@ -95,9 +95,12 @@ def cached_demo_features(
     return demo
 
 
-def window_candidates(previous_index: int, n_frames: int, window: int) -> np.ndarray:
-    """Indices searched after ``previous_index``: the next ``window`` frames, clipped to the demo's end.
+def window_candidates(previous_index: int, n_frames: int, window: int, start: int = 1) -> np.ndarray:
+    """Indices searched after ``previous_index``: ``window`` frames from ``previous_index + start``, clipped
+    to the demo's end.
 
+    start=1 is the paper's "three next expert observations" (the index must advance every step);
+    start=0 also offers the previous frame, so an imitator slower than the demonstrator can be waited for.
     At (or one short of) the last frame the window holds only the last frame, so the index stays there.
     Returns int [<= window].
     """
@@ -106,18 +109,22 @@ def window_candidates(previous_index: int, n_frames: int, window: int) -> np.nda
     last = n_frames - 1
     if previous_index == last:
         return np.asarray([last], dtype=np.int64)
-    return np.arange(previous_index + 1, min(previous_index + window, last) + 1, dtype=np.int64)
+    first = previous_index + start
+    return np.arange(first, min(first + window - 1, last) + 1, dtype=np.int64)
 
 
 class ExpertRetriever:
     """Match counts of an observation against demonstration frames, and the closest frame by matches."""
 
-    def __init__(self, detector: Detector, demo: DemoFeatures, window: int = 3) -> None:
+    def __init__(self, detector: Detector, demo: DemoFeatures, window: int = 3, window_start: int = 1) -> None:
         if window < 1:
             raise ValueError(f"retrieval window must be >= 1 frame, got {window}; the paper uses 3")
+        if window_start not in (0, 1):
+            raise ValueError(f"retrieval window_start must be 0 or 1, got {window_start}; the paper uses 1")
         self.detector = detector
         self.demo = demo
         self.window = window
+        self.window_start = window_start
 
     def match_counts(self, observation: Features, indices: Sequence[int] | np.ndarray) -> np.ndarray:
         """Matches of ``observation`` with each demo frame in ``indices`` -> int [len(indices)]."""
@@ -147,7 +154,7 @@ class ExpertRetriever:
 
         Ties as in :meth:`_best`.
         """
-        candidates = window_candidates(previous_index, len(self.demo), self.window)
+        candidates = window_candidates(previous_index, len(self.demo), self.window, self.window_start)
         counts = self.match_counts(observation, candidates)
         best = self._best(candidates, counts)
         return best, {int(i): int(c) for i, c in zip(candidates, counts, strict=True)}

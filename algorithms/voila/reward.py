@@ -56,6 +56,10 @@ class VoilaRewardConfig(Config):
     """Keypoint cap per frame; 0 = the detector's own default (sift: all, orb: 500, xfeat: 1024)."""
     window: int = 3
     """Expert frames searched after the previous closest one (paper: the next three)."""
+    window_start: int = 1
+    """Where that window starts relative to the previous closest frame: 1 = the paper's next three (the
+    index advances every step), 0 = the previous frame and the next two (the index may wait). Not the
+    paper's method when 0; kept for the diagnostics in the README."""
     min_matches: int = 10
     """Episode ends (done) when matches with the retrieved expert frame drop below this (paper: 10)."""
     action_penalty: float = 0.01
@@ -80,6 +84,7 @@ class VoilaRewardConfig(Config):
             self.max_keypoints >= 0, f"max_keypoints must be >= 0 (0 = default), got {self.max_keypoints}"
         )
         require(self.window >= 1, f"window must be >= 1 frame, got {self.window}")
+        require(self.window_start in (0, 1), f"window_start must be 0 or 1 (paper: 1), got {self.window_start}")
         require(self.min_matches >= 0, f"min_matches must be >= 0, got {self.min_matches}")
         require(self.action_penalty >= 0.0, f"action_penalty must be >= 0, got {self.action_penalty}")
         require(0.0 < self.gamma <= 1.0, f"gamma must be in (0, 1], got {self.gamma}")
@@ -143,7 +148,7 @@ class VoilaReward:
             min_keypoints=self.config.min_matches,
             progress=progress,
         )
-        self.retriever = ExpertRetriever(self.detector, self.demo, self.config.window)
+        self.retriever = ExpertRetriever(self.detector, self.demo, self.config.window, self.config.window_start)
         self._index: int | None = None
         self._last_frame: np.ndarray | None = None
         self._last_features: Features | None = None

@@ -17,6 +17,12 @@ def test_window_is_clipped_at_the_end_of_the_demo():
     np.testing.assert_array_equal(window_candidates(19, 20, 3), [19])
 
 
+def test_window_starting_at_the_previous_frame_lets_the_index_wait():
+    np.testing.assert_array_equal(window_candidates(4, 20, 3, start=0), [4, 5, 6])
+    np.testing.assert_array_equal(window_candidates(18, 20, 3, start=0), [18, 19])
+    np.testing.assert_array_equal(window_candidates(19, 20, 3, start=0), [19])
+
+
 def test_window_rejects_an_index_outside_the_demo():
     with pytest.raises(IndexError, match="0..19"):
         window_candidates(20, 20, 3)
@@ -51,6 +57,15 @@ def test_window_search_picks_the_best_candidate(sift_demo):
     detector, frames, demo = sift_demo
     index, _ = ExpertRetriever(detector, demo).search_window(detector.detect(frames[8]), previous_index=5)
     assert index == 8
+
+
+def test_window_start_0_keeps_a_stationary_imitator_on_its_frame(sift_demo):
+    detector, frames, demo = sift_demo
+    observation = detector.detect(frames[5])
+    assert ExpertRetriever(detector, demo, window_start=0).search_window(observation, previous_index=5)[0] == 5
+    assert ExpertRetriever(detector, demo).search_window(observation, previous_index=5)[0] == 6  # the paper's
+    with pytest.raises(ValueError, match="window_start"):
+        ExpertRetriever(detector, demo, window_start=2)
 
 
 def test_demo_without_keypoints_names_the_file_and_the_fix():
