@@ -38,15 +38,23 @@ def _color(algorithm: str) -> str:
     return COLORS.get(algorithm, "tab:purple")
 
 
+REFERENCE_STYLES = {"random": ("black", "--"), "expert": ("tab:green", ":")}
+"""Reference policies drawn as a dash across each world's bars: (colour, line style)."""
+
+
 def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo"),
-               conditions: Sequence[str] | None = None) -> Figure:
+               conditions: Sequence[str] | None = None,
+               references: Sequence[str] = ("random", "expert")) -> Figure:
     """Grouped bars per world: one panel per condition, one bar per algorithm, 95% CI error bars.
 
     table: tidy rows with ``algorithm, condition, world, split, mean_m, ci_low_m, ci_high_m`` (per-world
     rows; aggregate rows whose world starts with ``all`` are ignored). Training worlds are shaded and
-    their labels starred.
+    their labels starred. ``references`` present in the table (and not among ``algorithms``) are drawn
+    in every panel as a dash across the world's bars at their mean, so "below random" can be read off.
     """
-    rows = table[~table["world"].astype(str).str.startswith("all") & table["algorithm"].isin(algorithms)]
+    per_world = table[~table["world"].astype(str).str.startswith("all")]
+    refs = per_world[per_world["algorithm"].isin([r for r in references if r not in algorithms])]
+    rows = per_world[per_world["algorithm"].isin(algorithms)]
     if rows.empty:
         raise ValueError(f"track_bars: no per-world rows for algorithms {list(algorithms)}")
     conditions = list(conditions or [c for c in ("matched", "mismatched", "none") if c in set(rows["condition"])])
@@ -67,6 +75,14 @@ def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo
             yerr = np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
             ax.bar(x + (i - (len(algorithms) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
                    color=_color(algorithm), label=algorithm.upper())
+        for reference, sel in refs.groupby("algorithm", sort=False):
+            color, style = REFERENCE_STYLES.get(str(reference), ("0.4", "-."))
+            means = sel.set_index("world")["mean_m"]
+            drawn = [w for w in worlds if w in means.index]
+            for w in drawn:
+                j = worlds.index(w)
+                ax.hlines(means[w], j - 0.45, j + 0.45, colors=color, linestyles=style, linewidth=1.2,
+                          label=str(reference) if w == drawn[0] else None)
         for j, w in enumerate(worlds):
             if split.get(w) == "train":
                 ax.axvspan(j - 0.45, j + 0.45, color="0.9", zorder=0)

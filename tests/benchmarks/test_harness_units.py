@@ -82,6 +82,13 @@ def test_figure_functions_return_figures():
     assert bars[1][0].get_height() == pytest.approx(3.0)  # gaifo on Road-01
     with pytest.raises(ValueError, match="no per-world rows"):
         track_bars(table, ("nope",))
+    random_rows = [dict(algorithm="random", condition="none", world="voila/Road-03-v0", split="heldout", seed=0,
+                        episode=e, hausdorff_m=d) for e, d in enumerate((7.0, 9.0))]
+    fig = track_bars(hausdorff_table(pd.concat([_summary(), pd.DataFrame(random_rows)])), ("voila", "gaifo"))
+    assert len(fig.axes) == 2  # the reference adds a dash to each panel, not a panel of its own
+    dashes = [c for c in fig.axes[1].collections if c.get_label() == "random"]
+    assert len(dashes) == 1 and dashes[0].get_segments()[0][0][1] == pytest.approx(8.0)  # random's mean
+    assert "random" in [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
     line = np.stack([np.linspace(0, 10, 5), np.zeros(5)], axis=1)
     fig = trajectory_overlay(line, {"voila (mismatched)": [line + 0.3], "voila-lidar (matched)": [line - 0.2]})
     colors = [ln.get_color() for ln in fig.axes[0].get_lines()]
