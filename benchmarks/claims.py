@@ -13,6 +13,8 @@ Operational definitions (decided once, here, before any result was read):
 - *A generalises* / *fails on most*: A imitates on at least half / fewer than half of the held-out worlds.
 - *A fails (on a split)*: A is *not* better than ``random`` there; reversed when A is better.
 - *collision-free*: no evaluation episode of A on that world collided.
+- *partly fails on a new world*: A beats random at home (premise), and on the new world its distance is
+  higher than at home or some episode collided.
 
     python -m benchmarks.claims results/mismatch/quick results/hallway/quick --out results/claims
 """
@@ -147,15 +149,22 @@ def collision_free(claim: str, paper: str, a: Group) -> Callable[[pd.DataFrame, 
 
 
 def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Callable[[pd.DataFrame, int], Verdict]:
-    """The paper says a does worse on a new world than at home: higher distance, or any collision."""
+    """The paper says a policy that imitates at home does worse on a new world: higher distance, or any
+    collision. Premise first: when the policy does not beat random at home, "partly fails elsewhere"
+    cannot be shown and the verdict is *not reproduced* (amended after the first hallway results, whose
+    policies failed at home too and would otherwise have counted as reproduced)."""
 
     def judge(summary: pd.DataFrame, seed: int) -> Verdict:
         result = _difference(a, home, summary, seed)
-        if result is None:
-            return Verdict(claim, paper, f"no episodes for {a.label()} or {home.label()}", NO_DATA)
+        premise = _difference(home, random_on(home.where), summary, seed)
+        if result is None or premise is None:
+            return Verdict(claim, paper, f"no episodes for {a.label()}, {home.label()} or random", NO_DATA)
         text, low, high = result
         n_collided = int(a.select(summary)["collided"].astype(bool).sum())
         text += f"; {n_collided} of {len(a.select(summary))} episodes collided"
+        if premise[2] >= 0:
+            return Verdict(claim, paper, text + f"; premise not met: {home.label()} does not beat random",
+                           NOT_REPRODUCED)
         verdict = REPRODUCED if (low > 0 or n_collided > 0) else REVERSED if high < 0 else NOT_REPRODUCED
         return Verdict(claim, paper, text, verdict)
 

@@ -70,6 +70,20 @@ def test_collision_free_counts_collisions():
     assert hit.verdict == claims.NOT_REPRODUCED and "12 of 12" in hit.measured
 
 
+def test_partly_fails_needs_the_policy_to_imitate_at_home():
+    def hallway(home_mean):
+        rows = (_rows("voila", "mismatched", "voila/Hallway-v0", "train", home_mean)
+                + _rows("voila", "mismatched", "voila/Hallway-OtherFloor-v0", "deploy", 9.0, collided=True)
+                + _rows("random", "none", "voila/Hallway-v0", "train", 10.0, seed=7))
+        return pd.DataFrame(rows)
+
+    judge = claims.partly_fails("x", "", Group("voila", "mismatched", "voila/Hallway-OtherFloor-v0"),
+                                Group("voila", "mismatched", "voila/Hallway-v0"))
+    assert judge(hallway(1.0), 0).verdict == claims.REPRODUCED  # imitates at home, fails elsewhere
+    failed_at_home = judge(hallway(10.0), 0)  # lower distance on the new floor only because home failed
+    assert failed_at_home.verdict == claims.NOT_REPRODUCED and "premise not met" in failed_at_home.measured
+
+
 def test_every_road_claim_is_judged_and_missing_groups_say_no_data():
     full = _summary({("voila", "matched"): 1.0, ("voila", "mismatched"): 1.5, ("gaifo", "matched"): 3.0,
                      ("gaifo", "mismatched"): 5.0, ("random", "none"): 5.0})
