@@ -98,6 +98,46 @@ def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo
     return fig
 
 
+def entry_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:
+    """One panel, Table-I style: per world, one bar per (algorithm, condition) entry, 95% CI error bars.
+
+    table: tidy per-world rows as for :func:`track_bars`. entries: the (algorithm, condition) pairs in
+    bar order (default: as they appear). Matched entries are hatched, so the same algorithm's two
+    conditions stay the same colour and still read apart.
+    """
+    rows = table[~table["world"].astype(str).str.startswith("all")]
+    if entries is None:
+        entries = list(dict.fromkeys(zip(rows["algorithm"], rows["condition"], strict=True)))
+    entries = [e for e in entries if ((rows["algorithm"] == e[0]) & (rows["condition"] == e[1])).any()]
+    if not entries:
+        raise ValueError("entry_bars: no per-world rows for the requested entries")
+    worlds = list(dict.fromkeys(rows["world"]))
+    split = dict(zip(rows["world"], rows["split"], strict=False))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(worlds) * max(1, len(entries)) / 3) + 2.0, 3.8))
+    width = 0.8 / len(entries)
+    x = np.arange(len(worlds))
+    for i, (algorithm, condition) in enumerate(entries):
+        sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("world")
+        mean = np.array([sel["mean_m"].get(w, np.nan) for w in worlds], dtype=float)
+        low = np.array([sel["ci_low_m"].get(w, np.nan) for w in worlds], dtype=float)
+        high = np.array([sel["ci_high_m"].get(w, np.nan) for w in worlds], dtype=float)
+        yerr = np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+        label = algorithm if condition == "none" else f"{algorithm} ({condition})"
+        ax.bar(x + (i - (len(entries) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
+               color=_color(algorithm), hatch="//" if condition == "matched" else None, edgecolor="white",
+               label=label)
+    for j, w in enumerate(worlds):
+        if split.get(w) == "train":
+            ax.axvspan(j - 0.45, j + 0.45, color="0.9", zorder=0)
+    ax.set_xticks(x, [short_world(w) + ("*" if split.get(w) == "train" else "") for w in worlds],
+                  rotation=30, ha="right")
+    ax.set_ylabel("Hausdorff distance [m]")
+    ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.0, 0.5))  # outside: bars stay readable
+    fig.text(0.01, 0.01, "* shaded: training worlds", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
 def trajectory_overlay(expert_xy: np.ndarray, paths: Mapping[str, Sequence[np.ndarray]], title: str = "") -> Figure:
     """Top-down view: the expert's path (black) and each label's paths (label = ``algorithm (condition)``).
 
@@ -206,6 +246,9 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     present = list(dict.fromkeys(summary["algorithm"]))
     algorithms = [a for a in (figure_algorithms or present) if a in present] or present
     written.append(_save(track_bars(table, algorithms), layout.figures / "hausdorff_per_world.png"))
+    suite_entries = read_json(layout.experiment_json).get("entries") if layout.experiment_json.is_file() else None
+    entries = [tuple(e) for e in suite_entries] if suite_entries else None  # the suite's own order
+    written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
 
     experts_npz = layout.root / "experts.npz"
     if experts_npz.is_file():

@@ -7,7 +7,7 @@ from matplotlib.figure import Figure
 
 from algorithms.common.config import ConfigError
 from benchmarks.cells import eval_seeds
-from benchmarks.figures import learning_curves, track_bars, trajectory_overlay
+from benchmarks.figures import entry_bars, learning_curves, track_bars, trajectory_overlay
 from benchmarks.profiles import PROFILES, resolve_config
 from benchmarks.suites import ROAD_ALL, SUITES, get_suite
 from benchmarks.tables import hausdorff_table, write_tables
@@ -89,6 +89,16 @@ def test_figure_functions_return_figures():
     dashes = [c for c in fig.axes[1].collections if c.get_label() == "random"]
     assert len(dashes) == 1 and dashes[0].get_segments()[0][0][1] == pytest.approx(8.0)  # random's mean
     assert "random" in [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    fig = entry_bars(table)  # one panel, 4 entries x 2 worlds
+    bars = [c for c in fig.axes[0].containers if type(c).__name__ == "BarContainer"]
+    assert len(fig.axes) == 1 and [len(b) for b in bars] == [2, 2, 2, 2]
+    assert [b.get_label() for b in bars] == ["gaifo (matched)", "gaifo (mismatched)", "voila (matched)",
+                                             "voila (mismatched)"]  # the table's order
+    order = [("voila", "mismatched"), ("gaifo", "matched")]
+    assert [b.get_label() for b in entry_bars(table, order).axes[0].containers
+            if type(b).__name__ == "BarContainer"] == ["voila (mismatched)", "gaifo (matched)"]
+    with pytest.raises(ValueError, match="no per-world rows"):
+        entry_bars(table, [("nope", "none")])
     line = np.stack([np.linspace(0, 10, 5), np.zeros(5)], axis=1)
     fig = trajectory_overlay(line, {"voila (mismatched)": [line + 0.3], "voila-lidar (matched)": [line - 0.2]})
     colors = [ln.get_color() for ln in fig.axes[0].get_lines()]
