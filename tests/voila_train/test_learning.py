@@ -9,6 +9,10 @@ Budget knobs (env vars, for slower/faster machines): VOILA_SLOW_STEPS (default 4
 training returns were still near their start (episodes.csv: -3.8 in the first 500 steps) and the test
 failed (65.4 m vs random 80.8 m, ratio 0.81); by 2500-4000 steps the mean training return had risen to
 ~9 (the expert's is ~31) and one seed scored 51.6 m (ratio 0.64). The margin was not changed.
+Measured at 4000 steps x 2 seeds (session 2, shared machine, 785 s): VOILA 62.5 m vs random 80.8 m,
+ratio 0.77: this test still FAILS, narrowly (seed 0: 53.7/60.8/40.4 m, seed 1: 76.9/83.4/59.6 m). The
+harness's quick run (3 seeds, tracks 1-2, the profile's larger RAE) scores VOILA 54.0 m vs random 93.7 m
+on Road-01 (results/mismatch/quick/tables.md).
 """
 
 import os
