@@ -23,10 +23,11 @@ import pytest
 import torch
 
 from algorithms.common.evaluation import evaluate_policy_on_world
-from algorithms.common.rae import RAEConfig, load_or_train_rae
-from algorithms.voila.config import VoilaConfig
+from algorithms.common.rae import load_or_train_rae
 from algorithms.voila.train import train_voila
 from benchmarks.metrics import hausdorff_m
+from benchmarks.profiles import resolve_config
+from benchmarks.suites import ROAD_TRAIN
 
 WORLD = "voila/Road-01-v0"
 MARGIN = 0.75
@@ -52,9 +53,14 @@ def test_voila_beats_random_on_track_1(tmp_path):
     seeds = range(int(os.environ.get("VOILA_SLOW_SEEDS", 2)))
     started = time.perf_counter()
     expert = expert_trajectory(WORLD)
-    encoder = load_or_train_rae([WORLD], "car", RAEConfig.cpu(n_frames=1000, train_steps=600), seed=0, progress=False)
-    config = VoilaConfig(total_steps=steps, learning_starts=300, batch_size=128, checkpoint_every_steps=steps,
-                         max_episode_steps=150)
+    # the shipped `quick` settings: its shared RAE (trained on tracks 1-2, a cache hit after a quick run)
+    # and its SAC/reward settings, so this tests what the harness runs (decided before the run that
+    # produced the numbers in the docstring)
+    quick = resolve_config("quick")
+    encoder = load_or_train_rae(list(ROAD_TRAIN), "car", quick.rae, seed=0, progress=False)
+    config = quick.voila
+    config.override("total_steps", steps)
+    config.override("checkpoint_every_steps", steps)
     demo = cached_demo(WORLD, "car", resolution=config.reward.resolution_px)
 
     voila, random_ = [], []
