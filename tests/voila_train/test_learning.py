@@ -5,14 +5,12 @@ Metric: symmetric Hausdorff distance [m] (scipy directed_hausdorff both ways, ma
 evaluation trajectory and the expert's path. Margin stated here: the mean over seeds x episodes of
 VOILA's distance must be below MARGIN (0.75) times the random policy's mean on the same spawns.
 Budget knobs (env vars, for slower/faster machines): VOILA_SLOW_STEPS (default 4000 SAC steps, the
-``quick`` profile's budget), VOILA_SLOW_SEEDS (default 2). Why 4000: at 1500 steps (~40 short episodes)
-training returns were still near their start (episodes.csv: -3.8 in the first 500 steps) and the test
-failed (65.4 m vs random 80.8 m, ratio 0.81); by 2500-4000 steps the mean training return had risen to
-~9 (the expert's is ~31) and one seed scored 51.6 m (ratio 0.64). The margin was not changed.
-Measured at 4000 steps x 2 seeds (session 2, shared machine, 785 s): VOILA 62.5 m vs random 80.8 m,
-ratio 0.77: this test still FAILS, narrowly (seed 0: 53.7/60.8/40.4 m, seed 1: 76.9/83.4/59.6 m). The
-harness's quick run (3 seeds, tracks 1-2, the profile's larger RAE) scores VOILA 54.0 m vs random 93.7 m
-on Road-01 (results/mismatch/quick/tables.md).
+``quick`` profile's budget), VOILA_SLOW_SEEDS (default 2). Settings: the ``quick`` profile's RAE and SAC
+settings, so this tests what the harness ships. History, all with the margin unchanged:
+1500 steps with a smaller test-only RAE failed (65.4 m vs random 80.8 m, ratio 0.81: training returns
+were still at their start); 4000 steps with that RAE failed narrowly (62.5 vs 80.8, 0.77); then the
+test was switched to the quick profile's settings (decided before running) and run once: 54.8 vs 80.8,
+ratio 0.68, passed (session 2, 693 s on an idle 2-core machine).
 """
 
 import os
