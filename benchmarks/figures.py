@@ -42,6 +42,23 @@ REFERENCE_STYLES = {"random": ("black", "--"), "expert": ("tab:green", ":")}
 """Reference policies drawn as a dash across each world's bars: (colour, line style)."""
 
 
+def _mean_and_yerr(sel: pd.DataFrame, worlds: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-world means [W] and asymmetric error bars [2, W] from rows indexed by world (NaN where absent)."""
+    mean = np.array([sel["mean_m"].get(w, np.nan) for w in worlds], dtype=float)
+    low = np.array([sel["ci_low_m"].get(w, np.nan) for w in worlds], dtype=float)
+    high = np.array([sel["ci_high_m"].get(w, np.nan) for w in worlds], dtype=float)
+    return mean, np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+
+
+def _shade_and_label_worlds(ax, worlds: Sequence[str], split: Mapping[str, str], rotation: float) -> None:
+    """Grey band behind training worlds, world names (training ones starred) as x tick labels."""
+    for j, w in enumerate(worlds):
+        if split.get(w) == "train":
+            ax.axvspan(j - 0.45, j + 0.45, color="0.9", zorder=0)
+    ax.set_xticks(np.arange(len(worlds)), [short_world(w) + ("*" if split.get(w) == "train" else "")
+                                           for w in worlds], rotation=rotation, ha="right")
+
+
 def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo"),
                conditions: Sequence[str] | None = None,
                references: Sequence[str] = ("random", "expert")) -> Figure:
@@ -69,10 +86,7 @@ def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo
             sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("world")
             if sel.empty:
                 continue
-            mean = np.array([sel["mean_m"].get(w, np.nan) for w in worlds], dtype=float)
-            low = np.array([sel["ci_low_m"].get(w, np.nan) for w in worlds], dtype=float)
-            high = np.array([sel["ci_high_m"].get(w, np.nan) for w in worlds], dtype=float)
-            yerr = np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+            mean, yerr = _mean_and_yerr(sel, worlds)
             ax.bar(x + (i - (len(algorithms) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
                    color=_color(algorithm), label=algorithm.upper())
         for reference, sel in refs.groupby("algorithm", sort=False):
@@ -83,11 +97,7 @@ def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo
                 j = worlds.index(w)
                 ax.hlines(means[w], j - 0.45, j + 0.45, colors=color, linestyles=style, linewidth=1.2,
                           label=str(reference) if w == drawn[0] else None)
-        for j, w in enumerate(worlds):
-            if split.get(w) == "train":
-                ax.axvspan(j - 0.45, j + 0.45, color="0.9", zorder=0)
-        ax.set_xticks(x, [short_world(w) + ("*" if split.get(w) == "train" else "") for w in worlds],
-                      rotation=45, ha="right")
+        _shade_and_label_worlds(ax, worlds, split, rotation=45)
         title = {"matched": "without viewpoint mismatch", "mismatched": "with viewpoint mismatch"}.get(condition,
                                                                                                     condition)
         ax.set_title(title)
@@ -118,19 +128,12 @@ def entry_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
     x = np.arange(len(worlds))
     for i, (algorithm, condition) in enumerate(entries):
         sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("world")
-        mean = np.array([sel["mean_m"].get(w, np.nan) for w in worlds], dtype=float)
-        low = np.array([sel["ci_low_m"].get(w, np.nan) for w in worlds], dtype=float)
-        high = np.array([sel["ci_high_m"].get(w, np.nan) for w in worlds], dtype=float)
-        yerr = np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+        mean, yerr = _mean_and_yerr(sel, worlds)
         label = algorithm if condition == "none" else f"{algorithm} ({condition})"
         ax.bar(x + (i - (len(entries) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
                color=_color(algorithm), hatch="//" if condition == "matched" else None, edgecolor="white",
                label=label)
-    for j, w in enumerate(worlds):
-        if split.get(w) == "train":
-            ax.axvspan(j - 0.45, j + 0.45, color="0.9", zorder=0)
-    ax.set_xticks(x, [short_world(w) + ("*" if split.get(w) == "train" else "") for w in worlds],
-                  rotation=30, ha="right")
+    _shade_and_label_worlds(ax, worlds, split, rotation=30)
     ax.set_ylabel("Hausdorff distance [m]")
     ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.0, 0.5))  # outside: bars stay readable
     fig.text(0.01, 0.01, "* shaded: training worlds", fontsize="small")
