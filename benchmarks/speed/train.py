@@ -1,16 +1,27 @@
-"""VOILA training throughput vs plain SB3 SAC on a dummy env with the same input size (same process).
+"""VOILA training throughput against two baselines measured in the same process.
 
-    python -m benchmarks.speed train [--steps 150] [--threads 1] [--learning-starts 50] [--world voila/Road-01-v0]
+    python -m benchmarks.speed train [--steps 150] [--threads 1] [--learning-starts 50] [--world voila/Road-01-v0] [--json]
+
+Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x 256 nets, batch 256):
+
+- **same env** (the fair one, issue 16): plain SB3 SAC on the *same* world, camera and frozen encoder
+  (``make_policy_env``) with a zero reward, so simulation, rendering of the policy camera and encoding
+  are in both; what is left in the ratio is VOILA's reward (its own camera, keypoints, retrieval) and the
+  trainer's plumbing (callbacks, logging, checkpoints). Both are timed over the whole run (the same
+  ``learning_starts`` random warm-up plus ``--steps`` learning steps). Target: <= 1.25x.
+- **dummy env**: plain SAC on random observations of the same size (SAC's own cost, nothing else).
 
 Prints the per-step cost breakdown (sim + render, reward, encode, SAC gradient step, the rest =
-wrappers, logging, checkpoints) for budget sizing, then, last, the ratio of plain-SAC steps/s to
-VOILA-trainer steps/s (target from issue 4: <= 1.25). Both runs use the same SAC settings
-(VoilaConfig defaults: 3 x 256 nets, batch 256) and count steps after ``learning_starts``.
+wrappers, logging, checkpoints) for budget sizing, then, last, the ratios. ``--json`` prints one JSON
+object instead (keys ``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``, ``per_step_ms``,
+``loadavg_1min``), so a script can check the figure.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import tempfile
 import time
 
@@ -60,8 +71,21 @@ class _StepClock:
         return Clock()
 
 
-def _stage(name: str, t_start: float) -> None:
-    print(f"  [{time.perf_counter() - t_start:6.1f} s] {name}", flush=True)
+class ZeroReward:
+    """A RewardFunction that pays nothing and never ends an episode: the same-env baseline's reward."""
+
+    def reset(self, frame: np.ndarray) -> None:
+        pass
+
+    def step(self, frame_t, action, frame_t1, done):
+        from algorithms.common.reward_api import RewardOutput
+
+        return RewardOutput(reward=0.0)
+
+
+def _stage(name: str, t_start: float, quiet: bool = False) -> None:
+    if not quiet:
+        print(f"  [{time.perf_counter() - t_start:6.1f} s] {name}", flush=True)
 
 
 def _mean_ms(fn, items) -> float:
@@ -87,20 +111,24 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--steps", type=int, default=150, help="env steps per timed run (after learning starts)")
     parser.add_argument("--learning-starts", type=int, default=50)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave torch's default)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object (steps/s, ratios) instead")
     args = parser.parse_args(argv)
+    quiet = args.json
     if args.threads:
         torch.set_num_threads(args.threads)
 
     config = VoilaConfig(total_steps=args.learning_starts + args.steps, learning_starts=args.learning_starts,
                          checkpoint_every_steps=10 * (args.learning_starts + args.steps))
     rae_config = RAEConfig.cpu(n_frames=256, train_steps=50, batch_size=32)
-    print(f"setup: RAE {rae_config.arch} {rae_config.resolution_px}px latent {rae_config.latent_dim}, "
-          f"reward {config.reward.detector} {config.reward.resolution_px}px, SAC {config.net_arch} batch {config.batch_size}")
+    if not quiet:
+        print(f"setup: RAE {rae_config.arch} {rae_config.resolution_px}px latent {rae_config.latent_dim}, "
+              f"reward {config.reward.detector} {config.reward.resolution_px}px, SAC {config.net_arch} "
+              f"batch {config.batch_size}")
     t_start = time.perf_counter()
     encoder = load_or_train_rae([args.world], "car", rae_config, seed=0, progress=False)
     demo = cached_demo(args.world, "car", resolution=config.reward.resolution_px)
     obs_dim = 2 * encoder.latent_dim + 2
-    _stage("encoder and demonstration ready", t_start)
+    _stage("encoder and demonstration ready", t_start, quiet)
 
     # -- component costs ------------------------------------------------------------------------
     env = gymnasium.make(args.world, rig="car", resolution=encoder.resolution_px,
@@ -124,7 +152,7 @@ def main(argv: list[str]) -> int:
     pairs = list(zip(reward_frames[:-1], reward_frames[1:], strict=True))
     reward_ms = _mean_ms(lambda p: reward.step(p[0], action, p[1], False), pairs)
     encode_ms = _mean_ms(encoder.encode_one, frames)
-    _stage("component costs measured", t_start)
+    _stage("component costs measured", t_start, quiet)
 
     # -- plain SAC on a dummy env with the same input size ----------------------------------------
     sac_kwargs = dict(learning_rate=config.learning_rate, buffer_size=config.buffer_size,
@@ -137,20 +165,49 @@ def main(argv: list[str]) -> int:
     t0 = time.perf_counter()
     dummy.train(gradient_steps=20, batch_size=config.batch_size)
     grad_ms = 1000 * (time.perf_counter() - t0) / 20
-    _stage("plain SAC run done", t_start)
+    _stage("plain SAC run done", t_start, quiet)
+
+    # -- plain SAC on the same env (world, camera, encoder), zero reward ----------------------------
+    from algorithms.common.policy import make_policy_env
+
+    same_env = make_policy_env(args.world, "car", encoder=encoder, reward_fn=ZeroReward(),
+                               max_episode_steps=config.max_episode_steps)
+    same = SAC("MlpPolicy", same_env, **sac_kwargs)
+    t0 = time.perf_counter()
+    same.learn(config.total_steps)
+    same_env_total_s = time.perf_counter() - t0
+    same_env.close()
+    _stage("plain SAC on the same env done", t_start, quiet)
 
     # -- the real VOILA trainer -------------------------------------------------------------------
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         trained = train_voila(config, [args.world], [demo], encoder, out, seed=0, progress=False, rig="car")
         total_s = time.perf_counter() - t0
-    _stage("VOILA trainer run done", t_start)
+    _stage("VOILA trainer run done", t_start, quiet)
     # the trainer's own steps/s includes the random-action warm-up; estimate the learning phase from the
     # warm-up cost (no gradient steps) measured by the component timings
     warm_s = args.learning_starts * (env_ms + reward_ms + encode_ms) / 1000
     voila_sps = args.steps / max(1e-9, total_s - warm_s)
     step_ms = 1000 / voila_sps
     rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms)
+
+    same_env_sps = config.total_steps / same_env_total_s
+    voila_whole_sps = config.total_steps / total_s
+    ratio_same = same_env_sps / voila_whole_sps
+    ratio_dummy = sac_sps / voila_sps
+    if args.json:
+        print(json.dumps({
+            "world": args.world, "steps": config.total_steps, "learning_starts": config.learning_starts,
+            "torch_threads": torch.get_num_threads(),
+            "steps_per_s": {"voila_trainer": voila_whole_sps, "voila_trainer_learning_phase": voila_sps,
+                            "sac_same_env_zero_reward": same_env_sps, "sac_dummy_env": sac_sps},
+            "ratio_vs_same_env": ratio_same, "ratio_vs_dummy_env": ratio_dummy, "target_ratio_vs_same_env": 1.25,
+            "per_step_ms": {"sim_render": env_ms, "reward": reward_ms, "encode": encode_ms,
+                            "sac_gradient": grad_ms, "rest": rest_ms},
+            "loadavg_1min": os.getloadavg()[0],
+        }))
+        return 0
 
     rows = [
         ("sim + render (policy + reward camera)", env_ms),
@@ -166,9 +223,12 @@ def main(argv: list[str]) -> int:
         print(f"{name:<44}{ms:>8.1f}")
     print(f"\n{'throughput':<44}{'steps/s':>8}")
     print(f"{'plain SAC, dummy env, ' + str(obs_dim) + '-d input':<44}{sac_sps:>8.1f}")
-    print(f"{'VOILA trainer (' + args.world + ')':<44}{voila_sps:>8.1f}")
+    print(f"{'plain SAC, same env, zero reward (whole run)':<44}{same_env_sps:>8.1f}")
+    print(f"{'VOILA trainer (whole run)':<44}{voila_whole_sps:>8.1f}")
+    print(f"{'VOILA trainer (learning phase, ' + args.world + ')':<44}{voila_sps:>8.1f}")
     overhead = (step_ms - 1000 / sac_sps - env_ms - reward_ms - encode_ms) / (1000 / sac_sps)
     print(f"harness overhead beyond env+reward+encode: {100 * overhead:.0f}% of a plain SAC step")
     print(f"meta steps_per_s (whole run incl. warm-up): {trained.meta['steps_per_s']:.1f}")
-    print(f"ratio plain SAC / VOILA trainer steps/s: {sac_sps / voila_sps:.2f}x (target <= 1.25x)")
+    print(f"ratio plain SAC (dummy env) / VOILA trainer steps/s: {ratio_dummy:.2f}x")
+    print(f"ratio plain SAC (same env) / VOILA trainer steps/s: {ratio_same:.2f}x (target <= 1.25x)")
     return 0
