@@ -1,27 +1,49 @@
-"""Trajectory metrics and confidence intervals: pure functions on arrays and tidy pandas frames.
+"""Trajectory metrics and seed-level confidence intervals: pure functions on arrays and tidy frames.
 
 Karnan et al., ICRA 2022 (VOILA), Sec. V: imitation is scored by the Hausdorff distance between the
 imitator's and the expert's trajectories (lower is better), averaged over five trials per track.
 
+Statistics follow rliable (Agarwal et al., "Deep RL at the Edge of the Statistical Precipice", NeurIPS
+2021): the independent unit is a training run (a seed), not an episode, because every episode of a seed
+is driven by one policy. So each seed first gets one score per world (the mean over that seed's episodes
+there), and intervals come from bootstrapping seeds (``scipy.stats.bootstrap``, percentile, seeded).
+
 - :func:`hausdorff_m`: symmetric Hausdorff distance = max of both directed distances (scipy), metres.
-- :func:`bootstrap_ci`: mean and 95% bootstrap interval of a sample (``scipy.stats.bootstrap``, seeded).
-- :func:`difference_ci`: difference of two independent samples' means with a bootstrap interval.
-- :func:`summarise`: one row per group (mean, interval, n) from a tidy frame with a ``hausdorff_m`` column.
+- :func:`seed_scores`: a group's episodes -> :class:`SeedScores` (world x seed matrix of means).
+- :func:`score_interval`: mean or interquartile mean (IQM) over worlds and seeds, with a bootstrap interval.
+- :func:`difference_interval`: statistic(A) - statistic(B), seeds of A and B resampled independently.
+- :func:`probability_of_improvement`: P(a run of A scores lower than a run of B), averaged over worlds.
+- :func:`summarise`: one row per group (n seeds, n episodes, mean and IQM with intervals).
+- :func:`bootstrap_ci`: mean and interval of a plain sample (e.g. per-seed scores).
+
+Split aggregates are stratified over worlds: every world of the split is in every bootstrap sample with
+equal weight. Resampling (``resample``):
+
+- ``"seeds"`` (default): a bootstrap sample draws seeds with replacement and takes each drawn seed's
+  scores on *all* worlds, because one seed's policy drives every world (its scores are correlated).
+- ``"per-world"``: rliable's ``StratifiedBootstrap``: seeds are redrawn independently within each world,
+  as if each world had its own runs (right when they do; too narrow when one run covers every world).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from scipy.spatial.distance import directed_hausdorff
-from scipy.stats import bootstrap
+from scipy.stats import bootstrap, trim_mean
 
 CI_METHOD = "percentile"
 """Bootstrap interval method. Percentile rather than scipy's default BCa: BCa is undefined (NaN plus a
 warning) on the small, often tied samples a smoke or quick run produces, and percentile intervals are
-easy to check by hand."""
+easy to check by hand (rliable uses percentile intervals too)."""
+
+N_RESAMPLES = 2000
+RESAMPLE_MODES = ("seeds", "per-world")
+STATISTICS = ("mean", "iqm")
 
 
 def _as_xy(points: np.ndarray, name: str) -> np.ndarray:
@@ -46,8 +68,8 @@ def hausdorff_m(trajectory_xy: np.ndarray, expert_xy: np.ndarray) -> float:
 
 
 def bootstrap_ci(values: Sequence[float] | np.ndarray, seed: int = 0, confidence: float = 0.95,
-                 n_resamples: int = 2000) -> tuple[float, float, float]:
-    """(mean, low, high) of ``values`` with a seeded bootstrap interval of the mean.
+                 n_resamples: int = N_RESAMPLES) -> tuple[float, float, float]:
+    """(mean, low, high) of a plain sample ``values`` [N] with a seeded bootstrap interval of the mean.
 
     A single value or a constant sample has no spread to resample: its interval is the value itself.
     """
@@ -63,44 +85,210 @@ def bootstrap_ci(values: Sequence[float] | np.ndarray, seed: int = 0, confidence
     return mean, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def difference_ci(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, seed: int = 0,
-                  confidence: float = 0.95, n_resamples: int = 2000) -> tuple[float, float, float]:
-    """(mean(a) - mean(b), low, high): seeded bootstrap interval, a and b resampled independently.
+# -- per-seed scores ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SeedScores:
+    """One group's per-seed scores: ``values`` float [W, S] = mean over a seed's episodes on a world
+    (NaN where that seed has no episode on that world); worlds [W] and seeds [S] label the axes."""
 
-    a: float [Na], b: float [Nb] (e.g. Hausdorff distances of two algorithms' episodes). Two constant
-    samples have no spread: the interval is the difference itself.
+    worlds: tuple[str, ...]
+    seeds: tuple[int, ...]
+    values: np.ndarray
+    n_episodes: int
+
+    @property
+    def n_seeds(self) -> int:
+        return len(self.seeds)
+
+    def restricted(self, worlds: Sequence[str]) -> SeedScores:
+        """The same scores on ``worlds`` only (those this group has)."""
+        keep = [i for i, w in enumerate(self.worlds) if w in set(worlds)]
+        return SeedScores(tuple(self.worlds[i] for i in keep), self.seeds, self.values[keep], self.n_episodes)
+
+
+def seed_scores(frame: pd.DataFrame, value: str = "hausdorff_m") -> SeedScores:
+    """Rows of one group (``world``, ``seed``, ``value`` columns; one row per episode) -> :class:`SeedScores`."""
+    missing = [c for c in ("world", "seed", value) if c not in frame.columns]
+    if missing:
+        raise ValueError(f"seed_scores: columns {missing} are not in the frame (has {list(frame.columns)})")
+    rows = frame[np.isfinite(frame[value].to_numpy(np.float64))]
+    table = rows.groupby(["world", "seed"], sort=True)[value].mean().unstack("seed")
+    return SeedScores(tuple(str(w) for w in table.index), tuple(int(s) for s in table.columns),
+                      table.to_numpy(np.float64), int(len(rows)))
+
+
+# -- statistics on [..., W, S] score arrays (leading axes: bootstrap batch) --------------------------
+def _mean_over_worlds(values: np.ndarray) -> np.ndarray:
+    """[..., W, S] -> [...]: mean over seeds per world, then over worlds (each world weighs the same)."""
+    with warnings.catch_warnings():  # a world no drawn seed has: NaN, skipped by the outer nanmean
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(np.nanmean(values, axis=-1), axis=-1)
+
+
+def _iqm(values: np.ndarray) -> np.ndarray:
+    """[..., W, S] -> [...]: interquartile mean of all (world, seed) scores (rliable's ``aggregate_iqm``)."""
+    flat = values.reshape(*values.shape[:-2], -1)
+    if not np.isnan(flat).any():
+        return np.asarray(trim_mean(flat, 0.25, axis=-1))
+    # a seed without episodes on some world (rare: cells evaluated on different worlds): row by row
+    rows = flat.reshape(-1, flat.shape[-1])
+    out = np.array([trim_mean(r[~np.isnan(r)], 0.25) if (~np.isnan(r)).any() else np.nan for r in rows])
+    return out.reshape(flat.shape[:-1])
+
+
+_STATISTIC: dict[str, Callable[[np.ndarray], np.ndarray]] = {"mean": _mean_over_worlds, "iqm": _iqm}
+
+
+def _statistic(name: str) -> Callable[[np.ndarray], np.ndarray]:
+    if name not in _STATISTIC:
+        raise ValueError(f"statistic {name!r} unknown; use one of {STATISTICS}")
+    return _STATISTIC[name]
+
+
+def _check_resample(resample: str) -> None:
+    if resample not in RESAMPLE_MODES:
+        raise ValueError(f"resample {resample!r} unknown; use one of {RESAMPLE_MODES}")
+
+
+def _draw(scores: SeedScores, index: np.ndarray, resample: str) -> np.ndarray:
+    """Scores [..., W, S] of resampled seed positions ``index`` [..., S] (``seeds``) or [..., W, S]
+    (``per-world``: one independent draw per world)."""
+    if resample == "seeds":
+        return np.moveaxis(scores.values[:, index], 0, -2)  # [W, ..., S] -> [..., W, S]
+    values = scores.values.reshape((1,) * (index.ndim - 2) + scores.values.shape)
+    return np.take_along_axis(values, index, axis=-1)
+
+
+def _index_sample(scores: SeedScores, resample: str) -> list[np.ndarray]:
+    """What scipy resamples: seed positions, one sample (``seeds``) or one per world (``per-world``)."""
+    positions = np.arange(scores.n_seeds)
+    return [positions] if resample == "seeds" else [positions] * len(scores.worlds)
+
+
+def _from_index_samples(scores: SeedScores, samples: Sequence[np.ndarray], resample: str) -> np.ndarray:
+    if resample == "seeds":
+        return _draw(scores, samples[0], resample)
+    return _draw(scores, np.stack(np.broadcast_arrays(*samples), axis=-2), resample)
+
+
+def _nan3() -> tuple[float, float, float]:
+    return float("nan"), float("nan"), float("nan")
+
+
+def score_interval(scores: SeedScores, statistic: str = "mean", seed: int = 0, confidence: float = 0.95,
+                   n_resamples: int = N_RESAMPLES, resample: str = "seeds") -> tuple[float, float, float]:
+    """(point, low, high) of ``statistic`` ("mean" | "iqm") over a group's worlds and seeds.
+
+    The interval bootstraps seeds (see the module docstring for ``resample``). One seed has no spread
+    to resample: the interval is NaN (unknown), not the point. Constant scores give the point itself.
     """
-    x = np.asarray(a, dtype=np.float64)
-    y = np.asarray(b, dtype=np.float64)
-    x, y = x[np.isfinite(x)], y[np.isfinite(y)]
-    if x.size == 0 or y.size == 0:
-        return float("nan"), float("nan"), float("nan")
-    diff = float(x.mean() - y.mean())
-    if (x.size == 1 or np.all(x == x[0])) and (y.size == 1 or np.all(y == y[0])):
-        return diff, diff, diff
+    stat, _ = _statistic(statistic), _check_resample(resample)
+    if scores.values.size == 0 or not np.isfinite(scores.values).any():
+        return _nan3()
+    point = float(stat(scores.values))
+    if scores.n_seeds < 2:
+        return point, float("nan"), float("nan")
+    finite = scores.values[np.isfinite(scores.values)]
+    if np.all(finite == finite[0]):
+        return point, point, point
 
-    def mean_difference(u: np.ndarray, v: np.ndarray, axis: int = -1) -> np.ndarray:
-        return np.mean(u, axis=axis) - np.mean(v, axis=axis)
+    def boot(*samples: np.ndarray, axis: int = -1) -> np.ndarray:
+        return stat(_from_index_samples(scores, samples, resample))
 
-    res = bootstrap((x, y), mean_difference, confidence_level=confidence, n_resamples=n_resamples,
+    res = bootstrap(_index_sample(scores, resample), boot, confidence_level=confidence, n_resamples=n_resamples,
                     method=CI_METHOD, vectorized=True, paired=False, rng=np.random.default_rng(seed))
-    return diff, float(res.confidence_interval.low), float(res.confidence_interval.high)
+    return point, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def _two_group_bootstrap(a: SeedScores, b: SeedScores, fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+                         seed: int, confidence: float, n_resamples: int, resample: str) -> tuple[float, float]:
+    """Percentile interval of ``fn(scores A [..., W, S], scores B [..., W, S])``, A's and B's seeds
+    resampled independently (they are different runs)."""
+    ia, ib = _index_sample(a, resample), _index_sample(b, resample)
+
+    def boot(*samples: np.ndarray, axis: int = -1) -> np.ndarray:
+        return fn(_from_index_samples(a, samples[:len(ia)], resample),
+                  _from_index_samples(b, samples[len(ia):], resample))
+
+    res = bootstrap([*ia, *ib], boot, confidence_level=confidence, n_resamples=n_resamples, method=CI_METHOD,
+                    vectorized=True, paired=False, rng=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def _common_worlds(a: SeedScores, b: SeedScores) -> tuple[SeedScores, SeedScores]:
+    worlds = [w for w in a.worlds if w in set(b.worlds)]
+    return a.restricted(worlds), b.restricted(worlds)
+
+
+def difference_interval(a: SeedScores, b: SeedScores, statistic: str = "mean", seed: int = 0,
+                        confidence: float = 0.95, n_resamples: int = N_RESAMPLES,
+                        resample: str = "seeds") -> tuple[float, float, float]:
+    """(stat(A) - stat(B), low, high) on the worlds both groups have; A's and B's seeds resampled
+    independently. NaN interval when either group has fewer than two seeds; NaN all when no world is shared."""
+    stat, _ = _statistic(statistic), _check_resample(resample)
+    a, b = _common_worlds(a, b)
+    if not a.worlds:
+        return _nan3()
+    diff = float(stat(a.values) - stat(b.values))
+    if a.n_seeds < 2 or b.n_seeds < 2:
+        return diff, float("nan"), float("nan")
+    fa, fb = a.values[np.isfinite(a.values)], b.values[np.isfinite(b.values)]
+    if np.all(fa == fa[0]) and np.all(fb == fb[0]):
+        return diff, diff, diff
+    low, high = _two_group_bootstrap(a, b, lambda x, y: stat(x) - stat(y), seed, confidence, n_resamples,
+                                     resample)
+    return diff, low, high
+
+
+def _p_lower(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """[..., W, S] x [..., W, T] -> [...]: P(x < y) + P(x = y) / 2 over seed pairs, averaged over worlds
+    (rliable's probability of improvement: the Mann-Whitney U statistic over m*n, per task)."""
+    xs, ys = x[..., :, None], y[..., None, :]
+    wins = (xs < ys) + 0.5 * (xs == ys)
+    valid = np.isfinite(xs) & np.isfinite(ys)
+    with warnings.catch_warnings(), np.errstate(invalid="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        per_world = np.where(valid, wins, 0.0).sum(axis=(-2, -1)) / valid.sum(axis=(-2, -1))
+        return np.nanmean(per_world, axis=-1)
+
+
+def probability_of_improvement(a: SeedScores, b: SeedScores, seed: int = 0, confidence: float = 0.95,
+                               n_resamples: int = N_RESAMPLES, resample: str = "seeds") -> tuple[float, float, float]:
+    """(P(A better than B), low, high): lower is better, so the chance that a run of A scores *lower*
+    than a run of B on a world (ties count half), averaged over the shared worlds."""
+    _check_resample(resample)
+    a, b = _common_worlds(a, b)
+    if not a.worlds:
+        return _nan3()
+    point = float(_p_lower(a.values, b.values))
+    if a.n_seeds < 2 or b.n_seeds < 2:
+        return point, float("nan"), float("nan")
+    low, high = _two_group_bootstrap(a, b, _p_lower, seed, confidence, n_resamples, resample)
+    return point, low, high
+
+
+SUMMARY_COLUMNS = ("n_seeds", "n_episodes", "mean_m", "ci_low_m", "ci_high_m", "iqm_m", "iqm_ci_low_m",
+                   "iqm_ci_high_m")
 
 
 def summarise(frame: pd.DataFrame, by: Sequence[str], value: str = "hausdorff_m", seed: int = 0,
-              confidence: float = 0.95) -> pd.DataFrame:
-    """Mean, bootstrap interval and count of ``value`` per group of ``by`` columns.
+              confidence: float = 0.95, resample: str = "seeds") -> pd.DataFrame:
+    """Per group of ``by`` columns: seed-level mean and IQM of ``value`` with bootstrap intervals.
 
-    frame: tidy, one row per (cell x world x episode). Returns columns ``[*by, n, mean_m, ci_low_m,
-    ci_high_m]``, groups in sorted order. Episodes of all seeds in a group are pooled into one sample.
+    frame: tidy, one row per (cell x world x episode) with ``world`` and ``seed`` columns. A group that
+    spans several worlds (``by`` without ``world``) is aggregated stratified over them. Returns columns
+    ``[*by, *SUMMARY_COLUMNS]``, groups in sorted order.
     """
-    missing = [c for c in (*by, value) if c not in frame.columns]
+    missing = [c for c in (*by, value, "world", "seed") if c not in frame.columns]
     if missing:
         raise ValueError(f"summarise: columns {missing} are not in the frame (has {list(frame.columns)})")
     rows = []
     for key, group in frame.groupby(list(by), sort=True, dropna=False):
         key = key if isinstance(key, tuple) else (key,)
-        mean, low, high = bootstrap_ci(group[value].to_numpy(), seed=seed, confidence=confidence)
-        rows.append({**dict(zip(by, key, strict=True)), "n": int(group[value].notna().sum()),
-                     "mean_m": mean, "ci_low_m": low, "ci_high_m": high})
-    return pd.DataFrame(rows, columns=[*by, "n", "mean_m", "ci_low_m", "ci_high_m"])
+        scores = seed_scores(group, value)
+        mean, low, high = score_interval(scores, "mean", seed=seed, confidence=confidence, resample=resample)
+        iqm, iqm_low, iqm_high = score_interval(scores, "iqm", seed=seed, confidence=confidence, resample=resample)
+        rows.append({**dict(zip(by, key, strict=True)), "n_seeds": scores.n_seeds, "n_episodes": scores.n_episodes,
+                     "mean_m": mean, "ci_low_m": low, "ci_high_m": high,
+                     "iqm_m": iqm, "iqm_ci_low_m": iqm_low, "iqm_ci_high_m": iqm_high})
+    return pd.DataFrame(rows, columns=[*by, *SUMMARY_COLUMNS])
