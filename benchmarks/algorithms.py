@@ -1,7 +1,8 @@
 """The algorithm registry: name -> how to train it for one cell and how to roll it out on one world.
 
 Learned algorithms call the trainers of CONTRACTS.md (``train_voila``, ``train_gaifo``) and evaluate through
-the one shared loop ``algorithms.common.evaluation.evaluate_policy_on_world``; the references (``expert``,
+the one shared loop ``algorithms.common.evaluation.evaluate_policy_on_world``; the controls ``survival`` and
+``voila-shuffled`` (issue 11, :mod:`algorithms.voila.controls`) train with ``train_voila`` too; the references (``expert``,
 ``suboptimal``, ``random``; paper Table I) need no training and roll out with ``envs.experts.run_reference``.
 Adding an algorithm is one :class:`AlgorithmEntry` in :data:`ALGORITHMS`.
 """
@@ -72,6 +73,21 @@ def _train_voila_lidar(ctx: CellContext) -> Any:
     return _train_voila(ctx, policy_input="lidar")
 
 
+def _train_survival(ctx: CellContext) -> Any:
+    from algorithms.voila.controls import train_survival
+
+    return train_survival(copy.deepcopy(ctx.config.voila), list(ctx.train_worlds), ctx.demo_path_list(),
+                          ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, imitator_rigs=dict(ctx.imitator_rigs),
+                          progress=ctx.progress)
+
+
+def _train_voila_shuffled(ctx: CellContext) -> Any:
+    from algorithms.voila.controls import train_voila_shuffled
+
+    return train_voila_shuffled(copy.deepcopy(ctx.config.voila), list(ctx.train_worlds), ctx.demo_path_list(),
+                                ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, progress=ctx.progress)
+
+
 def _train_gaifo(ctx: CellContext) -> Any:
     from algorithms.gaifo.train import train_gaifo
 
@@ -136,6 +152,10 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
                        _evaluate_learned),
         AlgorithmEntry("voila-lidar", "VOILA's reward, SAC on the lidar scan (paper Table I)",
                        _train_voila_lidar, _evaluate_learned),
+        AlgorithmEntry("survival", "control: VOILA's SAC on a constant alive bonus (VOILA's mean on-path F) "
+                       "with VOILA's done events", _train_survival, _evaluate_learned),
+        AlgorithmEntry("voila-shuffled", "control: VOILA on the demonstration's frames in a seeded random order",
+                       _train_voila_shuffled, _evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
                        _evaluate_learned),
         AlgorithmEntry("expert", "scripted expert from randomised spawns (no training)", train_expert,

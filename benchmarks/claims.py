@@ -1,20 +1,28 @@
 """The paper's claims as data, and a plain verdict for each from a suite's ``summary.csv``.
 
 Karnan et al., ICRA 2022 (VOILA), Fig. 4a/4b (road) and Table I (hallway). Every claim is turned into
-comparisons of Hausdorff distances (lower is better) between groups of evaluation episodes
-(algorithm, condition, worlds), each with a 95% bootstrap interval of the difference of means
-(:func:`benchmarks.metrics.difference_ci`; episodes of all seeds pooled, as in the tables).
+comparisons of Hausdorff distances (lower is better) between groups (algorithm, condition, worlds). The
+unit of evidence is a training run: each seed is scored by its mean over its episodes on a world, and the
+95% interval of the difference of means bootstraps seeds (:func:`benchmarks.metrics.difference_interval`,
+stratified over the worlds of a split). The probability of improvement (rliable) is printed beside it.
 
 Operational definitions (decided once, here, before any result was read):
 
 - *A is better than B*: the whole interval of mean(A) - mean(B) is below 0. *Reversed*: the whole
   interval is above 0. Otherwise *not reproduced* (the data cannot tell them apart).
+- *too few seeds*: a group in the claim has fewer than :data:`MIN_SEEDS` seeds; no verdict is given
+  (intervals over 3 runs are too unstable to decide on), the numbers are still printed.
 - *A imitates on a world*: A is better than the ``random`` reference on that world.
 - *A generalises* / *fails on most*: A imitates on at least half / fewer than half of the held-out worlds.
 - *A fails (on a split)*: A is *not* better than ``random`` there; reversed when A is better.
 - *collision-free*: no evaluation episode of A on that world collided.
 - *partly fails on a new world*: A beats random at home (premise), and on the new world its distance is
   higher than at home or some episode collided.
+- *controls* (issue 11): per condition and split, VOILA must beat ``survival`` (SAC on a constant alive
+  bonus with VOILA's done events) and ``voila-shuffled`` (VOILA on the demonstration's frames in a
+  random order). A VOILA claim that would be *reproduced* but whose VOILA group does not beat a control on
+  the same condition and worlds is reported *not distinguishable from survival* (or *from the shuffled
+  demonstration*), whatever it does against random.
 
     python -m benchmarks.claims results/mismatch/quick results/hallway/quick --out results/claims
 """
@@ -30,11 +38,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.metrics import bootstrap_ci, difference_ci
+from benchmarks.metrics import SeedScores, difference_interval, probability_of_improvement, score_interval, seed_scores
 from benchmarks.store import atomic_write_text
 from benchmarks.tables import short_world, to_markdown
 
 REPRODUCED, NOT_REPRODUCED, REVERSED, NO_DATA = "reproduced", "not reproduced", "reversed", "no data"
+MIN_SEEDS = 5
+"""Fewest seeds per group for a verdict (the paper's five trials; rliable's advice against fewer)."""
+NOT_DISTINGUISHABLE = {"survival": "not distinguishable from survival",
+                       "voila-shuffled": "not distinguishable from the shuffled demonstration"}
+CONTROLS = tuple(NOT_DISTINGUISHABLE)
+
+
+def too_few_seeds(n: int) -> str:
+    return f"too few seeds (n={n} < {MIN_SEEDS})"
 
 
 @dataclass(frozen=True)
@@ -48,6 +65,9 @@ class Group:
     def select(self, summary: pd.DataFrame) -> pd.DataFrame:
         rows = summary[(summary["algorithm"] == self.algorithm) & (summary["condition"] == self.condition)]
         return rows[(rows["split"] == self.where) | (rows["world"] == self.where)]
+
+    def scores(self, summary: pd.DataFrame) -> SeedScores:
+        return seed_scores(self.select(summary))
 
     def label(self) -> str:
         where = short_world(self.where) if "/" in self.where else self.where
@@ -66,38 +86,65 @@ class Verdict:
     verdict: str
 
 
-def _mean_text(group: Group, values: np.ndarray, seed: int) -> str:
-    mean, low, high = bootstrap_ci(values, seed=seed)
-    return f"{group.label()}: {mean:.3f} m [{low:.3f}, {high:.3f}] (n={len(values)})"
+Judge = Callable[[pd.DataFrame, int], Verdict]
 
 
-def _difference(a: Group, b: Group, summary: pd.DataFrame, seed: int) -> tuple[str, float, float] | None:
-    """(text, ci_low, ci_high) of mean(a) - mean(b), or None when either group has no episodes."""
-    va = a.select(summary)["hausdorff_m"].to_numpy(float)
-    vb = b.select(summary)["hausdorff_m"].to_numpy(float)
-    if len(va) == 0 or len(vb) == 0:
+def _interval(low: float, high: float, signed: bool = False) -> str:
+    if np.isnan(low) or np.isnan(high):
+        return "[n/a]"
+    return f"[{low:+.3f}, {high:+.3f}]" if signed else f"[{low:.3f}, {high:.3f}]"
+
+
+def _mean_text(group: Group, scores: SeedScores, seed: int) -> str:
+    mean, low, high = score_interval(scores, seed=seed)
+    return (f"{group.label()}: {mean:.3f} m {_interval(low, high)} "
+            f"(n={scores.n_seeds} seeds, {scores.n_episodes} episodes)")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """mean(a) - mean(b) over seeds: the text, the interval, and the fewest seeds of the two groups."""
+
+    text: str
+    low: float
+    high: float
+    n_seeds: int
+
+    @property
+    def enough_seeds(self) -> bool:
+        return self.n_seeds >= MIN_SEEDS
+
+
+def _difference(a: Group, b: Group, summary: pd.DataFrame, seed: int) -> Comparison | None:
+    """The comparison of a and b, or None when either group has no episodes."""
+    sa, sb = a.scores(summary), b.scores(summary)
+    if sa.n_episodes == 0 or sb.n_episodes == 0:
         return None
-    diff, low, high = difference_ci(va, vb, seed=seed)
-    text = (f"{_mean_text(a, va, seed)}; {_mean_text(b, vb, seed)}; difference {diff:+.3f} m "
-            f"[{low:+.3f}, {high:+.3f}]")
-    return text, low, high
+    if not set(sa.worlds) & set(sb.worlds):  # e.g. one policy at home vs on a new floor: compare split means
+        sa, sb = sa.pooled(), sb.pooled()
+    diff, low, high = difference_interval(sa, sb, seed=seed)
+    p, p_low, p_high = probability_of_improvement(sa, sb, seed=seed)
+    text = (f"{_mean_text(a, sa, seed)}; {_mean_text(b, sb, seed)}; difference {diff:+.3f} m "
+            f"{_interval(low, high, signed=True)}; P(a better) {p:.2f} {_interval(p_low, p_high)}")
+    return Comparison(text, low, high, min(sa.n_seeds, sb.n_seeds))
 
 
-def better(claim: str, paper: str, a: Group, b: Group) -> Callable[[pd.DataFrame, int], Verdict]:
+def better(claim: str, paper: str, a: Group, b: Group) -> Judge:
     """The paper says mean(a) < mean(b)."""
 
     def judge(summary: pd.DataFrame, seed: int) -> Verdict:
         result = _difference(a, b, summary, seed)
         if result is None:
             return Verdict(claim, paper, f"no episodes for {a.label()} or {b.label()}", NO_DATA)
-        text, low, high = result
-        verdict = REPRODUCED if high < 0 else REVERSED if low > 0 else NOT_REPRODUCED
-        return Verdict(claim, paper, text, verdict)
+        if not result.enough_seeds:
+            return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds))
+        verdict = REPRODUCED if result.high < 0 else REVERSED if result.low > 0 else NOT_REPRODUCED
+        return Verdict(claim, paper, result.text, verdict)
 
     return judge
 
 
-def fails(claim: str, paper: str, a: Group) -> Callable[[pd.DataFrame, int], Verdict]:
+def fails(claim: str, paper: str, a: Group) -> Judge:
     """The paper says a does not imitate: a is not better than random on the same worlds."""
     reference = random_on(a.where)
 
@@ -105,30 +152,34 @@ def fails(claim: str, paper: str, a: Group) -> Callable[[pd.DataFrame, int], Ver
         result = _difference(a, reference, summary, seed)
         if result is None:
             return Verdict(claim, paper, f"no episodes for {a.label()} or {reference.label()}", NO_DATA)
-        text, _, high = result
-        return Verdict(claim, paper, text, REVERSED if high < 0 else REPRODUCED)
+        if not result.enough_seeds:
+            return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds))
+        return Verdict(claim, paper, result.text, REVERSED if result.high < 0 else REPRODUCED)
 
     return judge
 
 
 def imitates_on_heldout(claim: str, paper: str, algorithm: str, condition: str, at_least_half: bool,
-                        split: str = "heldout") -> Callable[[pd.DataFrame, int], Verdict]:
+                        split: str = "heldout") -> Judge:
     """Count held-out worlds where the algorithm beats random; the paper says >= half (or < half)."""
 
     def judge(summary: pd.DataFrame, seed: int) -> Verdict:
         worlds = sorted(summary.loc[summary["split"] == split, "world"].unique())
-        wins, tested = [], 0
+        wins, tested, n_seeds = [], 0, []
         for world in worlds:
             result = _difference(Group(algorithm, condition, world), random_on(world), summary, seed)
             if result is None:
                 continue
             tested += 1
-            if result[2] < 0:
+            n_seeds.append(result.n_seeds)
+            if result.high < 0:
                 wins.append(short_world(world))
         if tested == 0:
             return Verdict(claim, paper, f"no {split} episodes for {algorithm} ({condition})", NO_DATA)
         text = (f"{algorithm} ({condition}) beats random on {len(wins)} of {tested} {split} worlds"
-                + (f": {', '.join(wins)}" if wins else ""))
+                + (f": {', '.join(wins)}" if wins else "") + f" (n={min(n_seeds)} seeds)")
+        if min(n_seeds) < MIN_SEEDS:
+            return Verdict(claim, paper, text, too_few_seeds(min(n_seeds)))
         majority = 2 * len(wins) >= tested
         verdict = REPRODUCED if majority == at_least_half else REVERSED
         return Verdict(claim, paper, text, verdict)
@@ -136,19 +187,22 @@ def imitates_on_heldout(claim: str, paper: str, algorithm: str, condition: str, 
     return judge
 
 
-def collision_free(claim: str, paper: str, a: Group) -> Callable[[pd.DataFrame, int], Verdict]:
+def collision_free(claim: str, paper: str, a: Group) -> Judge:
     def judge(summary: pd.DataFrame, seed: int) -> Verdict:
         rows = a.select(summary)
         if rows.empty:
             return Verdict(claim, paper, f"no episodes for {a.label()}", NO_DATA)
         collided = rows["collided"].astype(bool)
-        text = f"{a.label()}: {int(collided.sum())} of {len(rows)} episodes collided"
+        n_seeds = int(rows["seed"].nunique())
+        text = f"{a.label()}: {int(collided.sum())} of {len(rows)} episodes collided (n={n_seeds} seeds)"
+        if n_seeds < MIN_SEEDS:
+            return Verdict(claim, paper, text, too_few_seeds(n_seeds))
         return Verdict(claim, paper, text, REPRODUCED if not collided.any() else NOT_REPRODUCED)
 
     return judge
 
 
-def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Callable[[pd.DataFrame, int], Verdict]:
+def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Judge:
     """The paper says a policy that imitates at home does worse on a new world: higher distance, or any
     collision. Premise first: when the policy does not beat random at home, "partly fails elsewhere"
     cannot be shown and the verdict is *not reproduced* (amended after the first hallway results, whose
@@ -159,70 +213,123 @@ def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Callable[[pd.
         premise = _difference(home, random_on(home.where), summary, seed)
         if result is None or premise is None:
             return Verdict(claim, paper, f"no episodes for {a.label()}, {home.label()} or random", NO_DATA)
-        text, low, high = result
         n_collided = int(a.select(summary)["collided"].astype(bool).sum())
-        text += f"; {n_collided} of {len(a.select(summary))} episodes collided"
-        if premise[2] >= 0:
+        text = result.text + f"; {n_collided} of {len(a.select(summary))} episodes collided"
+        if not (result.enough_seeds and premise.enough_seeds):
+            return Verdict(claim, paper, text, too_few_seeds(min(result.n_seeds, premise.n_seeds)))
+        if premise.high >= 0:
             return Verdict(claim, paper, text + f"; premise not met: {home.label()} does not beat random",
                            NOT_REPRODUCED)
-        verdict = REPRODUCED if (low > 0 or n_collided > 0) else REVERSED if high < 0 else NOT_REPRODUCED
+        verdict = (REPRODUCED if (result.low > 0 or n_collided > 0) else REVERSED if result.high < 0
+                   else NOT_REPRODUCED)
         return Verdict(claim, paper, text, verdict)
 
     return judge
 
 
-ROAD_CLAIMS: tuple[Callable[[pd.DataFrame, int], Verdict], ...] = (
-    better("4a-1", "Fig. 4a, no mismatch: VOILA imitates on training tracks 1-2",
-           Group("voila", "matched", "train"), random_on("train")),
+# -- controls (issue 11) -----------------------------------------------------------------------------
+def control_claim(subject: Group, control: str) -> Judge:
+    """VOILA (``subject``) beats ``control`` trained under the same condition, on the same worlds."""
+    what = {"survival": "a constant alive bonus with VOILA's done events (survival)",
+            "voila-shuffled": "VOILA on the shuffled demonstration (voila-shuffled)"}[control]
+    where = short_world(subject.where) if "/" in subject.where else subject.where
+    return better(f"ctl-{subject.condition}-{where}-{control}",
+                  f"control, {subject.condition}: VOILA beats {what} on {where}",
+                  subject, Group(control, subject.condition, subject.where))
+
+
+def controlled(judge: Judge, subject: Group) -> Judge:
+    """``judge``, except that a *reproduced* verdict needs ``subject`` (a VOILA group) to beat every
+    control on its condition and worlds: else *not distinguishable from survival / the shuffled demo*."""
+
+    def gated(summary: pd.DataFrame, seed: int) -> Verdict:
+        verdict = judge(summary, seed)
+        if verdict.verdict != REPRODUCED:
+            return verdict
+        failed, missing = [], []
+        for control in CONTROLS:
+            check = control_claim(subject, control)(summary, seed)
+            if check.verdict.startswith("too few seeds"):
+                return Verdict(verdict.claim, verdict.paper, verdict.measured + f"; control {control}: "
+                               + check.verdict, check.verdict)
+            if check.verdict == NO_DATA:
+                missing.append(control)
+            elif check.verdict != REPRODUCED:
+                failed.append(control)
+        if failed:
+            label = " and ".join(NOT_DISTINGUISHABLE[c] for c in failed)
+            label = label.replace(" and not distinguishable", " and")
+            return Verdict(verdict.claim, verdict.paper, verdict.measured + f"; but VOILA does not beat "
+                           f"{' or '.join(failed)} on {subject.where}", label)
+        if missing:
+            return Verdict(verdict.claim, verdict.paper, verdict.measured
+                           + f"; controls not run: {', '.join(missing)}", f"{REPRODUCED} (controls not run)")
+        return verdict
+
+    return gated
+
+
+def control_claims(subjects: Sequence[Group]) -> tuple[Judge, ...]:
+    return tuple(control_claim(s, c) for s in subjects for c in CONTROLS)
+
+
+V_MATCHED_TRAIN, V_MATCHED_HELDOUT = Group("voila", "matched", "train"), Group("voila", "matched", "heldout")
+V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT = Group("voila", "mismatched", "train"), Group("voila", "mismatched", "heldout")
+
+ROAD_CLAIMS: tuple[Judge, ...] = (
+    controlled(better("4a-1", "Fig. 4a, no mismatch: VOILA imitates on training tracks 1-2",
+                      V_MATCHED_TRAIN, random_on("train")), V_MATCHED_TRAIN),
     better("4a-2", "Fig. 4a, no mismatch: GAIfO imitates on training tracks 1-2",
            Group("gaifo", "matched", "train"), random_on("train")),
-    better("4a-3", "Fig. 4a, no mismatch: VOILA is better than GAIfO on the training tracks",
-           Group("voila", "matched", "train"), Group("gaifo", "matched", "train")),
+    controlled(better("4a-3", "Fig. 4a, no mismatch: VOILA is better than GAIfO on the training tracks",
+                      V_MATCHED_TRAIN, Group("gaifo", "matched", "train")), V_MATCHED_TRAIN),
     imitates_on_heldout("4a-4", "Fig. 4a, no mismatch: GAIfO fails to generalise to most held-out tracks",
                         "gaifo", "matched", at_least_half=False),
-    imitates_on_heldout("4a-5", "Fig. 4a, no mismatch: VOILA generalises to the held-out tracks",
-                        "voila", "matched", at_least_half=True),
-    better("4a-6", "Fig. 4a, no mismatch: VOILA is better than GAIfO on the held-out tracks",
-           Group("voila", "matched", "heldout"), Group("gaifo", "matched", "heldout")),
+    controlled(imitates_on_heldout("4a-5", "Fig. 4a, no mismatch: VOILA generalises to the held-out tracks",
+                                   "voila", "matched", at_least_half=True), V_MATCHED_HELDOUT),
+    controlled(better("4a-6", "Fig. 4a, no mismatch: VOILA is better than GAIfO on the held-out tracks",
+                      V_MATCHED_HELDOUT, Group("gaifo", "matched", "heldout")), V_MATCHED_HELDOUT),
     fails("4b-1", "Fig. 4b, mismatch: GAIfO fails even on the training tracks",
           Group("gaifo", "mismatched", "train")),
-    better("4b-2", "Fig. 4b, mismatch: VOILA imitates on training tracks 1-2",
-           Group("voila", "mismatched", "train"), random_on("train")),
-    imitates_on_heldout("4b-3", "Fig. 4b, mismatch: VOILA imitates on the 10 held-out tracks",
-                        "voila", "mismatched", at_least_half=True),
-    better("4b-4", "Fig. 4b, mismatch: VOILA is better than GAIfO on the training tracks",
-           Group("voila", "mismatched", "train"), Group("gaifo", "mismatched", "train")),
-    better("4b-5", "Fig. 4b, mismatch: VOILA is better than GAIfO on the held-out tracks",
-           Group("voila", "mismatched", "heldout"), Group("gaifo", "mismatched", "heldout")),
-)
+    controlled(better("4b-2", "Fig. 4b, mismatch: VOILA imitates on training tracks 1-2",
+                      V_MISMATCH_TRAIN, random_on("train")), V_MISMATCH_TRAIN),
+    controlled(imitates_on_heldout("4b-3", "Fig. 4b, mismatch: VOILA imitates on the 10 held-out tracks",
+                                   "voila", "mismatched", at_least_half=True), V_MISMATCH_HELDOUT),
+    controlled(better("4b-4", "Fig. 4b, mismatch: VOILA is better than GAIfO on the training tracks",
+                      V_MISMATCH_TRAIN, Group("gaifo", "mismatched", "train")), V_MISMATCH_TRAIN),
+    controlled(better("4b-5", "Fig. 4b, mismatch: VOILA is better than GAIfO on the held-out tracks",
+                      V_MISMATCH_HELDOUT, Group("gaifo", "mismatched", "heldout")), V_MISMATCH_HELDOUT),
+) + control_claims((V_MATCHED_TRAIN, V_MATCHED_HELDOUT, V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT))
 
 HALL = "voila/Hallway-v0"
-HALLWAY_CLAIMS: tuple[Callable[[pd.DataFrame, int], Verdict], ...] = (
-    better("T1-1", "Table I: VOILA from the human video (0.783) beats random (1.192)",
-           Group("voila", "mismatched", HALL), random_on(HALL)),
-    better("T1-2", "Table I: VOILA from the human video (0.783) beats the suboptimal reference (0.806)",
-           Group("voila", "mismatched", HALL), Group("suboptimal", "none", HALL)),
+PERTURBED, OTHER_FLOOR = "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor-v0"
+V_HUMAN, V_ROBOT = Group("voila", "mismatched", HALL), Group("voila", "matched", HALL)
+HALLWAY_CLAIMS: tuple[Judge, ...] = (
+    controlled(better("T1-1", "Table I: VOILA from the human video (0.783) beats random (1.192)",
+                      V_HUMAN, random_on(HALL)), V_HUMAN),
+    controlled(better("T1-2", "Table I: VOILA from the human video (0.783) beats the suboptimal reference (0.806)",
+                      V_HUMAN, Group("suboptimal", "none", HALL)), V_HUMAN),
     better("T1-3", "Table I: VOILA-lidar (0.487) beats VOILA from the human video (0.783)",
-           Group("voila-lidar", "matched", HALL), Group("voila", "mismatched", HALL)),
-    better("T1-4", "Table I: VOILA without mismatch (0.665) beats VOILA from the human video (0.783)",
-           Group("voila", "matched", HALL), Group("voila", "mismatched", HALL)),
+           Group("voila-lidar", "matched", HALL), V_HUMAN),
+    controlled(better("T1-4", "Table I: VOILA without mismatch (0.665) beats VOILA from the human video (0.783)",
+                      V_ROBOT, V_HUMAN), V_ROBOT),
     better("T1-5", "Table I: VOILA-lidar (0.487) beats VOILA without mismatch (0.665)",
-           Group("voila-lidar", "matched", HALL), Group("voila", "matched", HALL)),
-    collision_free("T1-6", "Sec. V-B: the perturbed floor is patrolled without collisions",
-                   Group("voila", "mismatched", "voila/Hallway-Perturbed-v0")),
+           Group("voila-lidar", "matched", HALL), V_ROBOT),
+    controlled(collision_free("T1-6", "Sec. V-B: the perturbed floor is patrolled without collisions",
+                              Group("voila", "mismatched", PERTURBED)), Group("voila", "mismatched", PERTURBED)),
     partly_fails("T1-7", "Sec. V-B: on the other floor the policy partly fails",
-                 Group("voila", "mismatched", "voila/Hallway-OtherFloor-v0"), Group("voila", "mismatched", HALL)),
-)
+                 Group("voila", "mismatched", OTHER_FLOOR), V_HUMAN),
+) + control_claims((V_HUMAN, Group("voila", "mismatched", "deploy"), V_ROBOT, Group("voila", "matched", "deploy")))
 
 
-def judge_claims(summary: pd.DataFrame, claims: Sequence[Callable[[pd.DataFrame, int], Verdict]],
+def judge_claims(summary: pd.DataFrame, claims: Sequence[Judge],
                  seed: int = 0) -> pd.DataFrame:
     """One row per claim: ``claim, paper, measured, verdict`` (pure: reads only ``summary``)."""
     rows = [judge(summary, seed) for judge in claims]
     return pd.DataFrame([r.__dict__ for r in rows], columns=["claim", "paper", "measured", "verdict"])
 
 
-def claims_for(summary: pd.DataFrame) -> tuple[Callable[[pd.DataFrame, int], Verdict], ...]:
+def claims_for(summary: pd.DataFrame) -> tuple[Judge, ...]:
     """The road claims for a road suite, Table I's for the hallway (picked by the worlds present)."""
     worlds = set(summary["world"])
     return HALLWAY_CLAIMS if HALL in worlds else ROAD_CLAIMS

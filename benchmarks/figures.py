@@ -3,6 +3,8 @@
 Each plot function takes numbers and returns a ``Figure`` (rliable's style); :func:`redraw` reads a results
 folder, rebuilds ``summary.csv`` and the tables, and saves every figure, without training anything.
 
+Error bars are 95% bootstrap intervals over seeds (:mod:`benchmarks.metrics`), not over episodes.
+
 - :func:`track_bars`: per-world bars of mean Hausdorff distance with 95% intervals, one panel per
   condition, training worlds marked (Karnan et al. 2022, Fig. 4a/4b: VOILA vs GAIfO with/without mismatch).
 - :func:`trajectory_overlay`: top-down paths, expert black, VOILA green, VOILA-lidar red (Fig. 1).
@@ -30,7 +32,7 @@ from benchmarks.store import Layout, StoreError, atomic_write_text, read_json  #
 from benchmarks.tables import collect_summary, hausdorff_table, short_world, write_tables  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
-          "suboptimal": "tab:orange", "random": "tab:gray"}
+          "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive"}
 CONDITION_STYLE = {"mismatched": "-", "matched": "--", "none": ":"}
 
 
@@ -47,7 +49,9 @@ def _mean_and_yerr(sel: pd.DataFrame, worlds: Sequence[str]) -> tuple[np.ndarray
     mean = np.array([sel["mean_m"].get(w, np.nan) for w in worlds], dtype=float)
     low = np.array([sel["ci_low_m"].get(w, np.nan) for w in worlds], dtype=float)
     high = np.array([sel["ci_high_m"].get(w, np.nan) for w in worlds], dtype=float)
-    return mean, np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+    # no interval (one seed): no error bar rather than a NaN one
+    yerr = np.vstack([np.clip(mean - low, 0, None), np.clip(high - mean, 0, None)])
+    return mean, np.nan_to_num(yerr, nan=0.0)
 
 
 def _shade_and_label_worlds(ax, worlds: Sequence[str], split: Mapping[str, str], rotation: float) -> None:

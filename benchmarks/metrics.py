@@ -106,6 +106,13 @@ class SeedScores:
         return SeedScores(tuple(self.worlds[i] for i in keep), self.seeds, self.values[keep], self.n_episodes)
 
 
+    def pooled(self, name: str = "pooled") -> SeedScores:
+        """[1, S]: each seed's mean over this group's worlds, as one pseudo-world (to compare groups that
+        share no world, e.g. a policy at home against the same policy on a new floor)."""
+        return SeedScores((name,), self.seeds, _mean_over_worlds(np.moveaxis(self.values, 1, 0)[:, :, None])[None],
+                          self.n_episodes)
+
+
 def seed_scores(frame: pd.DataFrame, value: str = "hausdorff_m") -> SeedScores:
     """Rows of one group (``world``, ``seed``, ``value`` columns; one row per episode) -> :class:`SeedScores`."""
     missing = [c for c in ("world", "seed", value) if c not in frame.columns]

@@ -9,6 +9,10 @@
   floor and on the perturbed and other-floor deployments.
 - ``smoke``: the smallest grid that exercises every stage (CI, ``make test``).
 
+Every suite with VOILA (latent) also runs its controls under each of VOILA's conditions (issue 11):
+``survival`` (constant alive bonus, VOILA's done events) and ``voila-shuffled`` (the demonstration's
+frames in a random order), trained, evaluated and drawn like VOILA.
+
 Road suites also run the no-training ``expert`` (from randomised spawns: the floor a perfect imitator
 reaches) and ``random`` references for context. Adding an algorithm or a world is one entry below.
 """
@@ -77,10 +81,19 @@ class Suite:
         return dataclasses.replace(self, eval_worlds=tuple(worlds))
 
 
+CONTROLS = ("survival", "voila-shuffled")
+"""VOILA's controls (benchmarks.algorithms), run under every condition VOILA runs under."""
+
+
+def _controls(conditions: tuple[str, ...]) -> tuple[Entry, ...]:
+    return tuple(Entry(a, c) for a in CONTROLS for c in conditions)
+
+
 def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
     return Suite(name, description, ROAD_TRAIN, ROAD_ALL,
-                 learned + (Entry("expert", "none"), Entry("random", "none")))
+                 learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none")),
+                 figure_algorithms=("voila", "gaifo", *CONTROLS))
 
 
 SUITES: dict[str, Suite] = {
@@ -92,12 +105,13 @@ SUITES: dict[str, Suite] = {
         Suite("hallway", "hallway patrol with human-video demos and deployments (paper Table I)",
               HALLWAY_TRAIN, HALLWAY_ALL,
               (Entry("voila", "mismatched"), Entry("voila-lidar", "matched"), Entry("voila", "matched"),
-               Entry("suboptimal", "none"), Entry("random", "none")),
-              figure_algorithms=("voila", "voila-lidar", "suboptimal", "random")),
+               *_controls(("mismatched", "matched")), Entry("suboptimal", "none"), Entry("random", "none")),
+              figure_algorithms=("voila", "voila-lidar", *CONTROLS, "suboptimal", "random")),
         Suite("smoke", "one train and one held-out track, every stage once (CI)",
               ROAD_TRAIN[:1], ("voila/Road-01-v0", "voila/Road-03-v0"),
-              (Entry("voila", "mismatched"), Entry("gaifo", "mismatched"), Entry("expert", "none"),
-               Entry("random", "none"))),
+              (Entry("voila", "mismatched"), Entry("gaifo", "mismatched"), *_controls(("mismatched",)),
+               Entry("expert", "none"), Entry("random", "none")),
+              figure_algorithms=("voila", "gaifo", *CONTROLS)),
     )
 }
 

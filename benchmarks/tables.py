@@ -2,19 +2,22 @@
 
 The tidy table has one row per (algorithm, condition, world) plus, per (algorithm, condition), one row per
 split (``world = "all <split>"``) and one aggregate row (``world = split = "all"``): mean Hausdorff
-distance [m] and its 95% bootstrap interval over every episode of every seed in the group.
+distance [m] and its interquartile mean (IQM), each with a 95% bootstrap interval over seeds: every seed
+is first scored by its mean over its episodes on a world (:mod:`benchmarks.metrics`), and split rows are
+stratified over their worlds. ``n_seeds`` and ``n_episodes`` say how much data each row rests on.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from benchmarks.metrics import summarise
+from benchmarks.metrics import SUMMARY_COLUMNS, summarise
 from benchmarks.store import EPISODE_COLUMNS, Layout, atomic_write_text
 
-TABLE_COLUMNS = ("algorithm", "condition", "world", "split", "n", "mean_m", "ci_low_m", "ci_high_m")
+TABLE_COLUMNS = ("algorithm", "condition", "world", "split", *SUMMARY_COLUMNS)
 
 
 def collect_summary(layout: Layout) -> pd.DataFrame:
@@ -48,9 +51,17 @@ def short_world(world_id: str) -> str:
     return name[:-3] if name.endswith("-v0") else name
 
 
+def _interval_text(mean: float, low: float, high: float) -> str:
+    """``1.234 [1.000, 1.500]``; ``1.234 [n/a]`` when there is no interval (one seed)."""
+    if np.isnan(low) or np.isnan(high):
+        return f"{mean:.3f} [n/a]"
+    return f"{mean:.3f} [{low:.3f}, {high:.3f}]"
+
+
 def _wide(table: pd.DataFrame) -> pd.DataFrame:
-    """Rows = worlds (then split and overall rows), columns = ``algorithm (condition)``, cells = mean [lo, hi]."""
-    cell = table.apply(lambda r: f"{r.mean_m:.3f} [{r.ci_low_m:.3f}, {r.ci_high_m:.3f}]", axis=1)
+    """Rows = worlds (then split and overall rows), columns = ``algorithm (condition)``, cells =
+    ``mean [lo, hi]; IQM x``."""
+    cell = table.apply(lambda r: f"{_interval_text(r.mean_m, r.ci_low_m, r.ci_high_m)}; IQM {r.iqm_m:.3f}", axis=1)
     frame = table.assign(entry=table["algorithm"] + " (" + table["condition"] + ")", cell=cell,
                          row=table["world"].map(short_world))
     order = list(dict.fromkeys(frame["row"]))
@@ -60,6 +71,13 @@ def _wide(table: pd.DataFrame) -> pd.DataFrame:
     wide = wide.sort_values("row").rename(columns={"row": "world"}).fillna("-")
     wide.columns.name = None
     return wide.reset_index(drop=True)
+
+
+def runs_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Per entry: how many seeds and evaluation episodes the table rests on (from the overall rows)."""
+    overall = table[table["world"] == "all"]
+    return pd.DataFrame({"entry": overall["algorithm"] + " (" + overall["condition"] + ")",
+                         "n_seeds": overall["n_seeds"], "n_episodes": overall["n_episodes"]}).reset_index(drop=True)
 
 
 def to_markdown(frame: pd.DataFrame) -> str:
@@ -75,10 +93,15 @@ def write_tables(table: pd.DataFrame, root: Path) -> list[Path]:
     paths = [root / "tables.csv", root / "tables.md", root / "tables.tex"]
     atomic_write_text(paths[0], table.to_csv(index=False))
     wide = _wide(table) if not table.empty else pd.DataFrame(columns=["world", "split"])
-    header = ("Hausdorff distance to the expert trajectory [m], mean [95% bootstrap CI] over episodes and "
-              "seeds; lower is better.\n\n")
-    atomic_write_text(paths[1], header + to_markdown(wide))
+    header = ("Hausdorff distance to the expert trajectory [m]; lower is better. Each seed is scored by its "
+              "mean over its episodes on a world; cells give the mean over seeds (and over worlds for "
+              "split rows) with a 95% bootstrap interval over seeds, and the interquartile mean (IQM) of "
+              "the per-seed scores. [n/a]: one seed, no interval.\n\n")
+    runs = runs_table(table) if not table.empty else pd.DataFrame(columns=["entry", "n_seeds", "n_episodes"])
+    atomic_write_text(paths[1], header + to_markdown(wide) + "\nSeeds and evaluation episodes per entry:\n\n"
+                      + to_markdown(runs))
     atomic_write_text(paths[2], wide.to_latex(index=False, escape=True,
-                                              caption="Hausdorff distance [m], mean [95\\% CI]; lower is better.",
+                                              caption="Hausdorff distance [m], mean over seeds [95\\% bootstrap "
+                                                      "CI over seeds]; IQM of the per-seed scores; lower is better.",
                                               label="tab:hausdorff"))
     return paths

@@ -5,44 +5,64 @@ import pandas as pd
 import pytest
 
 from benchmarks import claims
-from benchmarks.claims import Group, better, collision_free, fails, imitates_on_heldout, judge_claims
-from benchmarks.metrics import difference_ci
+from benchmarks.claims import Group, better, collision_free, controlled, fails, imitates_on_heldout, judge_claims
 
 ROAD_WORLDS = {f"voila/Road-{i:02d}-v0": ("train" if i <= 2 else "heldout") for i in range(1, 13)}
 
 
-def _rows(algorithm, condition, world, split, mean_m, n=12, seed=0, collided=False):
-    values = np.random.default_rng(seed).normal(mean_m, 0.5, n)
-    return [dict(algorithm=algorithm, condition=condition, world=world, split=split, seed=i % 3, episode=i,
-                 hausdorff_m=float(v), collided=collided) for i, v in enumerate(values)]
+def _rows(algorithm, condition, world, split, mean_m, n_seeds=5, episodes=3, seed=0, collided=False):
+    """n_seeds runs whose means scatter (sd 0.5 m) around mean_m, each with a few episodes around its mean."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for s, run_mean in enumerate(rng.normal(mean_m, 0.5, n_seeds)):
+        for e, v in enumerate(rng.normal(run_mean, 0.1, episodes)):
+            rows.append(dict(algorithm=algorithm, condition=condition, world=world, split=split, seed=s, episode=e,
+                             hausdorff_m=float(v), collided=collided))
+    return rows
 
 
-def _summary(means: dict[tuple[str, str], float | dict[str, float]]) -> pd.DataFrame:
+def _summary(means: dict[tuple[str, str], float | dict[str, float]], n_seeds=5) -> pd.DataFrame:
     """means: (algorithm, condition) -> one mean for every road world, or world -> mean."""
     rows = []
     for k, ((algorithm, condition), mean) in enumerate(means.items()):
         for j, (world, split) in enumerate(ROAD_WORLDS.items()):
             m = mean[world] if isinstance(mean, dict) else mean
-            rows += _rows(algorithm, condition, world, split, m, seed=100 * k + j)
+            rows += _rows(algorithm, condition, world, split, m, n_seeds=n_seeds, seed=100 * k + j)
     return pd.DataFrame(rows)
 
 
-def test_difference_ci_brackets_the_true_difference_and_is_seeded():
-    rng = np.random.default_rng(1)
-    a, b = rng.normal(2.0, 1.0, 200), rng.normal(5.0, 1.0, 150)
-    diff, low, high = difference_ci(a, b, seed=3)
-    assert low < diff < high and low < -3.0 < high
-    assert difference_ci(a, b, seed=3) == (diff, low, high)
+VOILA_BEATS_RANDOM = better("x", "voila beats random", Group("voila", "matched", "train"), claims.random_on("train"))
 
 
 @pytest.mark.parametrize("mean_a, expected", [(1.0, claims.REPRODUCED), (9.0, claims.REVERSED),
                                               (5.0, claims.NOT_REPRODUCED)])
 def test_better_gives_each_verdict(mean_a, expected):
     summary = _summary({("voila", "matched"): mean_a, ("random", "none"): 5.0})
-    judge = better("x", "voila beats random", Group("voila", "matched", "train"), claims.random_on("train"))
-    verdict = judge(summary, 0)
+    verdict = VOILA_BEATS_RANDOM(summary, 0)
     assert verdict.verdict == expected
-    assert "difference" in verdict.measured
+    assert "difference" in verdict.measured and "P(a better)" in verdict.measured
+    assert "(n=5 seeds, 30 episodes)" in verdict.measured  # 5 seeds x 2 training worlds x 3 episodes
+
+
+def test_fewer_than_five_seeds_give_no_verdict():
+    summary = _summary({("voila", "matched"): 1.0, ("random", "none"): 5.0}, n_seeds=3)
+    verdict = VOILA_BEATS_RANDOM(summary, 0)
+    assert verdict.verdict == "too few seeds (n=3 < 5)"
+    assert "difference -" in verdict.measured  # the numbers are still printed
+    held = imitates_on_heldout("x", "", "voila", "matched", at_least_half=True)(summary, 0)
+    assert held.verdict == "too few seeds (n=3 < 5)"
+
+
+def test_seeds_not_episodes_set_the_interval():
+    # 5 seeds whose means straddle random's, each with 40 near-identical episodes: pooled episodes would
+    # look like 200 independent samples; over seeds the interval straddles 0.
+    rows = []
+    for s, m in enumerate((3.0, 4.0, 5.0, 6.0, 7.5)):
+        rows += [dict(algorithm="voila", condition="matched", world="voila/Road-01-v0", split="train", seed=s,
+                      episode=e, hausdorff_m=m + 0.001 * e, collided=False) for e in range(40)]
+        rows += [dict(algorithm="random", condition="none", world="voila/Road-01-v0", split="train", seed=s,
+                      episode=e, hausdorff_m=5.5 + 0.001 * e, collided=False) for e in range(40)]
+    assert VOILA_BEATS_RANDOM(pd.DataFrame(rows), 0).verdict == claims.NOT_REPRODUCED
 
 
 def test_fails_is_reversed_when_the_algorithm_clearly_imitates():
@@ -53,7 +73,7 @@ def test_fails_is_reversed_when_the_algorithm_clearly_imitates():
 
 
 def test_heldout_count_uses_only_heldout_worlds():
-    good_on = {w: (1.0 if w in list(ROAD_WORLDS)[:5] else 5.0) for w in ROAD_WORLDS}  # tracks 1-5 only
+    good_on = {w: (1.0 if w in list(ROAD_WORLDS)[:5] else 7.0) for w in ROAD_WORLDS}  # tracks 1-5 only
     summary = _summary({("gaifo", "matched"): good_on, ("random", "none"): 5.0})
     verdict = imitates_on_heldout("x", "", "gaifo", "matched", at_least_half=False)(summary, 0)
     assert "3 of 10 heldout" in verdict.measured and verdict.verdict == claims.REPRODUCED
@@ -67,29 +87,64 @@ def test_collision_free_counts_collisions():
     assert collision_free("x", "", Group("voila", "mismatched", "voila/Hallway-Perturbed-v0"))(rows, 0).verdict \
         == claims.REPRODUCED
     hit = collision_free("x", "", Group("voila", "mismatched", "voila/Hallway-OtherFloor-v0"))(rows, 0)
-    assert hit.verdict == claims.NOT_REPRODUCED and "12 of 12" in hit.measured
+    assert hit.verdict == claims.NOT_REPRODUCED and "15 of 15" in hit.measured
 
 
 def test_partly_fails_needs_the_policy_to_imitate_at_home():
     def hallway(home_mean):
         rows = (_rows("voila", "mismatched", "voila/Hallway-v0", "train", home_mean)
-                + _rows("voila", "mismatched", "voila/Hallway-OtherFloor-v0", "deploy", 9.0, collided=True)
+                + _rows("voila", "mismatched", "voila/Hallway-OtherFloor-v0", "deploy", 9.0, seed=3)
                 + _rows("random", "none", "voila/Hallway-v0", "train", 10.0, seed=7))
         return pd.DataFrame(rows)
 
     judge = claims.partly_fails("x", "", Group("voila", "mismatched", "voila/Hallway-OtherFloor-v0"),
                                 Group("voila", "mismatched", "voila/Hallway-v0"))
-    assert judge(hallway(1.0), 0).verdict == claims.REPRODUCED  # imitates at home, fails elsewhere
+    home_good = judge(hallway(1.0), 0)  # imitates at home, 8 m worse on the other floor: across worlds
+    assert home_good.verdict == claims.REPRODUCED and "difference +7.884 m [+7.2" in home_good.measured
     failed_at_home = judge(hallway(10.0), 0)  # lower distance on the new floor only because home failed
     assert failed_at_home.verdict == claims.NOT_REPRODUCED and "premise not met" in failed_at_home.measured
 
 
-def test_every_road_claim_is_judged_and_missing_groups_say_no_data():
+# -- controls ----------------------------------------------------------------------------------------
+GATED = controlled(VOILA_BEATS_RANDOM, Group("voila", "matched", "train"))
+
+
+@pytest.mark.parametrize("survival, shuffled, expected", [
+    (5.0, 5.0, claims.REPRODUCED),                                      # VOILA beats both controls
+    (1.0, 5.0, "not distinguishable from survival"),                    # survival drives as well
+    (5.0, 1.2, "not distinguishable from the shuffled demonstration"),  # order of frames does not matter
+    (1.0, 1.0, "not distinguishable from survival and from the shuffled demonstration"),
+])
+def test_a_voila_claim_needs_to_beat_its_controls(survival, shuffled, expected):
+    summary = _summary({("voila", "matched"): 1.0, ("random", "none"): 9.0, ("survival", "matched"): survival,
+                        ("voila-shuffled", "matched"): shuffled})
+    assert VOILA_BEATS_RANDOM(summary, 0).verdict == claims.REPRODUCED  # against random alone
+    assert GATED(summary, 0).verdict == expected
+
+
+def test_control_gate_leaves_other_verdicts_and_names_missing_controls():
+    worse = _summary({("voila", "matched"): 11.0, ("random", "none"): 9.0, ("survival", "matched"): 20.0,
+                      ("voila-shuffled", "matched"): 20.0})
+    assert GATED(worse, 0).verdict == claims.REVERSED  # beating the controls does not make it reproduced
+    no_controls = _summary({("voila", "matched"): 1.0, ("random", "none"): 9.0})
+    verdict = GATED(no_controls, 0)
+    assert verdict.verdict == "reproduced (controls not run)" and "survival, voila-shuffled" in verdict.measured
+    other_condition = _summary({("voila", "matched"): 1.0, ("random", "none"): 9.0,
+                                ("survival", "mismatched"): 1.0, ("voila-shuffled", "mismatched"): 1.0})
+    assert GATED(other_condition, 0).verdict == "reproduced (controls not run)"  # controls are per condition
+
+
+def test_every_road_claim_is_judged_with_control_rows_and_missing_groups_say_no_data():
     full = _summary({("voila", "matched"): 1.0, ("voila", "mismatched"): 1.5, ("gaifo", "matched"): 3.0,
-                     ("gaifo", "mismatched"): 5.0, ("random", "none"): 5.0})
-    table = judge_claims(full, claims.claims_for(full))
+                     ("gaifo", "mismatched"): 5.0, ("random", "none"): 5.0,
+                     ("survival", "matched"): 4.0, ("voila-shuffled", "matched"): 4.0,
+                     ("survival", "mismatched"): 1.5, ("voila-shuffled", "mismatched"): 4.0})
+    table = judge_claims(full, claims.claims_for(full)).set_index("claim")
     assert len(table) == len(claims.ROAD_CLAIMS)
-    assert set(table["verdict"]) <= {claims.REPRODUCED, claims.NOT_REPRODUCED, claims.REVERSED}
+    assert table.loc["4a-1", "verdict"] == claims.REPRODUCED
+    assert table.loc["4b-2", "verdict"] == "not distinguishable from survival"
+    assert table.loc["ctl-mismatched-train-survival", "verdict"] == claims.NOT_REPRODUCED
+    assert table.loc["ctl-matched-heldout-voila-shuffled", "verdict"] == claims.REPRODUCED
     partial = full[full["algorithm"] != "gaifo"]
     assert claims.NO_DATA in set(judge_claims(partial, claims.ROAD_CLAIMS)["verdict"])
 

@@ -1,10 +1,19 @@
-"""Hausdorff distance and bootstrap intervals against hand-computed values."""
+"""Hausdorff distance and seed-level bootstrap statistics against hand-computed values."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.metrics import bootstrap_ci, hausdorff_m, summarise
+from benchmarks.metrics import (
+    SeedScores,
+    bootstrap_ci,
+    difference_interval,
+    hausdorff_m,
+    probability_of_improvement,
+    score_interval,
+    seed_scores,
+    summarise,
+)
 
 
 def test_hausdorff_identical_paths_is_zero():
@@ -63,13 +72,108 @@ def test_ci_is_seeded_and_brackets_the_mean():
     assert 0.2 < (high - low) / 2 < 0.45
 
 
-def test_summarise_groups_and_counts():
-    frame = pd.DataFrame({"algorithm": ["a", "a", "b", "b", "b"], "world": ["w"] * 5,
-                          "hausdorff_m": [1.0, 3.0, 2.0, 2.0, 2.0]})
+# -- seed-level statistics ---------------------------------------------------------------------------
+def _episodes(algorithm, per_seed_world, episodes=4, spread=0.0, rng=None):
+    """Tidy rows: per_seed_world[world] = list of per-seed means; episodes spread symmetrically around them."""
+    offsets = np.linspace(-spread, spread, episodes)
+    rows = []
+    for world, means in per_seed_world.items():
+        for seed, m in enumerate(means):
+            for e, off in enumerate(offsets):
+                rows.append(dict(algorithm=algorithm, world=world, seed=seed, episode=e, hausdorff_m=m + off))
+    return pd.DataFrame(rows)
+
+
+def test_seed_scores_average_a_seeds_episodes_per_world():
+    frame = _episodes("a", {"w1": [1.0, 3.0], "w2": [10.0, 20.0]}, episodes=4, spread=0.5)
+    scores = seed_scores(frame)
+    assert scores.worlds == ("w1", "w2") and scores.seeds == (0, 1) and scores.n_episodes == 16
+    np.testing.assert_allclose(scores.values, [[1.0, 3.0], [10.0, 20.0]])
+
+
+def test_episodes_do_not_narrow_a_seed_interval():
+    # Two seeds whose episodes are tightly clustered: pooling episodes would give a narrow interval;
+    # over seeds the 2-point bootstrap gives exactly [seed 0's mean, seed 1's mean] (see the hand count above).
+    frame = _episodes("a", {"w": [0.0, 1.0]}, episodes=50, spread=0.01)
+    mean, low, high = score_interval(seed_scores(frame), n_resamples=4000, seed=3)
+    assert mean == pytest.approx(0.5)
+    assert low == pytest.approx(0.0, abs=0.011) and high == pytest.approx(1.0, abs=0.011)
+
+
+def test_joint_seed_resampling_keeps_a_seeds_worlds_together():
+    # Seed 0 scores 0 on all 4 worlds, seed 1 scores 1: resampling whole seeds gives split means 0, .5, 1
+    # with the 2-point law above, so the interval is [0, 1]. Resampling per world (rliable) draws each
+    # world's 2 seeds independently: the split mean is Binomial(8, 1/2) / 8, P(<= 0) = 1/256 and
+    # P(<= 1/8) = 9/256 > 2.5%, so its interval is [1/8, 7/8]: too narrow when one run drives every world.
+    scores = SeedScores(("w1", "w2", "w3", "w4"), (0, 1), np.tile([0.0, 1.0], (4, 1)), 8)
+    assert score_interval(scores, n_resamples=4000, seed=1)[1:] == pytest.approx((0.0, 1.0))
+    assert score_interval(scores, n_resamples=4000, seed=1, resample="per-world")[1:] == pytest.approx((0.125, 0.875))
+    with pytest.raises(ValueError, match="resample 'episodes' unknown"):
+        score_interval(scores, resample="episodes")
+
+
+def test_one_seed_has_no_interval_and_constant_scores_have_a_point_interval():
+    single = SeedScores(("w",), (0,), np.array([[2.0]]), 3)
+    mean, low, high = score_interval(single)
+    assert mean == 2.0 and np.isnan(low) and np.isnan(high)
+    constant = SeedScores(("w",), (0, 1, 2), np.full((1, 3), 2.0), 3)
+    assert score_interval(constant) == (2.0, 2.0, 2.0)
+
+
+def test_iqm_trims_the_outer_quartiles():
+    # 8 scores on one world: trim_mean(0.25) drops the 2 lowest and 2 highest -> mean of 3, 4, 5, 6
+    scores = SeedScores(("w",), tuple(range(8)), np.array([[-100.0, 1.0, 3.0, 4.0, 5.0, 6.0, 8.0, 900.0]]), 8)
+    assert score_interval(scores, "iqm")[0] == pytest.approx(4.5)
+    with pytest.raises(ValueError, match="statistic 'median' unknown"):
+        score_interval(scores, "median")
+
+
+def test_split_mean_weighs_worlds_equally():
+    # world w1 has 3 seeds, w2 only 1 (a cell missing there): mean of world means, not of all scores
+    scores = SeedScores(("w1", "w2"), (0, 1, 2), np.array([[1.0, 2.0, 3.0], [10.0, np.nan, np.nan]]), 4)
+    assert score_interval(scores)[0] == pytest.approx((2.0 + 10.0) / 2)
+
+
+def test_difference_interval_brackets_the_true_difference_and_is_seeded():
+    rng = np.random.default_rng(1)
+    a = SeedScores(("w",), tuple(range(30)), rng.normal(2.0, 1.0, (1, 30)), 30)
+    b = SeedScores(("w",), tuple(range(20)), rng.normal(5.0, 1.0, (1, 20)), 20)
+    diff, low, high = difference_interval(a, b, seed=3)
+    assert low < diff < high and low < -3.0 < high
+    # about +-1.96 * sqrt(1/30 + 1/20) = +-0.57 around the difference
+    assert 0.4 < (high - low) / 2 < 0.75
+    assert difference_interval(a, b, seed=3) == (diff, low, high)
+
+
+def test_difference_uses_shared_worlds_only():
+    a = SeedScores(("w1", "w2"), (0, 1), np.array([[1.0, 1.0], [50.0, 50.0]]), 4)
+    b = SeedScores(("w1",), (0, 1), np.array([[3.0, 3.0]]), 2)
+    assert difference_interval(a, b) == (-2.0, -2.0, -2.0)
+    c = SeedScores(("w3",), (0, 1), np.array([[3.0, 3.0]]), 2)
+    assert all(np.isnan(v) for v in difference_interval(a, c))
+
+
+def test_probability_of_improvement_by_hand():
+    # lower is better. A's runs {1, 3}, B's {2, 4}: pairs (1<2, 1<4, 3>2, 3<4) -> 3 of 4 -> 0.75
+    a = SeedScores(("w",), (0, 1), np.array([[1.0, 3.0]]), 2)
+    b = SeedScores(("w",), (0, 1), np.array([[2.0, 4.0]]), 2)
+    p, low, high = probability_of_improvement(a, b, seed=0)
+    assert p == pytest.approx(0.75) and 0.0 <= low <= p <= high <= 1.0
+    assert probability_of_improvement(b, a)[0] == pytest.approx(0.25)
+    assert probability_of_improvement(a, a)[0] == pytest.approx(0.5)  # ties count half
+    # averaged over worlds: on a second world A always wins -> (0.75 + 1) / 2
+    a2 = SeedScores(("w", "v"), (0, 1), np.array([[1.0, 3.0], [0.0, 0.0]]), 4)
+    b2 = SeedScores(("w", "v"), (0, 1), np.array([[2.0, 4.0], [9.0, 9.0]]), 4)
+    assert probability_of_improvement(a2, b2)[0] == pytest.approx(0.875)
+
+
+def test_summarise_reports_seeds_episodes_and_iqm():
+    frame = pd.concat([_episodes("a", {"w": [1.0, 3.0]}, episodes=3, spread=0.5),
+                       _episodes("b", {"w": [2.0, 2.0, 2.0]}, episodes=2)])
     out = summarise(frame, ["algorithm", "world"])
     assert list(out["algorithm"]) == ["a", "b"]
-    assert list(out["n"]) == [2, 3]
-    assert list(out["mean_m"]) == [2.0, 2.0]
+    assert list(out["n_seeds"]) == [2, 3] and list(out["n_episodes"]) == [6, 6]
+    assert list(out["mean_m"]) == [2.0, 2.0] and list(out["iqm_m"]) == [2.0, 2.0]
     assert out.iloc[1][["ci_low_m", "ci_high_m"]].tolist() == [2.0, 2.0]
     with pytest.raises(ValueError, match="columns"):
         summarise(frame, ["nope"])
