@@ -236,14 +236,21 @@ def expert_key(world_id: str) -> str:
 
 
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
-    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files."""
+    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells (or, without runs/,
+    tables and bar charts from its summary.csv). Returns the files written."""
     layout = Layout(Path(root))
     summary = collect_summary(layout)
-    if summary.empty:
-        raise StoreError(f"{root}: no finished cells under {layout.runs}; run python -m benchmarks.run first")
     written = []
-    atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
-    written.append(layout.summary_csv)
+    if not summary.empty:
+        atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
+        written.append(layout.summary_csv)
+    elif layout.summary_csv.is_file():
+        # a published folder keeps summary.csv but not runs/: tables and bar charts come from the summary;
+        # trajectories and learning curves need the runs and are left as they are
+        summary = pd.read_csv(layout.summary_csv)
+    if summary.empty:
+        raise StoreError(f"{root}: no finished cells under {layout.runs} and no summary.csv; "
+                         "run python -m benchmarks.run first")
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
 
@@ -258,7 +265,7 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
 
     experts_npz = layout.root / "experts.npz"
-    if experts_npz.is_file():
+    if experts_npz.is_file() and layout.finished_cells():
         experts = np.load(experts_npz)
         first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
         trajectories = {c: np.load(layout.cell(c) / "trajectories.npz") for c in layout.finished_cells()}

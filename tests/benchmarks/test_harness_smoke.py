@@ -1,5 +1,6 @@
 """The real smoke suite end to end (real worlds, VOILA, GAIfO, references), outputs checked; figures CLI."""
 
+import json
 import shutil
 
 import pandas as pd
@@ -26,7 +27,7 @@ def test_smoke_suite_outputs(smoke_root):
     assert list(summary.columns[: len(DESIGN_COLUMNS)]) == DESIGN_COLUMNS
     cells = suite.cells(seeds=1)
     assert len(summary) == len(cells) * len(suite.eval_worlds) * 1  # smoke: 1 seed, 1 episode per world
-    assert set(summary["algorithm"]) == {"voila", "gaifo", "expert", "random"}
+    assert set(summary["algorithm"]) == {"voila", "gaifo", "survival", "voila-shuffled", "expert", "random"}
     assert set(summary["world"]) == set(suite.eval_worlds)
     assert dict(zip(summary["world"], summary["split"], strict=False)) == {"voila/Road-01-v0": "train",
                                                                           "voila/Road-03-v0": "heldout"}
@@ -35,6 +36,12 @@ def test_smoke_suite_outputs(smoke_root):
         folder = smoke_root / "runs" / cell.id
         for name in ("config.json", "meta.json", "metrics.json", "episodes.csv", "trajectories.npz", "log.txt"):
             assert (folder / name).stat().st_size > 0, f"{cell.id}/{name}"
+    control = json.loads((smoke_root / "runs" / "survival__mismatched__seed0" / "meta.json").read_text())
+    calibration = control["trained_meta"]["control"]
+    assert 0.0 < calibration["alive_bonus"] < 1.0 and calibration["calibration"][0]["n_steps"] > 10  # mean F
+    shuffled = json.loads((smoke_root / "runs" / "voila-shuffled__mismatched__seed0" / "meta.json").read_text())
+    (shuffle,) = shuffled["trained_meta"]["control"]["shuffles"]
+    assert sorted(shuffle["permutation"]) == list(range(len(shuffle["permutation"])))
     for name in ("tables.md", "tables.csv", "tables.tex"):
         assert (smoke_root / name).stat().st_size > 0
     pngs = sorted(p.name for p in (smoke_root / "figures").glob("*.png"))
@@ -51,5 +58,10 @@ def test_figures_cli_redraws_without_training(smoke_root, tmp_path, capsys):
     assert figures.main([str(copy)]) == 0
     assert len(pd.read_csv(copy / "summary.csv")) == len(pd.read_csv(smoke_root / "summary.csv"))
     assert (copy / "figures" / "hausdorff_per_world.png").stat().st_size > 5000
+    published = tmp_path / "published"  # a committed results folder: summary.csv, no runs/
+    published.mkdir()
+    shutil.copy(smoke_root / "summary.csv", published / "summary.csv")
+    assert figures.main([str(published)]) == 0
+    assert (published / "tables.md").is_file() and (published / "figures" / "hausdorff_by_entry.png").is_file()
     assert figures.main([str(tmp_path / "missing")]) == 2
     assert "not a results folder" in capsys.readouterr().err

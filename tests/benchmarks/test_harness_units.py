@@ -33,10 +33,16 @@ def test_suites_declare_the_papers_grids():
     mismatch = get_suite("mismatch")
     assert mismatch.eval_worlds == ROAD_ALL and mismatch.train_worlds == ROAD_ALL[:2]
     ids = [c.id for c in mismatch.cells(seeds=2)]
-    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 12
+    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 20
     hallway = {(e.algorithm, e.condition) for e in SUITES["hallway"].entries}
     assert hallway == {("voila", "mismatched"), ("voila-lidar", "matched"), ("voila", "matched"),
-                       ("suboptimal", "none"), ("random", "none")}
+                       ("suboptimal", "none"), ("random", "none")} | {
+        (control, condition) for control in ("survival", "voila-shuffled") for condition in ("matched", "mismatched")}
+    for suite in SUITES.values():  # every condition VOILA runs under has both controls (issue 11)
+        entries = {(e.algorithm, e.condition) for e in suite.entries}
+        for condition in {c for a, c in entries if a == "voila"}:
+            assert {("survival", condition), ("voila-shuffled", condition)} <= entries, suite.name
+            assert {"survival", "voila-shuffled"} <= set(suite.figure_algorithms), suite.name
     with pytest.raises(KeyError, match="valid suites"):
         get_suite("nope")
 
@@ -52,9 +58,9 @@ def _summary() -> pd.DataFrame:
     for algorithm, base in (("voila", 1.0), ("gaifo", 3.0)):
         for condition in ("matched", "mismatched"):
             for world, split in (("voila/Road-01-v0", "train"), ("voila/Road-03-v0", "heldout")):
-                for episode, d in enumerate((base - 0.5, base + 0.5)):
-                    rows.append(dict(algorithm=algorithm, condition=condition, world=world, split=split, seed=0,
-                                     episode=episode, hausdorff_m=d))
+                for seed, d in enumerate((base - 0.5, base + 0.5)):  # two seeds, one episode each
+                    rows.append(dict(algorithm=algorithm, condition=condition, world=world, split=split, seed=seed,
+                                     episode=0, hausdorff_m=d))
     return pd.DataFrame(rows)
 
 
@@ -63,12 +69,13 @@ def test_table_rows_and_values_by_hand(tmp_path):
     # 2 algorithms x 2 conditions x (2 worlds + 2 splits + 1 overall)
     assert len(table) == 20
     row = table[(table.algorithm == "gaifo") & (table.condition == "matched") & (table.world == "all")].iloc[0]
-    assert (row.n, row.mean_m) == (4, 3.0)
+    assert (row.n_seeds, row.n_episodes, row.mean_m, row.iqm_m) == (2, 4, 3.0, 3.0)
     per_world = table[(table.algorithm == "voila") & (table.world == "voila/Road-01-v0")].iloc[0]
     assert per_world.mean_m == 1.0 and per_world.ci_low_m == pytest.approx(0.5) and per_world.ci_high_m == pytest.approx(1.5)
     paths = write_tables(table, tmp_path)
     md = paths[1].read_text()
-    assert "| Road-01 | train |" in md and "voila (mismatched)" in md and "1.000 [0.500, 1.500]" in md
+    assert "| Road-01 | train |" in md and "voila (mismatched)" in md and "1.000 [0.500, 1.500]; IQM 1.000" in md
+    assert "| voila (mismatched) | 2 | 4 |" in md  # seeds and episodes per entry
 
 
 def test_figure_functions_return_figures():
