@@ -1,5 +1,9 @@
 """Profiles scale budgets, never the method: ``smoke``, ``quick`` and ``paper``.
 
+Profiles that make claims (``quick``, ``paper``) run at least 5 seeds (:data:`benchmarks.claims.MIN_SEEDS`);
+``smoke`` runs 1 and its claims say "too few seeds". The controls (``survival``, ``voila-shuffled``) use
+the ``voila.*`` budget: same trainer, same steps.
+
 A profile is a dict of dotted ``ExperimentConfig`` keys; :func:`resolve_config` applies code defaults <
 profile < ``--set key=value`` through ``Config.override``, so a misspelled key or a bad value fails with
 one line. GAIfO gets ten times VOILA's environment steps in every profile (paper Sec. V: 1M PPO vs 100k
@@ -52,10 +56,12 @@ SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing"
 # core (two renders, XFeat against 3 demo frames, one SAC gradient step per env step), so 4000 steps is
 # ~6-7 min per cell; on Road-01 returns were still rising at 4000 steps (episodes.csv: mean return -3.8 in
 # the first 500 steps, 9.4 at 2500-3000; expert ~31). GAIfO keeps 10x the steps (40k PPO steps, ~6 min).
-# Evaluation: 3 episodes per world. `mismatch` at 3 seeds: 12 learned cells + references, ~50 min with
-# --workers 2; `hallway`: 9 learned cells, ~40 min (results/REPORT.md has the measured wall times).
-QUICK = Profile("quick", "the paper's qualitative claims on a 2-core machine in about an hour per suite", {
-    "seeds": 3,
+# Evaluation: 3 episodes per world. Seeds: 5, the fewest benchmarks.claims gives a verdict on (claims are
+# judged over seeds, issue 16; at 3 seeds they print "too few seeds"). With the controls (issue 11, run
+# like VOILA at VOILA's budget) `mismatch` is 40 learned cells + references, about 2.5-3 h with --workers 2
+# (at 3 seeds and without controls it was 12 cells in ~50 min: results/REPORT.md); `hallway` 35 cells.
+QUICK = Profile("quick", "the paper's qualitative claims on a 2-core machine in a few hours per suite", {
+    "seeds": 5,
     "rae.arch": "small_conv", "rae.resolution_px": 64, "rae.latent_dim": 50, "rae.n_frames": 1500,
     "rae.train_steps": 1000, "rae.batch_size": 64,
     "demo.resolution_px": 128,

@@ -19,6 +19,13 @@ def test_every_profile_resolves_with_gaifo_at_ten_times_voila(name):
     assert config.gaifo.total_steps == 10 * config.voila.total_steps
 
 
+@pytest.mark.parametrize("name", ["quick", "paper"])
+def test_profiles_that_make_claims_run_enough_seeds(name):
+    from benchmarks.claims import MIN_SEEDS
+
+    assert resolve_config(name).seeds >= MIN_SEEDS == 5
+
+
 def test_overrides_keep_the_budget_ratio_and_fail_loudly():
     config = resolve_config("smoke", {"voila.total_steps": "300"}, seeds=3)
     assert (config.voila.total_steps, config.gaifo.total_steps, config.seeds) == (300, 3000, 3)
