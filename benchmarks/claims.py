@@ -129,13 +129,19 @@ def _difference(a: Group, b: Group, summary: pd.DataFrame, seed: int) -> Compari
     return Comparison(text, low, high, min(sa.n_seeds, sb.n_seeds))
 
 
+def _no_episodes(summary: pd.DataFrame, *groups: Group) -> str:
+    """"no episodes for X" naming only the groups that have none (e.g. a control that was not run)."""
+    empty = [g.label() for g in groups if g.select(summary).empty] or [g.label() for g in groups]
+    return "no episodes for " + " or ".join(empty)
+
+
 def better(claim: str, paper: str, a: Group, b: Group) -> Judge:
     """The paper says mean(a) < mean(b)."""
 
     def judge(summary: pd.DataFrame, seed: int) -> Verdict:
         result = _difference(a, b, summary, seed)
         if result is None:
-            return Verdict(claim, paper, f"no episodes for {a.label()} or {b.label()}", NO_DATA)
+            return Verdict(claim, paper, _no_episodes(summary, a, b), NO_DATA)
         if not result.enough_seeds:
             return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds))
         verdict = REPRODUCED if result.high < 0 else REVERSED if result.low > 0 else NOT_REPRODUCED
@@ -151,7 +157,7 @@ def fails(claim: str, paper: str, a: Group) -> Judge:
     def judge(summary: pd.DataFrame, seed: int) -> Verdict:
         result = _difference(a, reference, summary, seed)
         if result is None:
-            return Verdict(claim, paper, f"no episodes for {a.label()} or {reference.label()}", NO_DATA)
+            return Verdict(claim, paper, _no_episodes(summary, a, reference), NO_DATA)
         if not result.enough_seeds:
             return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds))
         return Verdict(claim, paper, result.text, REVERSED if result.high < 0 else REPRODUCED)
