@@ -38,7 +38,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.metrics import SeedScores, difference_interval, probability_of_improvement, score_interval, seed_scores
+from benchmarks.metrics import (
+    SeedScores,
+    difference_interval,
+    probability_of_improvement,
+    score_interval,
+    seed_scores,
+)
 from benchmarks.store import atomic_write_text
 from benchmarks.tables import short_world, to_markdown
 

@@ -5,7 +5,15 @@ import pandas as pd
 import pytest
 
 from benchmarks import claims
-from benchmarks.claims import Group, better, collision_free, controlled, fails, imitates_on_heldout, judge_claims
+from benchmarks.claims import (
+    Group,
+    better,
+    collision_free,
+    controlled,
+    fails,
+    imitates_on_heldout,
+    judge_claims,
+)
 
 ROAD_WORLDS = {f"voila/Road-{i:02d}-v0": ("train" if i <= 2 else "heldout") for i in range(1, 13)}
 
