@@ -15,6 +15,8 @@ so a VOILA result that does not beat them is explained by survival, not by the d
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
 import json
 import os
 import zlib
@@ -29,6 +31,19 @@ from algorithms.voila.reward import VoilaReward, VoilaRewardConfig
 
 CALIBRATION_VERSION = 1
 """Bump when the calibration's computation changes: cached bonuses of older versions are not reused."""
+
+
+@functools.lru_cache(maxsize=1)
+def calibration_code_version() -> str:
+    """Hash of what the calibration runs: the worlds' code (renders) and VOILA's reward and replay code."""
+    from envs.demos import code_version
+
+    here = Path(__file__).parent
+    digest = hashlib.sha1(code_version().encode())
+    for path in sorted([*here.glob("*.py"), *(here / "detectors").glob("*.py")]):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
 
 
 # -- voila-shuffled -----------------------------------------------------------------------------------
@@ -116,7 +131,7 @@ def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.
     The diagnose replay (:mod:`algorithms.voila.diagnose`): the imitator's rig renders at the
     demonstration's poses (its sidecar), VOILA's reward runs along those frames, F is averaged over the
     steps. Returns ``{"alive_bonus", "n_steps", "lost_share", "demo", "cached"}``; cached under
-    ``$VOILA_CACHE/controls`` by (world, rig, reward config, demo file bytes, version).
+    ``$VOILA_CACHE/controls`` by (world, rig, reward config, demo file bytes, code version).
     """
     from algorithms.common.cache import cache_root, content_key
     from algorithms.voila.diagnose import render_path, reward_along
@@ -126,7 +141,7 @@ def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.
     if not demo_path.is_file():
         raise FileNotFoundError(f"survival calibration: demonstration {demo_path} not found; record it first")
     key = content_key({"world": world_id, "rig": str(imitator_rig), "reward": config.to_dict(),
-                       "version": CALIBRATION_VERSION}, demo_path.read_bytes())
+                       "version": CALIBRATION_VERSION, "code": calibration_code_version()}, demo_path.read_bytes())
     cached = cache_root(cache_dir) / "controls" / f"survival_{key}.json"
     if cached.is_file():
         return {**json.loads(cached.read_text()), "cached": True}
