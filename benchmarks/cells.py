@@ -32,10 +32,18 @@ from benchmarks.store import (
     Layout,
     atomic_write_text,
     commit_cell,
+    file_sha256,
     git_commit,
     package_versions,
+    quarantine_cell,
+    verify_cell,
     write_json,
+    write_manifest,
 )
+
+
+class SharedArtifactError(RuntimeError):
+    """A cell cannot see, or sees another version of, an artefact the driver prepared (RAE, demo)."""
 
 
 @dataclass
@@ -56,22 +64,51 @@ class CellContext:
     """Training world -> demonstration video (empty for references)."""
     expert_xy: dict[str, np.ndarray]
     """Eval world -> expert path float64 [N, 2]."""
+    demo_sha256: dict[str, str] = field(default_factory=dict)
+    """Training world -> sha256 of its video as the driver checked it (the cell checks it again)."""
     encoder_spec: dict[str, Any] | None = None
-    """Arguments of ``load_or_train_rae`` (the parent trained it; here it is a cache hit)."""
+    """The shared RAE the driver prepared: ``world_ids``, ``rig``, ``seed`` (its arguments) and ``key``,
+    ``sha256`` (its cache folder name and the sha256 of its ``model.pt``), ``cache_root`` (the driver's)."""
     train_dir: Path = Path(".")
     progress: bool = True
+    rae_used: dict[str, Any] = field(default_factory=dict)
+    """Filled by :meth:`load_encoder`: the key, sha256 and folder of the RAE this cell loaded (meta.json)."""
 
     def demo_path_list(self) -> list[Path]:
-        """Demonstrations in ``train_worlds`` order."""
-        return [Path(self.demo_paths[w]) for w in self.train_worlds]
+        """Demonstrations in ``train_worlds`` order, each checked against the sha256 the driver saw."""
+        paths = [Path(self.demo_paths[w]) for w in self.train_worlds]
+        for world, path in zip(self.train_worlds, paths, strict=True):
+            want = self.demo_sha256.get(world)
+            if want is None:
+                continue
+            if not path.is_file():
+                raise SharedArtifactError(f"demonstration {path} ({world}) is not visible to this worker; "
+                                          "put demos and VOILA_CACHE on storage every node sees")
+            if file_sha256(path) != want:
+                raise SharedArtifactError(f"demonstration {path} ({world}) changed since the run started "
+                                          f"(sha256 {want[:12]}... expected); restore it or start a new run")
+        return paths
 
     def load_encoder(self) -> Any:
+        """The driver's RAE from this worker's cache; never trains one (a cache miss is an error)."""
         if self.encoder_spec is None:
             raise RuntimeError(f"cell {self.algorithm}: no shared encoder was prepared for this cell")
-        from algorithms.common.rae import load_or_train_rae
+        from algorithms.common.cache import cache_root
+        from algorithms.common.rae import FrozenEncoder
 
         spec = self.encoder_spec
-        return load_or_train_rae(list(spec["world_ids"]), spec["rig"], self.config.rae, seed=spec["seed"])
+        folder = cache_root() / "rae" / spec["key"]
+        if not (folder / "model.pt").is_file():
+            raise SharedArtifactError(
+                f"the shared RAE {spec['key']} is not in this worker's cache {folder.parent} (VOILA_CACHE="
+                f"{os.environ.get('VOILA_CACHE', 'unset')}; the driver's is {spec['cache_root']}); "
+                "put VOILA_CACHE on storage every node sees")
+        sha = file_sha256(folder / "model.pt")
+        if sha != spec["sha256"]:
+            raise SharedArtifactError(f"the RAE in {folder} is not the driver's (model.pt sha256 {sha[:12]}... vs "
+                                      f"{spec['sha256'][:12]}...); clear that cache folder and rerun")
+        self.rae_used = {"key": spec["key"], "sha256": sha, "folder": str(folder)}
+        return FrozenEncoder.load(folder, device=self.config.rae.device)
 
 
 @dataclass
@@ -98,13 +135,15 @@ class CellResult:
     error: str = ""
     host: str = ""
     pid: int = 0
+    note: str = ""
+    """Set when a corrupt committed copy was moved aside before this run redid the cell."""
 
     def line(self) -> str:
         """The one summary line printed when the cell finishes."""
         if self.status == "ok":
             scores = "  ".join(f"{k} {v:.2f} m" for k, v in sorted(self.hausdorff_by_split.items()))
             return (f"[ok]     {self.cell_id:<32} train {self.train_s:7.1f} s  eval {self.eval_s:6.1f} s  "
-                    f"hausdorff {scores}")
+                    f"hausdorff {scores}" + (f"  (redone: {self.note})" if self.note else ""))
         if self.status == "failed":
             return f"[FAILED] {self.cell_id:<32} {self.error}"
         if self.status == "busy":
@@ -133,6 +172,12 @@ def _set_seeds(seed: int, threads: int) -> None:
         pass
 
 
+def _cache_root() -> Path:
+    from algorithms.common.cache import cache_root
+
+    return cache_root()
+
+
 def _episodes_frame(ctx: CellContext, world_id: str, world_index: int, seeds: list[int],
                     episodes: list[EvalEpisode]) -> pd.DataFrame:
     rows = []
@@ -145,6 +190,20 @@ def _episodes_frame(ctx: CellContext, world_id: str, world_index: int, seeds: li
             "trajectory_key": f"w{world_index:02d}_e{i:02d}",
         })
     return pd.DataFrame(rows, columns=list(EPISODE_COLUMNS))
+
+
+def quarantine_if_corrupt(layout: Layout, cell_id: str) -> str:
+    """With the cell's lock held: move a committed cell that fails :func:`verify_cell` to ``runs/.corrupt``.
+
+    Returns "" when there was nothing to do, else one line naming the cell, the problem and the new place.
+    """
+    if not layout.is_committed(cell_id):
+        return ""
+    check = verify_cell(layout.cell(cell_id))
+    if check.ok:
+        return ""
+    dest = quarantine_cell(layout, cell_id)
+    return f"{cell_id}: {check.problem}; moved to {dest.relative_to(layout.root)} and rerun"
 
 
 def run_cell(task: CellTask) -> CellResult:
@@ -164,8 +223,9 @@ def run_cell(task: CellTask) -> CellResult:
     try:
         if layout.is_finished(task.cell_id):  # finished by another run while we were getting the lock
             return result
+        result.note = quarantine_if_corrupt(layout, task.cell_id)  # damaged after its commit: redo it
         staging.mkdir(parents=True, exist_ok=True)
-        for stale in ("metrics.json", "episodes.csv", "trajectories.npz", "meta.json"):
+        for stale in ("metrics.json", "episodes.csv", "trajectories.npz", "meta.json", "manifest.json"):
             (staging / stale).unlink(missing_ok=True)  # left by an attempt that was killed before committing
         handler = logging.FileHandler(staging / "log.txt")
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
@@ -218,10 +278,12 @@ def run_cell(task: CellTask) -> CellResult:
         meta = {
             "cell": task.cell_id, "suite": ctx.suite, "profile": ctx.profile, "algorithm": ctx.algorithm,
             "condition": ctx.condition, "seed": ctx.seed, "train_worlds": list(ctx.train_worlds),
-            "eval_worlds": list(ctx.eval_worlds), "demo_paths": ctx.demo_paths,
+            "eval_worlds": list(ctx.eval_worlds), "demo_paths": ctx.demo_paths, "demo_sha256": ctx.demo_sha256,
+            "rae": ctx.rae_used or None,
             "trained_meta": getattr(trained, "meta", {}), "train_s": result.train_s, "eval_s": result.eval_s,
             "wall_s": result.wall_s, "host": result.host, "pid": result.pid, "torch_threads": task.torch_threads,
             "finished": time.time(), "git": git_commit(), "packages": package_versions(),
+            "cache_root": str(_cache_root()),
         }
         # trainers record their out_dir: name it where it will live once the cell is committed
         text = json.dumps(meta, indent=2, sort_keys=True, default=str).replace(str(staging), str(layout.cell(task.cell_id)))
@@ -232,6 +294,7 @@ def run_cell(task: CellTask) -> CellResult:
         handler = None
         if not lock.held():
             raise RuntimeError("lost the cell's lock to another run (judged stale); result discarded")
+        write_manifest(staging)  # last: it lists every file above, byte for byte
         if commit_cell(staging, layout.cell(task.cell_id)):
             (layout.failures / f"{task.cell_id}.txt").unlink(missing_ok=True)
             result.status = "ok"

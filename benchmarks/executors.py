@@ -5,6 +5,9 @@
   forking a process that has started OpenMP threads can deadlock the child.
 - ``ray``: each cell is a Ray task (``num_cpus=1``) on ``ray.init(address=...)`` or, without an address, a
   local Ray instance with ``--workers`` CPUs. The results directory must be on storage every node sees.
+  :func:`connect` joins the cluster before the run writes anything (no cluster: one line, nothing
+  written); every task gets the driver's cache root through Ray's ``runtime_env`` (:func:`cell_env`), so
+  a worker started from a shell without ``VOILA_CACHE`` still reads the driver's RAE and demos.
 """
 
 from __future__ import annotations
@@ -17,6 +20,10 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from benchmarks.cells import CellResult, CellTask, run_cell
 
 BACKENDS = ("local", "ray")
+
+
+class BackendError(RuntimeError):
+    """The backend cannot start (e.g. no Ray cluster at ``--address``); the message says what to do."""
 
 OnResult = Callable[[CellResult], None]
 
@@ -50,6 +57,39 @@ def run_local(tasks: Iterable[CellTask], workers: int, on_result: OnResult) -> l
     return results
 
 
+def cell_env() -> dict[str, str]:
+    """Environment variables every Ray task gets (``runtime_env={"env_vars": ...}``): the driver's cache
+    root, absolute. The config itself travels inside each pickled :class:`CellTask`."""
+    from algorithms.common.cache import cache_root
+
+    return {"VOILA_CACHE": str(cache_root().resolve())}
+
+
+def connect(backend: str, workers: int, address: str | None = None) -> Callable[[], None]:
+    """Start or join the backend before any work; returns the function that shuts it down again.
+
+    Raises :class:`BackendError` (one line) when Ray is not installed or no cluster answers at ``address``.
+    """
+    if backend != "ray":
+        return lambda: None
+    try:
+        import ray
+    except ImportError:
+        raise BackendError("--backend ray needs the cluster extra: pip install -e '.[cluster]'") from None
+    if ray.is_initialized():
+        return lambda: None
+    try:
+        if address:
+            ray.init(address=address, log_to_driver=True)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
+    except (ConnectionError, RuntimeError, ValueError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise BackendError(f"cannot start Ray at --address {address or '(local)'}: {reason}; start a cluster "
+                           "with `ray start --head` on this node, or drop --address for a local Ray") from None
+    return ray.shutdown
+
+
 def run_ray(tasks: Iterable[CellTask], workers: int, on_result: OnResult, address: str | None = None) -> list[CellResult]:
     try:
         import ray
@@ -62,7 +102,7 @@ def run_ray(tasks: Iterable[CellTask], workers: int, on_result: OnResult, addres
             ray.init(address=address, log_to_driver=True)
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+    remote = ray.remote(num_cpus=1, max_retries=0, runtime_env={"env_vars": cell_env()})(run_cell)
     pending = {remote.remote(task): task for task in tasks}
     results: list[CellResult] = []
     try:

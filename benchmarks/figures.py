@@ -232,14 +232,21 @@ def expert_key(world_id: str) -> str:
 
 
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
-    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files."""
+    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files.
+
+    A folder without cells but with a ``summary.csv`` (the committed ``results/``, whose ``runs/`` are not
+    in git) gets its tables and bar figures redrawn from that summary; its trajectory and learning-curve
+    figures need the cells and are left as they are.
+    """
     layout = Layout(Path(root))
-    summary = collect_summary(layout)
+    from_summary = not layout.finished_cells() and layout.summary_csv.is_file()
+    summary = pd.read_csv(layout.summary_csv) if from_summary else collect_summary(layout)
     if summary.empty:
         raise StoreError(f"{root}: no finished cells under {layout.runs}; run python -m benchmarks.run first")
     written = []
-    atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
-    written.append(layout.summary_csv)
+    if not from_summary:
+        atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
+        written.append(layout.summary_csv)
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
 
@@ -254,7 +261,7 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
 
     experts_npz = layout.root / "experts.npz"
-    if experts_npz.is_file():
+    if experts_npz.is_file() and not from_summary:
         experts = np.load(experts_npz)
         first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
         trajectories = {c: np.load(layout.cell(c) / "trajectories.npz") for c in layout.finished_cells()}

@@ -3,6 +3,10 @@
     python -m benchmarks.run --suite mismatch --profile quick
     python -m benchmarks.run --suite mismatch --profile paper --backend ray --address auto
     python -m benchmarks.run --list [--suite S --profile P]
+    python -m benchmarks.run --suite matched --demo voila/Road-01-v0=my_dashcam.mp4   # your own video
+
+Finished cells are verified against their manifest (sha256 of every file) before they count: a damaged
+one is named in one line, moved to ``runs/.corrupt/`` and rerun.
 
 Order of work: validate everything (suite, profile, overrides, worlds, results dir; bad input exits 2 with
 one line and writes nothing) -> prepare shared artifacts once in this process (expert trajectories,
@@ -27,17 +31,42 @@ from tqdm.auto import tqdm
 
 from algorithms.common.config import ConfigError
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
-from benchmarks.cells import CellContext, CellResult, CellTask, run_cell
+from benchmarks.cells import CellContext, CellResult, CellTask, quarantine_if_corrupt, run_cell
 from benchmarks.config import ExperimentConfig
-from benchmarks.executors import BACKENDS, default_workers, execute
+from benchmarks.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.figures import expert_key, redraw
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
-from benchmarks.store import Layout, StoreError, check_results_dir, read_json, write_json
+from benchmarks.store import (
+    CellLock,
+    Layout,
+    StoreError,
+    check_results_dir,
+    read_json,
+    verify_cell,
+    write_json,
+)
 from benchmarks.suites import SUITES, Suite, UnknownSuiteError, get_suite
 from benchmarks.worlds import demo_rig
 
 BAD_INPUT = (ConfigError, UnknownSuiteError, UnknownProfileError, UnknownAlgorithmError, StoreError, KeyError,
-             ValueError)
+             ValueError, BackendError)
+
+
+class BadDemoError(ValueError):
+    """A demonstration video that fails ``envs.demos.check_demo_file`` (message: the file and the fix)."""
+
+
+def checked_demo_sha256(path: str | Path) -> str:
+    """sha256 of a demonstration that loads and passes the shared demo check; else :class:`BadDemoError`."""
+    from envs.demos import DemoError, check_demo_file  # lazy: --list and bad-input errors stay fast
+
+    try:
+        return check_demo_file(path)
+    except DemoError as err:
+        raise BadDemoError(str(err)) from None
+
+UserDemos = dict[str, dict[str, str]]
+"""``--demo WORLD=PATH``: training world -> {"path": absolute path, "sha256": of the file}."""
 
 
 @dataclass
@@ -64,27 +93,68 @@ def validate_suite(suite: Suite, config: ExperimentConfig) -> None:
         suite.provider.check(world)
 
 
-def experiment_record(suite: Suite, profile: str, config: ExperimentConfig) -> dict:
+def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
+    """``["WORLD=PATH", ...]`` -> :data:`UserDemos`, each video loaded and checked (:func:`checked_demo_sha256`).
+
+    Raises ValueError with one line naming the item and the fix; writes nothing.
+    """
+    demos: UserDemos = {}
+    for item in items:
+        world, sep, path = item.partition("=")
+        world, path = world.strip(), path.strip()
+        if not sep or not world or not path:
+            raise ValueError(f"--demo {item!r}: expected WORLD=PATH, e.g. --demo voila/Road-01-v0=dashcam.mp4")
+        if world not in suite.train_worlds:
+            raise ValueError(f"--demo {item!r}: {world} is not a training world of suite {suite.name} "
+                             f"(its training worlds: {', '.join(suite.train_worlds)})")
+        if world in demos:
+            raise ValueError(f"--demo: {world} is given twice; pass one video per training world")
+        resolved = Path(path).expanduser().resolve()
+        demos[world] = {"path": str(resolved), "sha256": checked_demo_sha256(resolved)}
+    return demos
+
+
+def experiment_record(suite: Suite, profile: str, config: ExperimentConfig, user_demos: UserDemos | None = None) -> dict:
     return {"suite": suite.name, "profile": profile, "config_hash": config.content_hash(),
             "config": config.to_dict(), "train_worlds": list(suite.train_worlds),
             "eval_worlds": list(suite.eval_worlds), "entries": [[e.algorithm, e.condition] for e in suite.entries],
-            "figure_algorithms": list(suite.figure_algorithms)}
+            "figure_algorithms": list(suite.figure_algorithms), "user_demos": dict(user_demos or {})}
+
+
+EXPERIMENT_FIX = ("it is rewritten on the next run: delete it, then rerun with the same --profile, --set and "
+                  "--demo options (each cell keeps its own config.json)")
 
 
 def check_same_experiment(layout: Layout, record: dict) -> None:
-    """A results folder holds one experiment: refuse to mix cells of another config into it."""
+    """A results folder holds one experiment: refuse to mix cells of another config (or demo) into it."""
     if not layout.experiment_json.is_file():
         return
-    old = read_json(layout.experiment_json)
+    old = read_json(layout.experiment_json, fix=EXPERIMENT_FIX)
+    if not isinstance(old, dict):
+        raise StoreError(f"{layout.experiment_json} is not an experiment record; {EXPERIMENT_FIX}")
     for key in ("config_hash", "eval_worlds", "train_worlds"):
         if old.get(key) != record[key]:
             raise StoreError(f"{layout.root} holds a run with a different {key.replace('_', ' ')} "
                              f"({old.get(key)} vs {record[key]}); pass another --results-dir or delete it")
+    # a folder from before --demo existed used the recorded expert demos: the same as no --demo
+    old_demos = {w: d.get("sha256") for w, d in (old.get("user_demos") or {}).items()}
+    new_demos = {w: d["sha256"] for w, d in record["user_demos"].items()}
+    if old_demos != new_demos:
+        def show(demos: dict) -> str:
+            return ", ".join(f"{w}={sha[:12]}" for w, sha in sorted(demos.items())) or "the recorded expert demos"
+
+        raise StoreError(f"{layout.root} holds a run with other demonstrations ({show(old_demos)} vs "
+                         f"{show(new_demos)}); pass another --results-dir or the same --demo files")
 
 
 def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int,
-                  progress: bool, say: Callable[[str], None]) -> list[CellTask]:
-    """Shared artifacts for the unfinished cells, then one task per unfinished cell."""
+                  progress: bool, say: Callable[[str], None], user_demos: UserDemos | None = None) -> list[CellTask]:
+    """Shared artifacts for the unfinished cells, then one task per unfinished cell.
+
+    Every demonstration (recorded or ``--demo``) passes :func:`checked_demo_sha256` before any cell
+    trains; its sha256 goes to the cells, which check it again and record it in meta.json.
+    """
+    user_demos = user_demos or {}
     cells = [c for c in suite.cells(config.seeds) if not layout.is_finished(c.id)]
     if not cells:
         return []
@@ -104,22 +174,35 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     tmp.replace(layout.root / "experts.npz")
 
     demo_paths: dict[str, dict[str, str]] = {}
+    demo_sha256: dict[str, str] = {}  # path -> sha256
     for condition in dict.fromkeys(c.condition for c in cells if entries[c.algorithm].needs_demo):
         demo_paths[condition] = {}
         for w in suite.train_worlds:
+            if w in user_demos:
+                say(f"demonstration {w}: your video {user_demos[w]['path']} ({condition})")
+                demo_paths[condition][w] = user_demos[w]["path"]
+                demo_sha256[user_demos[w]["path"]] = user_demos[w]["sha256"]
+                continue
             rig = demo_rig(provider, w, condition)
             say(f"demonstration {w} from rig {rig!r} ({condition})")
-            demo_paths[condition][w] = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed))
+            path = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed))
+            demo_paths[condition][w] = path
+            if path not in demo_sha256:
+                demo_sha256[path] = checked_demo_sha256(path)
 
     encoder_spec = None
     if any(entries[c.algorithm].needs_encoder for c in cells):
+        from algorithms.common.cache import cache_root
         from algorithms.common.rae import load_or_train_rae
+        from benchmarks.store import file_sha256
 
-        encoder_spec = {"world_ids": list(suite.train_worlds), "rig": rigs[suite.train_worlds[0]],
-                        "seed": config.rae_seed}
         say(f"shared RAE on {len(suite.train_worlds)} training world(s) (trained once, cached)")
-        load_or_train_rae(encoder_spec["world_ids"], encoder_spec["rig"], config.rae, seed=config.rae_seed,
-                          progress=progress)
+        encoder = load_or_train_rae(list(suite.train_worlds), rigs[suite.train_worlds[0]], config.rae,
+                                    seed=config.rae_seed, progress=progress)
+        # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
+        encoder_spec = {"world_ids": list(suite.train_worlds), "rig": rigs[suite.train_worlds[0]],
+                        "seed": config.rae_seed, "key": encoder.path.name,
+                        "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
 
     threads = _torch_threads(config, workers)
     return [
@@ -127,6 +210,7 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             suite=suite.name, profile=profile, algorithm=c.algorithm, condition=c.condition, seed=c.seed,
             config=config, train_worlds=suite.train_worlds, eval_worlds=suite.eval_worlds, splits=splits,
             imitator_rigs=rigs, demo_paths=demo_paths.get(c.condition, {}), expert_xy=experts,
+            demo_sha256={w: demo_sha256[p] for w, p in demo_paths.get(c.condition, {}).items()},
             encoder_spec=encoder_spec if entries[c.algorithm].needs_encoder else None, progress=progress),
             results_root=str(layout.root), torch_threads=threads)
         for c in cells
@@ -134,7 +218,7 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
 
 
 def validate_run(suite: Suite, profile: str, config: ExperimentConfig, results_dir: Path, workers: int,
-                 backend: str) -> Layout:
+                 backend: str, user_demos: UserDemos | None = None) -> Layout:
     """Every check that needs no work done; raises one of :data:`BAD_INPUT` and writes nothing."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; use one of {', '.join(BACKENDS)}")
@@ -143,23 +227,53 @@ def validate_run(suite: Suite, profile: str, config: ExperimentConfig, results_d
     layout = Layout(Path(results_dir) / suite.name / profile)
     check_results_dir(layout.root)
     validate_suite(suite, config)
-    check_same_experiment(layout, experiment_record(suite, profile, config))
+    check_same_experiment(layout, experiment_record(suite, profile, config, user_demos))
     return layout
+
+
+def check_finished_cells(layout: Layout, cell_ids: list[str], say: Callable[[str], None]) -> None:
+    """Verify every committed cell of the grid; move a damaged one aside (one line each) so it reruns.
+
+    A cell another live run holds is left to that run (its ``run_cell`` checks again under the lock).
+    Cells from before manifests are accepted after a parse check, with one line listing them.
+    """
+    legacy = []
+    for cell_id in cell_ids:
+        if not layout.is_committed(cell_id):
+            continue
+        check = verify_cell(layout.cell(cell_id))
+        if check.ok:
+            legacy += [cell_id] if check.legacy else []
+            continue
+        lock = CellLock.acquire(layout.lock(cell_id))
+        if lock is None:
+            continue
+        try:
+            note = quarantine_if_corrupt(layout, cell_id)
+        finally:
+            lock.release()
+        if note:
+            say(f"[corrupt] {note}")
+    if legacy:
+        say(f"note: {len(legacy)} cell(s) predate manifests and were accepted after a parse check "
+            f"(not hash-verified): {', '.join(legacy[:3])}{', ...' if len(legacy) > 3 else ''}")
 
 
 def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int = 1,
                   backend: str = "local", address: str | None = None, progress: bool = True,
-                  say: Callable[[str], None] = print, poll_s: float = 2.0) -> RunReport:
+                  say: Callable[[str], None] = print, poll_s: float = 2.0,
+                  user_demos: UserDemos | None = None) -> RunReport:
     """Prepare shared artifacts, run every unfinished cell, then write summary, tables and figures."""
     started = time.perf_counter()
-    write_json(layout.experiment_json, experiment_record(suite, profile, config))
+    write_json(layout.experiment_json, experiment_record(suite, profile, config, user_demos))
     report = RunReport(layout.root)
     grid = suite.cells(config.seeds)
+    check_finished_cells(layout, [c.id for c in grid], say)
     for cell in grid:
         if layout.is_finished(cell.id):
             report.results.append(CellResult(cell.id, "skipped"))
             say(report.results[-1].line())
-    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say)
+    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos)
     say(f"{suite.name}/{profile}: {len(tasks)} of {len(grid)} cells to run on {backend} "
         f"with {workers} worker(s) -> {layout.root}")
     bar = tqdm(total=len(tasks), desc=f"{suite.name}/{profile}", unit="cell", disable=not progress or not tasks)
@@ -201,10 +315,15 @@ def _wait_for_busy(report: RunReport, tasks: list[CellTask], say: Callable[[str]
 
 def run_suite(suite: Suite, profile: str, config: ExperimentConfig, results_dir: Path, workers: int = 1,
               backend: str = "local", address: str | None = None, progress: bool = True,
-              say: Callable[[str], None] = print) -> RunReport:
-    """:func:`validate_run` then :func:`run_validated` (the programmatic entry point)."""
-    layout = validate_run(suite, profile, config, results_dir, workers, backend)
-    return run_validated(suite, profile, config, layout, workers, backend, address, progress, say)
+              say: Callable[[str], None] = print, user_demos: UserDemos | None = None) -> RunReport:
+    """:func:`validate_run`, :func:`~benchmarks.executors.connect`, then :func:`run_validated`."""
+    layout = validate_run(suite, profile, config, results_dir, workers, backend, user_demos)
+    shutdown = connect(backend, workers, address)
+    try:
+        return run_validated(suite, profile, config, layout, workers, backend, address, progress, say,
+                             user_demos=user_demos)
+    finally:
+        shutdown()
 
 
 def list_text(suite_name: str | None, profile_name: str, config: ExperimentConfig | None) -> str:
@@ -245,6 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override, e.g. --set voila.total_steps=20000 (repeatable)")
     p.add_argument("--worlds", default=None, help="comma-separated eval worlds instead of the suite's")
+    p.add_argument("--demo", dest="demos", action="append", default=[], metavar="WORLD=PATH",
+                   help="your own video as the demonstration of training world WORLD for every "
+                        "demo-using cell (repeatable; checked, and its sha256 recorded)")
     p.add_argument("--list", action="store_true", help="show suites, profiles and the grid; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bars (one line per cell still printed)")
     return p
@@ -262,12 +384,20 @@ def main(argv: list[str] | None = None) -> int:
         if args.worlds:
             suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
         workers = args.workers if args.workers is not None else default_workers()
-        layout = validate_run(suite, profile.name, config, args.results_dir, workers, args.backend)
+        user_demos = parse_user_demos(args.demos, suite)
+        layout = validate_run(suite, profile.name, config, args.results_dir, workers, args.backend, user_demos)
+        shutdown = connect(args.backend, workers, args.address)  # before anything is written
     except BAD_INPUT as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    report = run_validated(suite, profile.name, config, layout, workers=workers, backend=args.backend,
-                           address=args.address, progress=not args.quiet)
+    try:
+        report = run_validated(suite, profile.name, config, layout, workers=workers, backend=args.backend,
+                               address=args.address, progress=not args.quiet, user_demos=user_demos)
+    except (BadDemoError, StoreError) as err:  # e.g. a recorded demonstration that fails its check
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    finally:
+        shutdown()
     counts = {s: sum(r.status == s for r in report.results) for s in ("ok", "skipped", "busy", "failed")}
     print(f"done in {report.wall_s:.1f} s: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
     if report.outputs:

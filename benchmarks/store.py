@@ -4,7 +4,9 @@ Layout under ``RESULTS/<suite>/<profile>/`` (DESIGN.md, "Contracts")::
 
     experiment.json        resolved config (without seeds) and its hash: a rerun must match it
     runs/<cell>/           one finished cell: config.json, meta.json, metrics.json, episodes.csv,
-                           trajectories.npz, log.txt, train/ (the algorithm's own logs)
+                           trajectories.npz, log.txt, train/ (the algorithm's own logs) and, written
+                           last, manifest.json (sha256 and size of every other file)
+    runs/.corrupt/<cell>-<time>/  a finished cell that failed its manifest check, moved aside (never deleted)
     runs/<cell>.lock       a claim: {"pid", "host", "nonce", "started"}; its mtime is a heartbeat
     runs/.partial/<cell>/  work in progress (checkpoints, logs); never read as a result
     failures/<cell>.txt    the traceback of the last failed attempt (removed when the cell succeeds)
@@ -12,13 +14,15 @@ Layout under ``RESULTS/<suite>/<profile>/`` (DESIGN.md, "Contracts")::
 
 Why it is safe: a cell folder appears only by ``os.rename`` of its finished staging folder, which is atomic
 on one filesystem and fails if the target exists, so a reader sees a whole cell or none and a cell is
-committed at most once. Claims are ``O_CREAT | O_EXCL`` lock files; a lock whose process is gone (same
+committed at most once. The manifest catches what happens to a cell *after* its commit (a deleted,
+truncated or edited file): such a cell is moved aside and rerun. Claims are ``O_CREAT | O_EXCL`` lock files; a lock whose process is gone (same
 host) or whose heartbeat stopped (other hosts) is stale and may be taken over.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import shutil
@@ -42,6 +46,11 @@ HEARTBEAT_EVERY_S = 30.0
 EPISODE_COLUMNS = ("suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode",
                    "hausdorff_m", "collided", "length_steps", "return", "eval_seed", "trajectory_key")
 """``episodes.csv`` / ``summary.csv``: one row per cell x world x episode (DESIGN.md columns first)."""
+MANIFEST = "manifest.json"
+MANIFEST_VERSION = 1
+UNHASHED_DIRS = ("train/checkpoints",)
+"""Resume points of a cell's training: large (replay buffers) and never read once the cell is committed,
+so the manifest lists them by size only."""
 
 
 class StoreError(RuntimeError):
@@ -91,8 +100,17 @@ class Layout:
             return []
         return sorted(p.name for p in self.runs.iterdir() if p.is_dir() and not p.name.startswith("."))
 
-    def is_finished(self, cell_id: str) -> bool:
+    @property
+    def corrupt(self) -> Path:
+        return self.runs / ".corrupt"
+
+    def is_committed(self, cell_id: str) -> bool:
+        """A folder for ``cell_id`` exists under ``runs/`` (verified or not)."""
         return self.cell(cell_id).is_dir()
+
+    def is_finished(self, cell_id: str) -> bool:
+        """Committed and its files still match its manifest (legacy cells: see :func:`verify_cell`)."""
+        return self.is_committed(cell_id) and verify_cell(self.cell(cell_id)).ok
 
 
 def check_results_dir(path: Path) -> None:
@@ -130,8 +148,132 @@ def write_json(path: Path, data: Any) -> None:
     atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, default=str) + "\n")
 
 
-def read_json(path: Path) -> Any:
-    return json.loads(Path(path).read_text(encoding="utf-8"))
+def read_json(path: Path, fix: str = "restore it or delete it and rerun") -> Any:
+    """Parse a JSON file; a truncated or corrupt one raises :class:`StoreError` naming it and ``fix``."""
+    path = Path(path)
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise StoreError(f"{path} is truncated or corrupt ({str(err).splitlines()[0]}); {fix}") from None
+
+
+# -- manifests: a committed cell proves its files are the ones it wrote ------------------------------
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _cell_files(folder: Path) -> list[Path]:
+    return sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST)
+
+
+def _hashed(rel: str) -> bool:
+    return not any(rel == d or rel.startswith(d + "/") for d in UNHASHED_DIRS)
+
+
+def write_manifest(folder: Path) -> dict[str, Any]:
+    """Write ``folder/manifest.json``: {"version", "files": {relpath: {"bytes", "sha256" | None}}}.
+
+    Call it last, on the staging folder, right before :func:`commit_cell`.
+    """
+    files = {}
+    for path in _cell_files(folder):
+        rel = path.relative_to(folder).as_posix()
+        files[rel] = {"bytes": path.stat().st_size, "sha256": file_sha256(path) if _hashed(rel) else None}
+    manifest = {"version": MANIFEST_VERSION, "files": files}
+    write_json(folder / MANIFEST, manifest)
+    return manifest
+
+
+@dataclass(frozen=True)
+class CellCheck:
+    """The verdict on one committed cell folder: ``ok`` with ``problem`` empty, or what is wrong."""
+
+    ok: bool
+    problem: str = ""
+    legacy: bool = False
+    """True for a cell committed before manifests existed (accepted after a parse check)."""
+
+
+LEGACY_FILES = ("config.json", "meta.json", "metrics.json", "episodes.csv", "trajectories.npz")
+
+
+def _check_legacy(folder: Path) -> CellCheck:
+    """A cell without a manifest: every result file present, JSON parses, episodes.csv whole.
+
+    Whole = the EPISODE_COLUMNS header, no row with a missing value, and as many rows as metrics.json's
+    ``n_episodes`` (a truncated CSV loses rows or ends mid-row).
+    """
+    import pandas as pd
+
+    for name in LEGACY_FILES:
+        if not (folder / name).is_file():
+            return CellCheck(False, f"{name} is missing", legacy=True)
+    try:
+        metrics = json.loads((folder / "metrics.json").read_text())
+        json.loads((folder / "meta.json").read_text())
+        json.loads((folder / "config.json").read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        return CellCheck(False, f"a JSON file is truncated or corrupt ({str(err).splitlines()[0]})", legacy=True)
+    try:
+        table = pd.read_csv(folder / "episodes.csv")
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+        return CellCheck(False, f"episodes.csv does not parse ({str(err).splitlines()[0]})", legacy=True)
+    if tuple(table.columns) != EPISODE_COLUMNS:
+        return CellCheck(False, "episodes.csv has other columns than a cell writes", legacy=True)
+    required = [c for c in EPISODE_COLUMNS if c != "return"]  # references have no return (NaN)
+    if table[required].isna().any().any() or len(table) != metrics.get("n_episodes"):
+        return CellCheck(False, f"episodes.csv has {len(table)} complete rows, metrics.json says "
+                                f"{metrics.get('n_episodes')}", legacy=True)
+    return CellCheck(True, legacy=True)
+
+
+def verify_cell(folder: Path) -> CellCheck:
+    """Check a committed cell against its manifest (sizes first, then sha256 of each hashed file).
+
+    Legacy cells (committed before manifests, so without one) are accepted if they pass
+    :func:`_check_legacy`: the commit was atomic, so they were whole when written, and rerunning every
+    old cell would throw away hours of training; what the parse check cannot see (an edited number) is
+    exactly what the manifest now guards for every new cell.
+    """
+    folder = Path(folder)
+    path = folder / MANIFEST
+    if not path.is_file():
+        return _check_legacy(folder)
+    try:
+        manifest = json.loads(path.read_text())
+        files = manifest["files"]
+    except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
+        return CellCheck(False, f"{MANIFEST} is truncated or corrupt")
+    for rel, want in sorted(files.items()):
+        target = folder / rel
+        if not target.is_file():
+            return CellCheck(False, f"{rel} is missing")
+        if target.stat().st_size != want["bytes"]:
+            return CellCheck(False, f"{rel} has {target.stat().st_size} bytes, its manifest says {want['bytes']}")
+        if want["sha256"] is not None and file_sha256(target) != want["sha256"]:
+            return CellCheck(False, f"{rel} does not match its sha256 in {MANIFEST} (edited or damaged)")
+    extra = [p.relative_to(folder).as_posix() for p in _cell_files(folder)]
+    extra = [r for r in extra if r not in files and _hashed(r)]
+    if extra:
+        return CellCheck(False, f"{extra[0]} is not in its manifest (added after the commit)")
+    return CellCheck(True)
+
+
+def quarantine_cell(layout: Layout, cell_id: str) -> Path:
+    """Move a committed cell aside to ``runs/.corrupt/<cell>-<UTC time>-<random>/``; never deletes.
+
+    Call it only while holding the cell's :class:`CellLock`, so a cell another run has just redone is
+    never the one moved.
+    """
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    dest = layout.corrupt / f"{cell_id}-{stamp}-{uuid.uuid4().hex[:6]}"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    os.rename(layout.cell(cell_id), dest)
+    return dest
 
 
 def commit_cell(staging: Path, final: Path) -> bool:

@@ -12,15 +12,24 @@ from pathlib import Path
 import pandas as pd
 
 from benchmarks.metrics import summarise
-from benchmarks.store import EPISODE_COLUMNS, Layout, atomic_write_text
+from benchmarks.store import EPISODE_COLUMNS, Layout, StoreError, atomic_write_text, verify_cell
 
 TABLE_COLUMNS = ("algorithm", "condition", "world", "split", "n", "mean_m", "ci_low_m", "ci_high_m")
 
 
 def collect_summary(layout: Layout) -> pd.DataFrame:
-    """Concatenate ``runs/*/episodes.csv`` of every finished cell (one row per cell x world x episode)."""
-    frames = [pd.read_csv(layout.cell(c) / "episodes.csv") for c in layout.finished_cells()
-              if (layout.cell(c) / "episodes.csv").is_file()]
+    """Concatenate ``runs/*/episodes.csv`` of every finished cell (one row per cell x world x episode).
+
+    Every cell is verified first (:func:`benchmarks.store.verify_cell`): a damaged one raises
+    :class:`StoreError` naming it, so a summary never silently loses or mangles rows.
+    """
+    cells = layout.finished_cells()
+    bad = [(c, check.problem) for c in cells if not (check := verify_cell(layout.cell(c))).ok]
+    if bad:
+        more = f" (and {len(bad) - 1} more cell(s))" if len(bad) > 1 else ""
+        raise StoreError(f"cell {bad[0][0]} is damaged: {bad[0][1]}{more}; rerun python -m benchmarks.run with "
+                         "the same options: it moves damaged cells to runs/.corrupt/ and redoes them")
+    frames = [pd.read_csv(layout.cell(c) / "episodes.csv") for c in cells]
     if not frames:
         return pd.DataFrame(columns=list(EPISODE_COLUMNS))
     summary = pd.concat(frames, ignore_index=True)

@@ -11,6 +11,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import logging
 import os
 import tempfile
 from pathlib import Path
@@ -24,6 +25,7 @@ from envs import registry
 from envs.experts import run_reference
 
 FOURCC = "mp4v"
+log = logging.getLogger(__name__)
 
 
 class DemoError(RuntimeError):
@@ -130,9 +132,108 @@ def cached_demo(world_id: str, rig, resolution: int = 128, seed: int = 0,
                       "code": code_version()}, sort_keys=True)
     digest = hashlib.sha1(key.encode()).hexdigest()[:16]
     path = demo_cache_dir(cache_dir) / f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px-s{seed}-{digest}.mp4"
-    if not (path.exists() and sidecar_path(path).exists()):
+    problem = _cached_demo_problem(path)
+    if problem:
+        if problem != "not recorded yet":
+            log.warning("cached demo %s: %s; re-recording it", path, problem)
         record_demo(world_id, rig_obj, path, resolution=resolution, seed=seed)
+        _stamp_video_sha256(path)
     return path
+
+
+# -- verification of cached demos and checks of any demo ------------------------------------------------
+VIDEO_SHA256_KEY = "video_sha256"
+"""Sidecar key of the video's sha256: a cached demo is trusted only while its bytes still match it."""
+
+
+def video_sha256(path: str | os.PathLike) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _cached_demo_problem(path: Path) -> str:
+    """Why the cached demo at ``path`` cannot be used as it is ("" if it can)."""
+    side = sidecar_path(path)
+    if not path.exists() and not side.exists():
+        return "not recorded yet"
+    if not (path.is_file() and side.is_file()):
+        return f"{'the video' if side.is_file() else 'its sidecar'} is missing"
+    try:
+        want = json.loads(side.read_text()).get(VIDEO_SHA256_KEY)
+    except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+        return "its sidecar is not valid JSON"
+    if want is None:
+        return "its sidecar has no video hash (recorded before demos were verified)"
+    if video_sha256(path) != want:
+        return "the video does not match the sha256 in its sidecar (truncated or overwritten)"
+    return ""
+
+
+def _stamp_video_sha256(path: Path) -> None:
+    """Add the video's sha256 to its sidecar (atomic rewrite)."""
+    side = sidecar_path(path)
+    meta = json.loads(side.read_text())
+    meta[VIDEO_SHA256_KEY] = video_sha256(path)
+    fd, tmp = tempfile.mkstemp(suffix=".json", dir=side.parent)
+    with os.fdopen(fd, "w") as fh:
+        json.dump(meta, fh)
+    os.replace(tmp, side)
+
+
+MIN_DEMO_FRAMES = 2
+"""Fewest frames a learner can use (GAIfO needs one transition, VOILA one frame to match after the first)."""
+MIN_KEYPOINTS = 10
+"""Fewest SIFT keypoints in the median demo frame: VOILA's reward needs ``min_matches`` (10) matches."""
+KEYPOINT_CHECK_PX = 128
+"""Frames smaller than this are upscaled before counting keypoints (the reward runs at >= 128 px)."""
+MIN_FRAME_STD = 2.0
+"""A frame whose pixel standard deviation is below this [grey levels] is blank (e.g. all black)."""
+MIN_MOTION = 2.0
+"""The most-changed frame must differ from the first by this mean |difference| [grey levels] (codec noise
+on a still video is well below 1; recorded demos reach 35-46)."""
+
+
+def check_demo(demo: Demo, path: str | os.PathLike, min_keypoints: int = MIN_KEYPOINTS,
+               sample_frames: int = 16) -> None:
+    """Refuse a demonstration no learner can use: too short, blank, no motion, or too few keypoints.
+
+    demo.frames: uint8 [N, H, W, 3]. Raises :class:`DemoError` (one line naming ``path`` and the fix).
+    Keypoints are counted with SIFT on up to ``sample_frames`` evenly spaced frames.
+    """
+    frames = demo.frames
+    fix = "record another clip or point --demo at another file"
+    if len(frames) < MIN_DEMO_FRAMES:
+        raise DemoError(f"demonstration {path} has {len(frames)} frame(s), fewer than {MIN_DEMO_FRAMES}; {fix}")
+    pick = frames[np.linspace(0, len(frames) - 1, num=min(sample_frames, len(frames))).astype(int)]
+    grey = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in pick]
+    if float(np.median([g.std() for g in grey])) < MIN_FRAME_STD:
+        raise DemoError(f"demonstration {path} is blank (frames have no contrast, e.g. all black); {fix}")
+    first = frames[0].astype(np.int16)
+    motion = max(float(np.abs(f.astype(np.int16) - first).mean()) for f in frames[1:])
+    if motion < MIN_MOTION:
+        raise DemoError(f"demonstration {path} shows no motion (all frames identical within "
+                        f"{motion:.2f} grey levels); {fix}")
+    sift = cv2.SIFT_create()
+    counts = []
+    for g in grey:
+        if min(g.shape) < KEYPOINT_CHECK_PX:
+            scale = KEYPOINT_CHECK_PX / min(g.shape)
+            g = cv2.resize(g, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
+        counts.append(len(sift.detect(g, None)))
+    median = float(np.median(counts))
+    if median < min_keypoints:
+        raise DemoError(f"demonstration {path} has too few keypoints (median {median:.0f} SIFT keypoints per "
+                        f"frame, need {min_keypoints}): nothing for the reward to match; {fix}")
+
+
+def check_demo_file(path: str | os.PathLike) -> str:
+    """Load ``path`` at ``KEYPOINT_CHECK_PX`` (:func:`load_demo`: centre crop, as learners see it; a
+    full-HD clip is never held at full size), :func:`check_demo` it, and return its sha256."""
+    check_demo(load_demo(path, resolution=KEYPOINT_CHECK_PX), path)
+    return video_sha256(path)
 
 
 def _square(frame: np.ndarray, resolution: int | None) -> np.ndarray:

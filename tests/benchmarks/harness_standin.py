@@ -48,7 +48,27 @@ class StandInProvider:
         return np.stack([x, np.zeros_like(x)], axis=1)
 
     def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int) -> Path:
-        return Path(f"/nonexistent/{world_id.replace('/', '_')}-{rig}.mp4")
+        """A real (tiny) video, so the harness's demo checks run on it: seeded noise, 8 frames of 32 px."""
+        root = Path(os.environ.get("VOILA_CACHE", "/tmp")) / "standin-demos"
+        path = root / f"{world_id.replace('/', '_')}-{rig}-s{seed}.mp4"
+        if not path.is_file():
+            root.mkdir(parents=True, exist_ok=True)
+            write_noise_video(path, seed=seed)
+        return path
+
+
+def write_noise_video(path: Path, seed: int = 0, n_frames: int = 8, side_px: int = 32) -> Path:
+    """Seeded random frames as an mp4 (written under a temporary name, then renamed: runs may race)."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
+    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), 10, (side_px, side_px))
+    for _ in range(n_frames):
+        writer.write(rng.integers(0, 255, (side_px, side_px, 3), dtype=np.uint8))
+    writer.release()
+    os.replace(tmp, path)
+    return path
 
 
 def train_line(ctx):
@@ -58,6 +78,7 @@ def train_line(ctx):
     lines = ["time/total_timesteps,rollout/ep_rew_mean"] + [f"{s},{s / 10 + ctx.seed}" for s in steps]
     (ctx.train_dir / "progress.csv").write_text("\n".join(lines) + "\n")
     demos = [str(p) for p in ctx.demo_path_list()] if ctx.demo_paths else []  # references get none
+    (ctx.train_dir / "demos.txt").write_text("\n".join(demos) + "\n")  # what the cell trained on
     return {"noise_m": NOISE_M, "demos": demos, "pid": os.getpid()}
 
 
