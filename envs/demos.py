@@ -26,6 +26,9 @@ from envs.experts import run_reference
 
 FOURCC = "mp4v"
 log = logging.getLogger(__name__)
+# FFmpeg logs each undecodable file ("moov atom not found") to stderr itself; load_demo turns that into one
+# DemoError line, so keep FFmpeg to fatal messages (read when OpenCV first opens a video in this process)
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "8")
 
 
 class DemoError(RuntimeError):

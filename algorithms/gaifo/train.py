@@ -234,8 +234,15 @@ def train_gaifo(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """CLI: train GAIfO on one or more worlds from demonstration videos; prints the run's meta as JSON."""
+    """CLI: train GAIfO on one or more worlds from demonstration videos; prints the run's meta as JSON.
+
+    Bad input (unknown world or rig, a --set key or value, a missing, empty, undecodable, blank, still or
+    featureless demo) exits 2 with one line on stderr, before the RAE or anything else is trained.
+    """
+    from algorithms.common.config import ConfigError
     from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from envs.demos import DemoError, check_demo, load_demo
+    from envs.registry import get_rig, get_world
 
     parser = argparse.ArgumentParser(prog="python -m algorithms.gaifo.train", description=__doc__.split("\n")[0])
     parser.add_argument("worlds", nargs="+", help="training world ids, e.g. voila/Road-01-v0 voila/Road-02-v0")
@@ -249,16 +256,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
 
-    config, rae_config = GaifoConfig(), RAEConfig.cpu() if args.rae_cpu else RAEConfig()
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            parser.error(f"--set {item!r}: expected KEY=VALUE, e.g. --set total_steps=20000")
-        if key.startswith("rae."):
-            rae_config.override(key[4:], value)
-        else:
-            config.override(key, value)
-    from envs.registry import get_world
+    try:
+        config, rae_config = GaifoConfig(), RAEConfig.cpu() if args.rae_cpu else RAEConfig()
+        for item in args.set:
+            key, sep, value = item.partition("=")
+            if not sep:
+                raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set total_steps=20000")
+            if key.startswith("rae."):
+                rae_config.override(key[4:], value)
+            else:
+                config.override(key, value)
+        for world in args.worlds:
+            get_world(world)
+            if args.rig is not None:
+                get_rig(world, args.rig)
+        for path in args.demo:  # the shared check VOILA's harness runs too (envs.demos.check_demo)
+            check_demo(load_demo(path, resolution=rae_config.resolution_px), path)
+    except (ConfigError, DemoError, KeyError, ValueError) as err:
+        message = err.args[0] if isinstance(err, KeyError) and err.args else err
+        print(f"error: {message}", file=sys.stderr)
+        return 2
 
     rig = args.rig or get_world(args.worlds[0]).imitator_rig
     encoder = load_or_train_rae(args.worlds, rig, rae_config, seed=args.seed)

@@ -1,0 +1,213 @@
+"""Finished cells are verified (manifest of sha256s), damaged ones named, moved aside and rerun; truncated
+JSON files and bad demos are one-line errors; --demo WORLD=PATH enters the experiment's identity."""
+
+import json
+from pathlib import Path
+
+import harness_standin
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks import figures
+from benchmarks.run import main
+from benchmarks.store import MANIFEST, Layout, verify_cell
+
+CELL = "line__matched__seed0"
+
+
+@pytest.fixture
+def standin():
+    harness_standin.install()
+    yield
+    harness_standin.uninstall()
+
+
+def _cli(results: Path, *extra: str) -> list[str]:
+    return ["--suite", "standin", "--profile", "smoke", "--results-dir", str(results), "--quiet", "--workers", "1",
+            *extra]
+
+
+@pytest.fixture
+def finished(standin, tmp_path, capsys):
+    """A finished stand-in run (3 cells x 2 worlds x 1 episode) and its summary text."""
+    assert main(_cli(tmp_path)) == 0
+    capsys.readouterr()
+    root = tmp_path / "standin" / "smoke"
+    return root, (root / "summary.csv").read_text()
+
+
+def _truncate(path: Path) -> None:
+    path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 2])
+
+
+def _edit_number(path: Path) -> None:
+    data = json.loads(path.read_text())
+    data["hausdorff_m_mean"] += 1.0
+    path.write_text(json.dumps(data))
+
+
+DAMAGE = {
+    "deleted episodes.csv": ("episodes.csv", lambda p: p.unlink(), "episodes.csv is missing"),
+    "truncated episodes.csv": ("episodes.csv", _truncate, "episodes.csv has"),
+    "truncated meta.json": ("meta.json", _truncate, "meta.json has"),
+    "edited metrics.json": ("metrics.json", _edit_number, "metrics.json"),
+    "truncated manifest": (MANIFEST, _truncate, "manifest.json is truncated"),
+}
+
+
+def test_every_cell_has_a_manifest_that_verifies(finished):
+    root, _ = finished
+    layout = Layout(root)
+    assert len(layout.finished_cells()) == 3
+    for cell in layout.finished_cells():
+        manifest = json.loads((layout.cell(cell) / MANIFEST).read_text())
+        assert {"config.json", "meta.json", "metrics.json", "episodes.csv", "trajectories.npz",
+                "log.txt"} <= set(manifest["files"])
+        assert all(len(f["sha256"]) == 64 for f in manifest["files"].values())
+        assert verify_cell(layout.cell(cell)).ok and layout.is_finished(cell)
+
+
+@pytest.mark.parametrize("damage", list(DAMAGE))
+def test_damaged_cell_is_named_moved_aside_and_rerun(finished, capsys, damage):
+    root, summary_before = finished
+    name, spoil, problem = DAMAGE[damage]
+    spoil(root / "runs" / CELL / name)
+    assert not Layout(root).is_finished(CELL)
+    assert main(_cli(root.parents[1])) == 0
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if line.startswith("[corrupt]")]
+    assert len(lines) == 1 and CELL in lines[0] and problem in lines[0] and "runs/.corrupt/" in lines[0]
+    assert out.count("[ok]") == 1 and out.count("[skip]") == 2
+    moved = list((root / "runs" / ".corrupt").iterdir())
+    assert len(moved) == 1 and moved[0].name.startswith(CELL)  # kept, not deleted
+    assert verify_cell(root / "runs" / CELL).ok
+    assert (root / "summary.csv").read_text() == summary_before  # nothing lost, nothing mangled
+
+
+def test_summary_of_a_damaged_folder_is_a_one_line_error(finished, capsys):
+    root, summary_before = finished
+    _truncate(root / "runs" / CELL / "episodes.csv")
+    assert figures.main([str(root)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and CELL in err and "rerun python -m benchmarks.run" in err
+    assert (root / "summary.csv").read_text() == summary_before  # not overwritten with fewer rows
+
+
+def test_truncated_experiment_json_names_the_file(finished, capsys):
+    root, _ = finished
+    _truncate(root / "experiment.json")
+    assert main(_cli(root.parents[1])) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "experiment.json is truncated or corrupt" in err and "delete it" in err
+
+
+def test_cells_without_manifest_are_accepted_after_a_parse_check(finished, capsys):
+    """Cells committed before manifests existed: accepted with one note line unless they do not parse."""
+    root, summary_before = finished
+    for cell in Layout(root).finished_cells():
+        (root / "runs" / cell / MANIFEST).unlink()
+    assert main(_cli(root.parents[1])) == 0
+    out = capsys.readouterr().out
+    assert out.count("[skip]") == 3 and "3 cell(s) predate manifests" in out
+    # a legacy cell with a truncated episodes.csv fails the parse check: redone
+    table = (root / "runs" / CELL / "episodes.csv").read_text().splitlines()
+    (root / "runs" / CELL / "episodes.csv").write_text("\n".join(table[:-1]) + "\n")
+    assert main(_cli(root.parents[1])) == 0
+    out = capsys.readouterr().out
+    assert f"[corrupt] {CELL}: episodes.csv has 1 complete rows, metrics.json says 2" in out
+    assert (root / "summary.csv").read_text() == summary_before
+
+
+def test_committed_results_without_runs_redraw_from_their_summary(tmp_path):
+    """The results/ folders in git have summary.csv but no runs/: tables and bars come from the summary."""
+    src = Path(__file__).resolve().parents[2] / "results" / "mismatch" / "quick"
+    for name in ("summary.csv", "experiment.json"):
+        (tmp_path / name).write_bytes((src / name).read_bytes())
+    assert figures.main([str(tmp_path)]) == 0
+    assert (tmp_path / "tables.csv").read_text() == (src / "tables.csv").read_text()
+    assert (tmp_path / "figures" / "hausdorff_per_world.png").stat().st_size > 1000
+    assert (tmp_path / "summary.csv").read_bytes() == (src / "summary.csv").read_bytes()
+
+
+# -- --demo WORLD=PATH ---------------------------------------------------------------------------------
+def test_user_demo_replaces_the_training_worlds_demo_and_is_recorded(standin, tmp_path, capsys):
+    video = harness_standin.write_noise_video(tmp_path / "my clip.mp4", seed=7)
+    from envs.demos import video_sha256
+
+    sha = video_sha256(video)
+    assert main(_cli(tmp_path / "r", "--demo", f"standin/Line-A={video}")) == 0
+    root = tmp_path / "r" / "standin" / "smoke"
+    assert json.loads((root / "experiment.json").read_text())["user_demos"] == {
+        "standin/Line-A": {"path": str(video.resolve()), "sha256": sha}}
+    for cell in ("line__matched__seed0", "line__mismatched__seed0"):  # every demo-using cell
+        meta = json.loads((root / "runs" / cell / "meta.json").read_text())
+        assert meta["demo_paths"] == {"standin/Line-A": str(video.resolve())}
+        assert meta["demo_sha256"] == {"standin/Line-A": sha}
+        assert (root / "runs" / cell / "train" / "demos.txt").read_text().strip() == str(video.resolve())
+    assert json.loads((root / "runs" / "line-ref__none__seed0" / "meta.json").read_text())["demo_paths"] == {}
+    capsys.readouterr()
+
+    # the same folder with another video (or none) is another experiment
+    other = harness_standin.write_noise_video(tmp_path / "other.mp4", seed=8)
+    for extra in (["--demo", f"standin/Line-A={other}"], []):
+        assert main(_cli(tmp_path / "r", *extra)) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "other demonstrations" in err
+
+
+def _black_video(path: Path) -> Path:
+    import cv2
+
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10, (32, 32))
+    for _ in range(6):
+        writer.write(np.zeros((32, 32, 3), np.uint8))
+    writer.release()
+    return path
+
+
+@pytest.mark.parametrize("demo, message", [
+    ("standin/Line-A", "expected WORLD=PATH"),
+    ("standin/Line-B={ok}", "not a training world of suite standin (its training worlds: standin/Line-A)"),
+    ("standin/Line-A={missing}", "does not exist"),
+    ("standin/Line-A={empty}", "is empty (0 bytes)"),
+    ("standin/Line-A={garbage}", "could not be decoded"),
+    ("standin/Line-A={black}", "is blank"),
+])
+def test_bad_user_demo_is_one_line_exit_2_nothing_written(standin, tmp_path, capsys, demo, message):
+    files = {"ok": harness_standin.write_noise_video(tmp_path / "ok.mp4"), "missing": tmp_path / "missing.mp4",
+             "empty": tmp_path / "empty.mp4", "garbage": tmp_path / "garbage.mp4",
+             "black": _black_video(tmp_path / "black.mp4")}
+    files["empty"].write_bytes(b"")
+    files["garbage"].write_bytes(np.random.default_rng(0).bytes(5000))
+    results = tmp_path / "results"
+    assert main(_cli(results, "--demo", demo.format(**files))) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err and err.startswith("error: ")
+    assert not results.exists()
+
+
+def test_recorded_demo_that_fails_the_check_stops_the_run_before_training(standin, tmp_path, capsys,
+                                                                         monkeypatch):
+    black = _black_video(tmp_path / "black.mp4")
+    monkeypatch.setattr(harness_standin.StandInProvider, "demo_path", lambda self, *a: black)
+    assert main(_cli(tmp_path / "r")) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "black.mp4 is blank" in err
+    assert not list((tmp_path / "r" / "standin" / "smoke" / "runs").glob("*/meta.json"))
+
+
+def test_cell_refuses_a_demo_that_changed_after_the_driver_checked_it(standin, tmp_path):
+    from benchmarks.cells import CellContext, SharedArtifactError
+    from benchmarks.profiles import resolve_config
+    from envs.demos import video_sha256
+
+    video = harness_standin.write_noise_video(tmp_path / "d.mp4", seed=1)
+    ctx = CellContext("s", "smoke", "line", "matched", 0, resolve_config("smoke"), ("standin/Line-A",),
+                      ("standin/Line-A",), {}, {}, {"standin/Line-A": str(video)}, {},
+                      demo_sha256={"standin/Line-A": video_sha256(video)})
+    assert ctx.demo_path_list() == [video]
+    harness_standin.write_noise_video(video, seed=2)
+    with pytest.raises(SharedArtifactError, match="changed since the run started"):
+        ctx.demo_path_list()
+
