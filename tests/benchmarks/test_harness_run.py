@@ -172,16 +172,43 @@ def test_two_concurrent_runs_share_the_grid_without_corruption(tmp_path):
 
 @pytest.mark.ray
 def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
-    pytest.importorskip("ray")
+    """Cells run in Ray workers and get the driver's cache root through runtime_env, even when the workers
+    were started (like a cluster's, from another shell) with another VOILA_CACHE."""
+    ray = pytest.importorskip("ray")
     from benchmarks.profiles import resolve_config
     from benchmarks.run import run_suite
 
     # Ray workers are fresh processes started by the local raylet: they find the stand-ins on PYTHONPATH
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(STANDIN.parent), os.environ.get("PYTHONPATH", "")]))
-    lines = []
-    report = run_suite(harness_standin.suite(), "smoke", resolve_config("smoke"), tmp_path, workers=2,
-                       backend="ray", progress=False, say=lines.append)
+    monkeypatch.setenv("VOILA_CACHE", str(tmp_path / "not-the-drivers-cache"))
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)  # the raylet keeps this environment
+    try:
+        drivers_cache = tmp_path / "drivers-cache"
+        monkeypatch.setenv("VOILA_CACHE", str(drivers_cache))
+        lines = []
+        report = run_suite(harness_standin.suite(), "smoke", resolve_config("smoke"), tmp_path / "results",
+                           workers=2, backend="ray", progress=False, say=lines.append)
+    finally:
+        ray.shutdown()
     assert [r.status for r in report.results] == ["ok"] * 3, [r.error for r in report.results]
-    pids = {json.loads((report.root / "runs" / r.cell_id / "meta.json").read_text())["pid"] for r in report.results}
-    assert os.getpid() not in pids  # the cells really ran in Ray workers
+    metas = [json.loads((report.root / "runs" / r.cell_id / "meta.json").read_text()) for r in report.results]
+    assert os.getpid() not in {m["pid"] for m in metas}  # the cells really ran in Ray workers
+    assert {m["cache_root"] for m in metas} == {str(drivers_cache.resolve())}
     _check_complete(report.root, cells=3)
+
+
+@pytest.mark.ray
+def test_ray_address_auto_without_a_cluster_is_one_line_and_writes_nothing(standin, tmp_path, capsys,
+                                                                           monkeypatch):
+    pytest.importorskip("ray")
+    from ray._private import services
+
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    if services.find_gcs_addresses():
+        pytest.skip("a Ray instance is running on this machine; address auto would join it")
+    results = tmp_path / "results"
+    assert main(_cli(results, "--backend", "ray", "--address", "auto")) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: cannot start Ray at --address auto") and "ray start --head" in err
+    assert "\n" not in err
+    assert not results.exists()

@@ -89,3 +89,105 @@ def test_cli_strip_writes_both_rigs(tmp_path):
     assert cli(["strip", "voila/Road-01-v0", "--rigs", "car", "truck", "--frames", "2", "--resolution", "32",
                 "--out", str(out)]) == 0
     assert cv2.imread(str(out)).shape == (64, 64, 3)
+
+
+# -- verified cached demos and the shared demo check (issue 13, point 6) -----------------------------------
+def test_cached_demo_records_its_video_hash_and_rerecords_a_damaged_one(tmp_path, caplog):
+    path = demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
+    good = path.read_bytes()
+    assert json.loads(demos.sidecar_path(path).read_text())["video_sha256"] == demos.video_sha256(path)
+    path.write_bytes(good[: len(good) // 2])  # truncated (a killed copy, a full disk)
+    with caplog.at_level("WARNING", logger="envs.demos"):
+        again = demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
+    assert again == path and path.read_bytes() == good  # recording is deterministic: the same bytes again
+    (record,) = [r for r in caplog.records if r.name == "envs.demos"]
+    assert "does not match the sha256" in record.getMessage() and "re-recording" in record.getMessage()
+    assert "\n" not in record.getMessage()
+    demos.load_demo(path)
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda p: demos.sidecar_path(p).write_text("{not json"), "sidecar is not valid JSON"),
+    (lambda p: demos.sidecar_path(p).unlink(), "its sidecar is missing"),
+    (lambda p: demos.sidecar_path(p).write_text(json.dumps({"seed": 0})), "no video hash"),
+])
+def test_cached_demo_with_a_bad_sidecar_is_rerecorded(tmp_path, caplog, damage, message):
+    path = demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
+    damage(path)
+    with caplog.at_level("WARNING", logger="envs.demos"):
+        demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
+    assert any(message in r.getMessage() for r in caplog.records)
+    assert json.loads(demos.sidecar_path(path).read_text())["video_sha256"] == demos.video_sha256(path)
+
+
+def test_check_demo_accepts_a_recorded_demo_and_a_noisy_clip(recorded):
+    assert demos.check_demo_file(recorded) == demos.video_sha256(recorded)
+    noise = np.random.default_rng(0).integers(0, 255, (6, 32, 32, 3), dtype=np.uint8)
+    demos.check_demo(demos.Demo(noise, None, {}), "noise.mp4")
+
+
+def _frames_like(recorded, kind):
+    real = demos.load_demo(recorded).frames
+    if kind == "black":
+        return np.zeros_like(real)
+    if kind == "still":
+        return np.repeat(real[:1], 20, axis=0)
+    if kind == "one frame":
+        return real[:1]
+    # smooth moving gradients: contrast and motion, but no corners or blobs for a detector
+    ramp = np.linspace(0, 200, real.shape[2])
+    return np.stack([np.broadcast_to(((ramp + 5 * i) % 256).astype(np.uint8)[None, :, None], real.shape[1:])
+                     for i in range(20)])
+
+
+@pytest.mark.parametrize("kind, message", [("black", "is blank"), ("still", "shows no motion"),
+                                           ("one frame", "has 1 frame(s)"), ("featureless", "too few keypoints")])
+def test_check_demo_refuses_what_no_learner_can_use(recorded, kind, message):
+    demo = demos.Demo(_frames_like(recorded, kind), None, {})
+    with pytest.raises(demos.DemoError, match=message.replace("(", r"\(").replace(")", r"\)")) as info:
+        demos.check_demo(demo, "clip.mp4")
+    assert "clip.mp4" in str(info.value) and "\n" not in str(info.value)
+
+
+def _write(path, frames):
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), 10, frames.shape[1:3][::-1])
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    return path
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("missing", "does not exist"), ("empty", "is empty (0 bytes)"), ("random bytes", "could not be decoded"),
+    ("black", "is blank"), ("still", "shows no motion"),
+])
+def test_gaifo_cli_refuses_bad_demos_in_one_line(tmp_path, recorded, capfd, kind, message):
+    """``python -m algorithms.gaifo.train ... --demo`` (in-process): exit 2, one stderr line, nothing trained."""
+    from algorithms.gaifo.train import main
+
+    path = tmp_path / "demo.mp4"
+    if kind == "empty":
+        path.write_bytes(b"")
+    elif kind == "random bytes":
+        path.write_bytes(np.random.default_rng(0).bytes(20000))
+    elif kind != "missing":
+        _write(path, _frames_like(recorded, kind))
+    out = tmp_path / "run"
+    assert main(["voila/Road-01-v0", "--demo", str(path), "--out", str(out), "--rae-cpu", "--no-progress"]) == 2
+    err = capfd.readouterr().err.strip()
+    assert err.startswith("error: ") and message in err and str(path) in err and "\n" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["voila/Road-99-v0"], "unknown world 'voila/Road-99-v0'"),
+    (["voila/Road-01-v0", "--rig", "bus"], "unknown rig 'bus'"),
+    (["voila/Road-01-v0", "--set", "total_stepz=5"], "unknown config key 'total_stepz'"),
+    (["voila/Road-01-v0", "--set", "total_steps"], "expected KEY=VALUE"),
+])
+def test_gaifo_cli_bad_arguments_are_one_line(tmp_path, recorded, capfd, args, message):
+    from algorithms.gaifo.train import main
+
+    assert main([*args, "--demo", str(recorded), "--out", str(tmp_path / "run")]) == 2
+    err = capfd.readouterr().err.strip()
+    assert err.startswith("error: ") and message in err and "\n" not in err
