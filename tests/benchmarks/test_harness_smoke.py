@@ -53,3 +53,29 @@ def test_figures_cli_redraws_without_training(smoke_root, tmp_path, capsys):
     assert (copy / "figures" / "hausdorff_per_world.png").stat().st_size > 5000
     assert figures.main([str(tmp_path / "missing")]) == 2
     assert "not a results folder" in capsys.readouterr().err
+
+
+def test_smoke_cells_record_the_drivers_rae_and_demo_hashes(smoke_root):
+    """Both learners loaded the one RAE the driver trained (key and weights sha256 in meta.json) and
+    trained on the demos the driver checked; every cell verifies against its manifest."""
+    import json
+    from pathlib import Path
+
+    from benchmarks.store import file_sha256, verify_cell
+
+    metas = {c.id: json.loads((smoke_root / "runs" / c.id / "meta.json").read_text())
+             for c in get_suite("smoke").cells(seeds=1)}
+    learned = {k: m for k, m in metas.items() if m["algorithm"] in ("voila", "gaifo")}
+    assert {m["algorithm"] for m in learned.values()} == {"voila", "gaifo"}
+    used = {(m["rae"]["key"], m["rae"]["sha256"]) for m in learned.values()}
+    assert len(used) == 1
+    (key, sha), = used
+    folder = Path(next(iter(learned.values()))["rae"]["folder"])
+    assert folder.name == key and file_sha256(folder / "model.pt") == sha
+    for meta in learned.values():
+        assert set(meta["demo_sha256"]) == set(meta["train_worlds"])
+        for world, path in meta["demo_paths"].items():
+            assert file_sha256(Path(path)) == meta["demo_sha256"][world]
+    assert all(metas[k]["rae"] is None for k in metas if k not in learned)
+    for cell in metas:
+        assert verify_cell(smoke_root / "runs" / cell).ok
