@@ -84,7 +84,7 @@ def connect(backend: str, workers: int, address: str | None = None) -> Callable[
         else:
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=True)
     except (ConnectionError, RuntimeError, ValueError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        reason = str(err).splitlines()[0].rstrip(".") if str(err) else type(err).__name__
         raise BackendError(f"cannot start Ray at --address {address or '(local)'}: {reason}; start a cluster "
                            "with `ray start --head` on this node, or drop --address for a local Ray") from None
     return ray.shutdown

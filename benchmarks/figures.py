@@ -231,6 +231,18 @@ def expert_key(world_id: str) -> str:
     return world_id.replace("/", "__")
 
 
+def _load_experts(path: Path) -> dict[str, np.ndarray]:
+    """Every array of ``experts.npz``; a truncated or corrupt file is a :class:`StoreError` naming it."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        raise StoreError(f"{path} is truncated or corrupt; rerun python -m benchmarks.run with the same options "
+                         "(it rewrites it) or delete it to draw no trajectory figures") from None
+
+
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
     """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files.
 
@@ -262,7 +274,7 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
 
     experts_npz = layout.root / "experts.npz"
     if experts_npz.is_file() and not from_summary:
-        experts = np.load(experts_npz)
+        experts = _load_experts(experts_npz)
         first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
         trajectories = {c: np.load(layout.cell(c) / "trajectories.npz") for c in layout.finished_cells()}
         for world, group in first.groupby("world", sort=False):

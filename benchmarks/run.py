@@ -22,6 +22,7 @@ import io
 import sys
 import time
 import uuid
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -147,6 +148,32 @@ def check_same_experiment(layout: Layout, record: dict) -> None:
                          f"{show(new_demos)}); pass another --results-dir or the same --demo files")
 
 
+def write_experts(suite: Suite, config: ExperimentConfig, layout: Layout, progress: bool,
+                  say: Callable[[str], None]) -> dict[str, np.ndarray]:
+    """Expert paths of every eval world -> ``experts.npz`` (the figures' reference); returns them."""
+    say(f"preparing expert trajectories for {len(suite.eval_worlds)} worlds")
+    experts = {w: suite.provider.expert_xy(w, seed=config.demo.seed)
+               for w in tqdm(suite.eval_worlds, desc="experts", disable=not progress, leave=False)}
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **{expert_key(w): xy for w, xy in experts.items()})
+    layout.root.mkdir(parents=True, exist_ok=True)
+    tmp = layout.root / f".experts.npz.{uuid.uuid4().hex}.tmp"  # unique: two runs may prepare at once
+    tmp.write_bytes(buffer.getvalue())
+    tmp.replace(layout.root / "experts.npz")
+    return experts
+
+
+def experts_readable(layout: Layout) -> bool:
+    """``experts.npz`` exists and every array in it loads (a truncated zip fails here, not in a figure)."""
+    try:
+        with np.load(layout.root / "experts.npz", allow_pickle=False) as data:
+            for key in data.files:
+                data[key]
+        return True
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        return False
+
+
 def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int,
                   progress: bool, say: Callable[[str], None], user_demos: UserDemos | None = None) -> list[CellTask]:
     """Shared artifacts for the unfinished cells, then one task per unfinished cell.
@@ -163,15 +190,7 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     splits = {w: provider.split(w) for w in suite.eval_worlds}
     rigs = {w: provider.imitator_rig(w) for w in dict.fromkeys(suite.train_worlds + suite.eval_worlds)}
 
-    say(f"preparing expert trajectories for {len(suite.eval_worlds)} worlds")
-    experts = {w: provider.expert_xy(w, seed=config.demo.seed) for w in tqdm(suite.eval_worlds, desc="experts",
-                                                                             disable=not progress, leave=False)}
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **{expert_key(w): xy for w, xy in experts.items()})
-    layout.root.mkdir(parents=True, exist_ok=True)
-    tmp = layout.root / f".experts.npz.{uuid.uuid4().hex}.tmp"  # unique: two runs may prepare at once
-    tmp.write_bytes(buffer.getvalue())
-    tmp.replace(layout.root / "experts.npz")
+    experts = write_experts(suite, config, layout, progress, say)
 
     demo_paths: dict[str, dict[str, str]] = {}
     demo_sha256: dict[str, str] = {}  # path -> sha256
@@ -286,6 +305,9 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     execute(tasks, backend, workers, on_result, address=address)
     bar.close()
     _wait_for_busy(report, tasks, say, poll_s=poll_s)
+    if layout.finished_cells() and not experts_readable(layout):  # nothing ran, and the old copy is damaged
+        say(f"{layout.root / 'experts.npz'} is missing or damaged: rewriting it")
+        write_experts(suite, config, layout, progress, say)
     if layout.finished_cells():
         report.outputs = redraw(layout.root, suite.figure_algorithms)
     report.wall_s = time.perf_counter() - started

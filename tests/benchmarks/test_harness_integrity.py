@@ -6,7 +6,6 @@ from pathlib import Path
 
 import harness_standin
 import numpy as np
-import pandas as pd
 import pytest
 
 from benchmarks import figures
@@ -211,3 +210,15 @@ def test_cell_refuses_a_demo_that_changed_after_the_driver_checked_it(standin, t
     with pytest.raises(SharedArtifactError, match="changed since the run started"):
         ctx.demo_path_list()
 
+
+
+def test_damaged_experts_npz_is_named_by_figures_and_rewritten_by_a_run(finished, capsys):
+    root, summary_before = finished
+    _truncate(root / "experts.npz")
+    assert figures.main([str(root)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "experts.npz is truncated or corrupt" in err
+    assert main(_cli(root.parents[1])) == 0  # every cell finished: the run rewrites experts.npz itself
+    assert "experts.npz is missing or damaged: rewriting it" in capsys.readouterr().out
+    assert figures.main([str(root)]) == 0
+    assert (root / "summary.csv").read_text() == summary_before
