@@ -171,6 +171,24 @@ def test_two_concurrent_runs_share_the_grid_without_corruption(tmp_path):
 
 
 @pytest.mark.ray
+def test_ray_address_auto_without_a_cluster_is_one_line_and_writes_nothing(standin, tmp_path, capsys,
+                                                                           monkeypatch):
+    """Runs before the local-Ray test below: a raylet still shutting down would make address auto join it."""
+    pytest.importorskip("ray")
+    from ray._private import services
+
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    if services.find_gcs_addresses():
+        pytest.skip("a Ray instance is running on this machine; address auto would join it")
+    results = tmp_path / "results"
+    assert main(_cli(results, "--backend", "ray", "--address", "auto")) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: cannot start Ray at --address auto") and "ray start --head" in err
+    assert "\n" not in err
+    assert not results.exists()
+
+
+@pytest.mark.ray
 def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
     """Cells run in Ray workers and get the driver's cache root through runtime_env, even when the workers
     were started (like a cluster's, from another shell) with another VOILA_CACHE."""
@@ -195,20 +213,3 @@ def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
     assert os.getpid() not in {m["pid"] for m in metas}  # the cells really ran in Ray workers
     assert {m["cache_root"] for m in metas} == {str(drivers_cache.resolve())}
     _check_complete(report.root, cells=3)
-
-
-@pytest.mark.ray
-def test_ray_address_auto_without_a_cluster_is_one_line_and_writes_nothing(standin, tmp_path, capsys,
-                                                                           monkeypatch):
-    pytest.importorskip("ray")
-    from ray._private import services
-
-    monkeypatch.delenv("RAY_ADDRESS", raising=False)
-    if services.find_gcs_addresses():
-        pytest.skip("a Ray instance is running on this machine; address auto would join it")
-    results = tmp_path / "results"
-    assert main(_cli(results, "--backend", "ray", "--address", "auto")) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("error: cannot start Ray at --address auto") and "ray start --head" in err
-    assert "\n" not in err
-    assert not results.exists()
