@@ -235,22 +235,34 @@ def expert_key(world_id: str) -> str:
     return world_id.replace("/", "__")
 
 
+def _load_experts(path: Path) -> dict[str, np.ndarray]:
+    """Every array of ``experts.npz``; a truncated or corrupt file is a :class:`StoreError` naming it."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        raise StoreError(f"{path} is truncated or corrupt; rerun python -m benchmarks.run with the same options "
+                         "(it rewrites it) or delete it to draw no trajectory figures") from None
+
+
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
-    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells (or, without runs/,
-    tables and bar charts from its summary.csv). Returns the files written."""
+    """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files.
+
+    A folder without cells but with a ``summary.csv`` (the committed ``results/``, whose ``runs/`` are not
+    in git) gets its tables and bar figures redrawn from that summary; its trajectory and learning-curve
+    figures need the cells and are left as they are.
+    """
     layout = Layout(Path(root))
-    summary = collect_summary(layout)
+    from_summary = not layout.finished_cells() and layout.summary_csv.is_file()
+    summary = pd.read_csv(layout.summary_csv) if from_summary else collect_summary(layout)
+    if summary.empty:
+        raise StoreError(f"{root}: no finished cells under {layout.runs}; run python -m benchmarks.run first")
     written = []
-    if not summary.empty:
+    if not from_summary:
         atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
         written.append(layout.summary_csv)
-    elif layout.summary_csv.is_file():
-        # a published folder keeps summary.csv but not runs/: tables and bar charts come from the summary;
-        # trajectories and learning curves need the runs and are left as they are
-        summary = pd.read_csv(layout.summary_csv)
-    if summary.empty:
-        raise StoreError(f"{root}: no finished cells under {layout.runs} and no summary.csv; "
-                         "run python -m benchmarks.run first")
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
 
@@ -265,8 +277,8 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
 
     experts_npz = layout.root / "experts.npz"
-    if experts_npz.is_file() and layout.finished_cells():
-        experts = np.load(experts_npz)
+    if experts_npz.is_file() and not from_summary:
+        experts = _load_experts(experts_npz)
         first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
         trajectories = {c: np.load(layout.cell(c) / "trajectories.npz") for c in layout.finished_cells()}
         for world, group in first.groupby("world", sort=False):
