@@ -77,8 +77,8 @@ def test_smoke_cells_record_the_drivers_rae_and_demo_hashes(smoke_root):
 
     metas = {c.id: json.loads((smoke_root / "runs" / c.id / "meta.json").read_text())
              for c in get_suite("smoke").cells(seeds=1)}
-    learned = {k: m for k, m in metas.items() if m["algorithm"] in ("voila", "gaifo")}
-    assert {m["algorithm"] for m in learned.values()} == {"voila", "gaifo"}
+    learned = {k: m for k, m in metas.items() if m["algorithm"] in ("voila", "gaifo", "survival", "voila-shuffled")}
+    assert {m["algorithm"] for m in learned.values()} == {"voila", "gaifo", "survival", "voila-shuffled"}
     used = {(m["rae"]["key"], m["rae"]["sha256"]) for m in learned.values()}
     assert len(used) == 1
     (key, sha), = used
