@@ -1,29 +1,51 @@
-"""Checkpoints that let an interrupted SB3 run resume where it stopped.
+"""Checkpoints that let an interrupted SB3 run resume exactly where it stopped, and load without running code.
 
-Every ``every_steps`` env steps :class:`ResumableCheckpointCallback` writes, in this order::
+:class:`ResumableCheckpointCallback` writes, in this order (each through a temporary name and an atomic
+``os.replace``)::
 
-    <prefix>_<steps>_steps.replay_buffer.pkl   (off-policy learners, when enabled)
-    <prefix>_<steps>_steps.extra.pt            (RNG states of python/numpy/torch, step count, extra_state())
-    <prefix>_<steps>_steps.zip                 (the SB3 model; written last, so a zip means a full set)
+    <prefix>_<steps>_steps.replay_buffer.npz   (off-policy learners: the filled rows, plain arrays)
+    <prefix>_<steps>_steps.extra.pt            (plain tensors/numbers only: RNG states, SB3 counters,
+                                                how the episode in progress started, ``extra_state()``)
+    <prefix>_<steps>_steps.zip                 (SB3's model zip; written last, so a zip means a full set)
 
-each through a temporary name and ``os.replace`` (atomic). ``latest_checkpoint(dir)`` finds the newest
-complete set; ``load_checkpoint`` loads it and restores the RNG states. The episode in progress when the
-run stopped is not restored: the resumed run starts a fresh episode (SB3 resets the env on ``learn``).
-The naming follows SB3's ``CheckpointCallback``; this class adds the extra state and atomic writes.
+Safety: nothing here unpickles. The ``.extra.pt`` is read with ``torch.load(weights_only=True)``, the
+replay buffer with ``np.load(allow_pickle=False)``, and of the SB3 zip only its ``.pth`` tensor files are
+read (``load_from_zip_file(load_data=False)``, itself ``weights_only``); the zip's cloudpickled ``data``
+entry is never read (a few plain-JSON counters of a final model are, with ``json``). The caller builds
+the model the way a fresh run does and :func:`load_checkpoint` / :func:`load_weights` fill it in. A file
+that is not plain data fails with one line naming it (:class:`CheckpointError`).
+
+Exact resume (off-policy, one env): a checkpoint is taken at the first episode end at or after each
+multiple of ``every_steps``, at the next rollout start (after that step's gradient update, before the
+next action). The env mid-episode (pybullet, highway-env, the reward's retrieval state) cannot be
+serialised, but at an episode boundary the only env state that matters is how the next episode is
+started; :class:`EpisodeStartRecorder` keeps that (the reset seed, or the env's RNG state before an
+unseeded reset; WorldSwitchEnv then draws the same world and sub-env seed), and the resumed run starts
+that episode again. With the replay buffer, optimisers, SAC's entropy coefficient, global RNGs (python,
+numpy, torch), the action space's RNG and SB3's counters restored, the resumed run then takes the same
+steps as the uninterrupted one. On-policy learners (PPO) checkpoint at a rollout start (right after the
+update, when due); their envs restart their episodes from ``reset`` on resume, as before.
+The naming follows SB3's ``CheckpointCallback``.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import json
 import os
 import random
 import re
+import zipfile
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import numpy as np
 import torch
+from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
@@ -31,9 +53,13 @@ from algorithms.common.logging_callbacks import EpisodeTermsCallback, TqdmCallba
 
 __all__ = [
     "Checkpoint",
+    "CheckpointError",
+    "EpisodeStartRecorder",
     "ResumableCheckpointCallback",
     "latest_checkpoint",
     "load_checkpoint",
+    "load_weights",
+    "read_plain",
     "rng_state",
     "restore_rng_state",
     "EpisodeTermsCallback",
@@ -41,7 +67,14 @@ __all__ = [
     "configure_logger",
 ]
 
+FORMAT_VERSION = 2
 _ZIP = re.compile(r"^(?P<prefix>.+)_(?P<steps>\d+)_steps\.zip$")
+_BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+_SB3_COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_current_progress_remaining")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint or model file that cannot be loaded safely; the message is one line naming it."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,29 +87,236 @@ class Checkpoint:
     steps: int
 
 
+# ------------------------------------------------------------------------------ plain-data states
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0] if text else ''}"[:200]
+
+
+def _check_plain(obj: Any, where: str) -> None:
+    """Raise TypeError unless ``obj`` is nested dicts/lists/tuples of tensors, numbers, strings, None."""
+    if obj is None or isinstance(obj, (bool, int, float, str, torch.Tensor)):
+        return
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            if not isinstance(key, (str, int)):
+                raise TypeError(f"{where}: key {key!r} is not a string or int")
+            _check_plain(value, f"{where}[{key!r}]")
+        return
+    if isinstance(obj, (list, tuple)):
+        for i, value in enumerate(obj):
+            _check_plain(value, f"{where}[{i}]")
+        return
+    raise TypeError(f"{where}: {type(obj).__name__} is not plain data (tensors, numbers, strings, lists, dicts); "
+                    "convert it (arrays: torch.from_numpy) before it goes into a checkpoint")
+
+
+def _generator_state(gen: np.random.Generator) -> dict[str, Any]:
+    """A numpy Generator's bit-generator state as plain data (arrays become tensors)."""
+    state = copy.deepcopy(gen.bit_generator.state)
+    return _arrays_to_tensors(state)
+
+
+def _arrays_to_tensors(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return {"__ndarray__": torch.from_numpy(obj.astype(np.int64) if obj.dtype.kind in "iu" else obj.copy()),
+                "dtype": str(obj.dtype)}
+    if isinstance(obj, dict):
+        return {k: _arrays_to_tensors(v) for k, v in obj.items()}
+    return obj
+
+
+def _tensors_to_arrays(obj: Any) -> Any:
+    if isinstance(obj, dict) and "__ndarray__" in obj:
+        return obj["__ndarray__"].numpy().astype(obj["dtype"])
+    if isinstance(obj, dict):
+        return {k: _tensors_to_arrays(v) for k, v in obj.items()}
+    return obj
+
+
+def _set_generator_state(gen: np.random.Generator, state: dict[str, Any]) -> None:
+    gen.bit_generator.state = _tensors_to_arrays(state)
+
+
 def rng_state() -> dict[str, Any]:
-    """The global RNG states SB3 and torch draw from (python, numpy, torch CPU, torch CUDA)."""
-    state = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": torch.get_rng_state()}
+    """The global RNG states SB3 and torch draw from, as plain data (python, numpy, torch CPU, CUDA)."""
+    version, internal, gauss = random.getstate()
+    np_state = np.random.get_state(legacy=False)
+    state = {"python": [version, list(internal), gauss], "numpy": _arrays_to_tensors(np_state),
+             "torch": torch.get_rng_state()}
     if torch.cuda.is_available():
         state["torch_cuda"] = torch.cuda.get_rng_state_all()
     return state
 
 
 def restore_rng_state(state: dict[str, Any]) -> None:
-    random.setstate(state["python"])
-    np.random.set_state(state["numpy"])
+    version, internal, gauss = state["python"]
+    random.setstate((int(version), tuple(int(x) for x in internal), gauss))
+    np.random.set_state(_tensors_to_arrays(state["numpy"]))
     torch.set_rng_state(state["torch"])
     if "torch_cuda" in state and torch.cuda.is_available():
         torch.cuda.set_rng_state_all(state["torch_cuda"])
 
 
-class ResumableCheckpointCallback(BaseCallback):
-    """Save model (+ replay buffer) (+ RNG and ``extra_state()``) every ``every_steps`` env steps.
+def read_plain(path: str | os.PathLike, what: str = "checkpoint") -> Any:
+    """``torch.load(path, weights_only=True)``: tensors and plain Python data only, never code.
 
-    save_dir: checkpoint folder. extra_state: called at save time; its dict (tensors, numbers, arrays)
-    goes into the ``.extra.pt`` file under ``"extra"`` (GAIfO: its discriminator and optimiser).
-    keep_last: older complete sets beyond this many are deleted (replay buffers are large).
-    Saving is keyed on ``model.num_timesteps``, so the schedule continues across a resume.
+    Raises :class:`CheckpointError` (one line naming the file) for anything else, e.g. a planted pickle.
+    """
+    path = Path(path)
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # UnpicklingError, EOFError, RuntimeError (bad zip), ...: all mean "not ours"
+        raise CheckpointError(f"{what} {path} is not a plain tensor file ({_first_line(err)}); "
+                              "delete it to start that part over") from None
+
+
+# ----------------------------------------------------------------------------- episode starts
+class EpisodeStartRecorder(gymnasium.Wrapper):
+    """Remembers how the current episode was started, so a resumed run can start it again identically.
+
+    A reset with a seed records the seed; an unseeded one (SB3's auto-reset) records the unwrapped env's
+    ``np_random`` state just before it. :meth:`start_again` makes the next reset replay that start, whatever
+    seed it is given. Exact only for envs whose reset is a function of that RNG (or seed) alone, e.g.
+    :class:`~algorithms.common.multiworld.WorldSwitchEnv`, which seeds each sub-env explicitly.
+    """
+
+    def __init__(self, env: gymnasium.Env):
+        super().__init__(env)
+        self._start: dict[str, Any] | None = None
+        self._pending: dict[str, Any] | None = None
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self._pending is not None:
+            start, self._pending = self._pending, None
+            seed = start["seed"]
+            if start["rng"] is not None:
+                _set_generator_state(self.env.unwrapped.np_random, start["rng"])
+        rng = None if seed is not None else _generator_state(self.env.unwrapped.np_random)
+        self._start = {"seed": None if seed is None else int(seed), "rng": rng}
+        return self.env.reset(seed=seed, options=options)
+
+    def episode_start(self) -> dict[str, Any] | None:
+        """Plain-data record of how the current episode started (None before the first reset)."""
+        return copy.deepcopy(self._start)
+
+    def start_again(self, start: dict[str, Any]) -> None:
+        """The next reset starts the episode recorded by :meth:`episode_start` (in this or another process)."""
+        self._pending = copy.deepcopy(start)
+
+
+def _env_starts(model: Any) -> list[dict[str, Any] | None] | None:
+    venv = model.get_env()
+    if venv is None or not venv.has_attr("episode_start"):
+        return None
+    return list(venv.env_method("episode_start"))
+
+
+def _restart_episodes(model: Any, starts: list[dict[str, Any] | None]) -> None:
+    venv = model.get_env()
+    if venv is None or not venv.has_attr("start_again") or len(starts) != venv.num_envs:
+        return  # an env without the recorder: SB3 resets it on learn (not an exact resume)
+    for i, start in enumerate(starts):
+        if start is not None:
+            venv.env_method("start_again", start, indices=[i])
+    model._last_obs = venv.reset()
+    model._last_episode_starts = np.ones((venv.num_envs,), dtype=bool)
+
+
+# ------------------------------------------------------------------------------ replay buffer
+def _save_replay_buffer(buffer: Any, path: Path) -> None:
+    if type(buffer) is not ReplayBuffer:
+        raise TypeError(f"checkpoint: replay buffer {type(buffer).__name__} is not supported (only SB3's ReplayBuffer)")
+    n = buffer.buffer_size if buffer.full else buffer.pos
+    arrays = {name: getattr(buffer, name)[:n] for name in _BUFFER_FIELDS if getattr(buffer, name, None) is not None}
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(tmp, pos=np.int64(buffer.pos), full=np.bool_(buffer.full), **arrays)
+    os.replace(tmp, path)
+
+
+def _load_replay_buffer(buffer: Any, path: Path) -> None:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            pos, full = int(data["pos"]), bool(data["full"])
+            n = buffer.buffer_size if full else pos
+            for name in _BUFFER_FIELDS:
+                target = getattr(buffer, name, None)
+                if target is None:
+                    continue
+                array = data[name]
+                if array.shape != target[:n].shape or array.dtype != target.dtype:
+                    raise ValueError(f"{name} is {array.dtype}{list(array.shape)}, the model needs "
+                                     f"{target.dtype}{list(target[:n].shape)}")
+                target[:n] = array
+    except Exception as err:
+        raise CheckpointError(f"replay buffer {path} cannot be loaded ({_first_line(err)}); "
+                              "delete the checkpoint folder to retrain from scratch") from None
+    buffer.pos, buffer.full = pos, full
+
+
+# -------------------------------------------------------------------------------- model weights
+def _zip_tensors(path: Path, device: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    try:  # load_data=False: only the zip's .pth files, each through torch.load(weights_only=True)
+        _, params, variables = load_from_zip_file(path, load_data=False, device=device)
+    except Exception as err:
+        raise CheckpointError(f"model {path} is not a plain SB3 model zip ({_first_line(err)}); "
+                              "delete it to retrain") from None
+    return params, variables or {}
+
+
+def _zip_counters(path: Path) -> dict[str, Any]:
+    """The plain-JSON counters of an SB3 zip's ``data`` entry (json only: never its cloudpickled items)."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = json.loads(archive.read("data").decode())
+    except Exception as err:
+        raise CheckpointError(f"model {path} has no readable data entry ({_first_line(err)}); delete it to retrain") from None
+    return {k: data[k] for k in ("num_timesteps", "_n_updates", "_episode_num")
+            if isinstance(data.get(k), int) and not isinstance(data.get(k), bool)}
+
+
+def load_weights(model: Any, path: str | os.PathLike, counters: bool = True) -> Any:
+    """Fill a freshly built SB3 ``model`` with the weights, optimiser states and torch variables
+    (SAC's ``log_ent_coef``) of the zip at ``path``; with ``counters``, also its step/update counts.
+
+    The model must be built with the same architecture as the saved one; returns ``model``.
+    """
+    from stable_baselines3.common.utils import get_device
+    from stable_baselines3.common.save_util import recursive_getattr
+
+    path = Path(path)
+    params, variables = _zip_tensors(path, get_device(model.device))
+    try:
+        model.set_parameters(params, exact_match=True, device=model.device)
+        expected = set(model._get_torch_save_params()[1])
+        if set(variables) != expected:
+            raise ValueError(f"torch variables {sorted(variables)}, the model has {sorted(expected)}")
+        with torch.no_grad():
+            for name, value in variables.items():
+                recursive_getattr(model, name).copy_(value)  # in place: optimisers hold these tensors
+    except CheckpointError:
+        raise
+    except Exception as err:
+        raise CheckpointError(f"model {path} does not fit this model ({_first_line(err)}); "
+                              "delete it to retrain") from None
+    if counters:
+        for name, value in _zip_counters(path).items():
+            setattr(model, name, value)
+    return model
+
+
+# ---------------------------------------------------------------------------------- callback
+class ResumableCheckpointCallback(BaseCallback):
+    """Save model (+ replay buffer) (+ RNG, counters, episode start and ``extra_state()``) when due.
+
+    save_dir: checkpoint folder. extra_state: called at save time; its dict must be plain data (tensors,
+    numbers, strings, lists, dicts) and goes into the ``.extra.pt`` under ``"extra"`` (GAIfO: its
+    discriminator and bookkeeping). keep_last: older complete sets beyond this many are deleted.
+    Due: once ``model.num_timesteps`` has passed the next multiple of ``every_steps`` (so the schedule
+    continues across a resume); off-policy with one env it also waits for the episode to end (see the
+    module docstring), so a checkpoint may come up to one episode later than the multiple.
     """
 
     def __init__(
@@ -98,29 +338,29 @@ class ResumableCheckpointCallback(BaseCallback):
         self.save_replay_buffer = save_replay_buffer
         self.extra_state = extra_state
         self.keep_last = keep_last
-        self._last_saved_step = -1
+        self._next_due = every_steps
+        self._episode_ended = False
 
     def _init_callback(self) -> None:
         self.save_dir.mkdir(parents=True, exist_ok=True)
         # a resumed run continues the schedule rather than saving again at once
-        self._last_saved_step = self.model.num_timesteps - self.model.num_timesteps % self.every_steps
+        self._next_due = (self.model.num_timesteps // self.every_steps + 1) * self.every_steps
 
-    def _due(self) -> bool:
-        return self.model.num_timesteps - self._last_saved_step >= self.every_steps
+    def _waits_for_episode_end(self) -> bool:
+        return isinstance(self.model, OffPolicyAlgorithm) and self.model.get_env().num_envs == 1
 
     def _on_step(self) -> bool:
+        self._episode_ended = bool(np.all(self.locals.get("dones", [False])))
         return True
 
-    # SB3 calls on_step before it stores the step's transition, so saving there would lose one transition.
-    # Off-policy: save at rollout end (transition stored, before the gradient step). On-policy: save at
-    # rollout start (right after the update), so the weights match the step count.
-    def _on_rollout_end(self) -> None:
-        if isinstance(self.model, OffPolicyAlgorithm) and self._due():
-            self.save_now()
-
+    # Saved at a rollout start: after the previous rollout's update (off-policy: its gradient steps; on-policy:
+    # the PPO update), before the next action, so a resumed run's first act is exactly the next one.
     def _on_rollout_start(self) -> None:
-        if not isinstance(self.model, OffPolicyAlgorithm) and self._due():
-            self.save_now()
+        if self.model.num_timesteps < self._next_due:
+            return
+        if self._waits_for_episode_end() and not self._episode_ended:
+            return
+        self.save_now()
 
     def save_now(self, model: Any | None = None) -> Checkpoint:
         """Write a checkpoint of ``model`` (default: the training model) at its current step count."""
@@ -129,12 +369,21 @@ class ResumableCheckpointCallback(BaseCallback):
         base = self.save_dir / f"{self.name_prefix}_{steps}_steps"
         rb_path = None
         if self.save_replay_buffer and getattr(model, "replay_buffer", None) is not None:
-            rb_path = base.with_name(base.name + ".replay_buffer.pkl")
-            tmp = rb_path.with_name(rb_path.name + ".tmp.pkl")
-            model.save_replay_buffer(tmp)
-            os.replace(tmp, rb_path)
+            rb_path = base.with_name(base.name + ".replay_buffer.npz")
+            _save_replay_buffer(model.replay_buffer, rb_path)
         extra_path = base.with_name(base.name + ".extra.pt")
-        payload = {"steps": steps, "rng": rng_state(), "extra": self.extra_state() if self.extra_state else None}
+        payload = {
+            "format": FORMAT_VERSION,
+            "steps": steps,
+            "rng": rng_state(),
+            "action_space_rng": _generator_state(model.action_space.np_random),
+            "sb3": {name: getattr(model, name) for name in _SB3_COUNTERS},
+            "ep_info_buffer": [dict(info) for info in (model.ep_info_buffer or [])],
+            "ep_success_buffer": list(model.ep_success_buffer or []),
+            "episode_starts": _env_starts(model),
+            "extra": self.extra_state() if self.extra_state else None,
+        }
+        _check_plain(payload, "checkpoint")
         tmp = extra_path.with_name(extra_path.name + ".tmp")
         torch.save(payload, tmp)
         os.replace(tmp, extra_path)
@@ -142,7 +391,7 @@ class ResumableCheckpointCallback(BaseCallback):
         tmp = base.with_name(base.name + ".tmp.zip")
         model.save(tmp)
         os.replace(tmp, model_path)
-        self._last_saved_step = steps
+        self._next_due = (steps // self.every_steps + 1) * self.every_steps
         self._prune()
         if self.verbose:
             print(f"checkpoint: {model_path}")
@@ -164,7 +413,7 @@ def _checkpoints(directory: Path, name_prefix: str | None) -> list[Checkpoint]:
             continue
         stem = path.name[: -len(".zip")]
         extra = path.with_name(stem + ".extra.pt")
-        rb = path.with_name(stem + ".replay_buffer.pkl")
+        rb = path.with_name(stem + ".replay_buffer.npz")
         out.append(Checkpoint(path, extra if extra.exists() else None, rb if rb.exists() else None, int(match["steps"])))
     return sorted(out, key=lambda c: c.steps)
 
@@ -178,21 +427,41 @@ def latest_checkpoint(directory: str | os.PathLike, name_prefix: str | None = No
     return found[-1] if found else None
 
 
-def load_checkpoint(
-    checkpoint: Checkpoint, algo_cls: type, env: Any, device: str = "auto", restore_rng: bool = True
-) -> tuple[Any, dict[str, Any] | None]:
-    """(model, extra) from ``checkpoint``: SB3 ``algo_cls.load`` on ``env``, its replay buffer, RNG states.
+def load_checkpoint(checkpoint: Checkpoint, model: Any, restore_rng: bool = True) -> dict[str, Any] | None:
+    """Restore ``checkpoint`` into ``model``, an SB3 model built exactly as the run that saved it built its
+    own (same class, hyperparameters, env); returns ``extra`` (what ``extra_state()`` gave, or None).
 
-    ``extra`` is whatever ``extra_state()`` returned at save time (None when not set). Continue with
+    Restores weights, optimisers and torch variables, the replay buffer, SB3's counters and episode
+    buffers, the action space's RNG, restarts each env's episode as recorded (envs wrapped in
+    :class:`EpisodeStartRecorder`) and, last, the global RNGs. Continue with
     ``model.learn(total_steps - model.num_timesteps, reset_num_timesteps=False)``.
     """
-    model = algo_cls.load(checkpoint.model_path, env=env, device=device)
-    if checkpoint.replay_buffer_path is not None and hasattr(model, "load_replay_buffer"):
-        model.load_replay_buffer(checkpoint.replay_buffer_path)
-    extra = None
-    if checkpoint.extra_path is not None:
-        payload = torch.load(checkpoint.extra_path, map_location="cpu", weights_only=False)
+    if checkpoint.extra_path is None:
+        raise CheckpointError(f"checkpoint {checkpoint.model_path} has no .extra.pt beside it; "
+                              "delete the checkpoint folder to retrain from scratch")
+    payload = read_plain(checkpoint.extra_path)
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT_VERSION:
+        raise CheckpointError(f"checkpoint {checkpoint.extra_path} is not a format-{FORMAT_VERSION} checkpoint; "
+                              "delete the checkpoint folder to retrain from scratch")
+    load_weights(model, checkpoint.model_path, counters=False)
+    if getattr(model, "replay_buffer", None) is not None:
+        if checkpoint.replay_buffer_path is None:
+            raise CheckpointError(f"checkpoint {checkpoint.model_path} has no replay buffer beside it; "
+                                  "delete the checkpoint folder to retrain from scratch")
+        _load_replay_buffer(model.replay_buffer, checkpoint.replay_buffer_path)
+    try:
+        for name, value in payload["sb3"].items():
+            if name in _SB3_COUNTERS:
+                setattr(model, name, value)
+        window = model._stats_window_size
+        model.ep_info_buffer = deque(payload["ep_info_buffer"], maxlen=window)
+        model.ep_success_buffer = deque(payload["ep_success_buffer"], maxlen=window)
+        if payload["episode_starts"] is not None:
+            _restart_episodes(model, payload["episode_starts"])
+        _set_generator_state(model.action_space.np_random, payload["action_space_rng"])
         if restore_rng:
             restore_rng_state(payload["rng"])
-        extra = payload.get("extra")
-    return model, extra
+    except (KeyError, TypeError, ValueError) as err:
+        raise CheckpointError(f"checkpoint {checkpoint.extra_path} is incomplete ({_first_line(err)}); "
+                              "delete the checkpoint folder to retrain from scratch") from None
+    return payload["extra"]

@@ -48,6 +48,7 @@ from algorithms.common.checkpoints import (
     configure_logger,
     latest_checkpoint,
     load_checkpoint,
+    load_weights,
 )
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
@@ -133,17 +134,16 @@ def train_gaifo_on_envs(
     disc = DiscriminatorTrainer(latent_dim, expert_z, expert_z1, config, seed=seed)
     state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0}
     ckpt = latest_checkpoint(out_dir / "checkpoints", name_prefix="gaifo")
-    if ckpt is not None:
-        model, extra = load_checkpoint(ckpt, ppo_class, venv, device="cpu")
+    model = ppo_class(
+        "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
+        learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
+        ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)}, seed=seed,
+        device="cpu", verbose=0,
+    )
+    if ckpt is not None:  # tensors and plain data only, loaded into the freshly built PPO (never unpickled)
+        extra = load_checkpoint(ckpt, model)
         disc.load_state_dict(extra["disc"])
         state.update(extra["bookkeeping"])
-    else:
-        model = ppo_class(
-            "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
-            learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
-            ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)}, seed=seed,
-            device="cpu", verbose=0,
-        )
     obs_dim = venv.observation_space.shape[0]
     if obs_dim < 2 * latent_dim:
         raise ValueError(f"policy observation has {obs_dim} values, fewer than 2 * latent_dim ({2 * latent_dim});"
@@ -171,7 +171,7 @@ def train_gaifo_on_envs(
             "resumed_from": str(ckpt.model_path) if ckpt is not None else None, "config": config.to_dict(),
             "best_by": config.best_by, "best_return": state["best_return"], "best_step": state["best_step"]}
     if state["best_step"] is not None:
-        selected = ppo_class.load(str(out_dir / "best" / "model.zip"), device="cpu")
+        selected = load_weights(model, out_dir / "best" / "model.zip")  # final is saved: reuse the model
         meta["selected"] = "best"
     else:
         selected = model

@@ -31,8 +31,10 @@ from algorithms.common.checkpoints import (
     ResumableCheckpointCallback,
     TqdmCallback,
     configure_logger,
+    EpisodeStartRecorder,
     latest_checkpoint,
     load_checkpoint,
+    load_weights,
 )
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
@@ -113,31 +115,32 @@ def train_voila(
     (out_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
 
     set_random_seed(seed)
-    env = make_training_env(config, train_worlds, demo_paths, encoder, rig)
+    # the recorder lets a checkpoint taken at an episode end restart the next episode exactly (checkpoints.py)
+    env = EpisodeStartRecorder(make_training_env(config, train_worlds, demo_paths, encoder, rig))
     device = config.device
     started = time.perf_counter()
     final_path = out_dir / "model.zip"
     ckpt = latest_checkpoint(ckpt_dir) if resume else None
+    # always built as a fresh run builds it; a saved run's tensors are then loaded into it (never unpickled)
+    model = SAC(
+        "MlpPolicy",
+        env,
+        learning_rate=config.learning_rate,
+        buffer_size=config.buffer_size,
+        learning_starts=config.learning_starts,
+        batch_size=config.batch_size,
+        gamma=config.gamma,
+        train_freq=config.train_freq,
+        gradient_steps=config.gradient_steps,
+        ent_coef=_ent_coef(config.ent_coef),
+        policy_kwargs={"net_arch": list(config.net_arch)},
+        seed=seed,
+        device=device,
+    )
     if resume and final_path.exists():
-        model = SAC.load(final_path, env=env, device=device)
+        load_weights(model, final_path)
     elif ckpt is not None:
-        model, _ = load_checkpoint(ckpt, SAC, env, device=device)
-    else:
-        model = SAC(
-            "MlpPolicy",
-            env,
-            learning_rate=config.learning_rate,
-            buffer_size=config.buffer_size,
-            learning_starts=config.learning_starts,
-            batch_size=config.batch_size,
-            gamma=config.gamma,
-            train_freq=config.train_freq,
-            gradient_steps=config.gradient_steps,
-            ent_coef=_ent_coef(config.ent_coef),
-            policy_kwargs={"net_arch": list(config.net_arch)},
-            seed=seed,
-            device=device,
-        )
+        load_checkpoint(ckpt, model)
     steps_before = int(model.num_timesteps)
     remaining = config.total_steps - steps_before
     if remaining > 0:

@@ -1,12 +1,14 @@
-"""Checkpoints + resume, episode-terms CSV, appending progress CSV (tiny SAC on the stand-in env)."""
+"""Checkpoints + exact resume, episode-terms CSV, appending progress CSV (tiny SAC on the stand-in env)."""
 
 import csv
+import shutil
 
 import numpy as np
 import torch
 from stable_baselines3 import SAC
 
 from algorithms.common.checkpoints import (
+    EpisodeStartRecorder,
     EpisodeTermsCallback,
     ResumableCheckpointCallback,
     TqdmCallback,
@@ -21,8 +23,8 @@ from .test_wrappers import FakeEncoder
 
 
 def make_env():
-    return LatentHistoryWrapper(ImitationRewardWrapper(StandInCameraEnv(max_steps=12), RecordingReward()),
-                                FakeEncoder())
+    return EpisodeStartRecorder(LatentHistoryWrapper(
+        ImitationRewardWrapper(StandInCameraEnv(max_steps=12), RecordingReward()), FakeEncoder()))
 
 
 def tiny_sac(env, seed=0):
@@ -43,36 +45,96 @@ def test_checkpoint_resume_continues_step_count(tmp_path):
     model.set_logger(configure_logger(tmp_path / "log"))
     cb = ResumableCheckpointCallback(ckpt_dir, every_steps=25, extra_state=extra, keep_last=2)
     model.learn(60, callback=[cb, EpisodeTermsCallback(tmp_path / "log" / "episodes.csv"), TqdmCallback(60, disable=True)])
+    ends = [int(r["step"]) for r in csv.DictReader(open(tmp_path / "log" / "episodes.csv"))]
+    # saved at the first episode end at or after each multiple of 25 (none after the last step)
+    expected = sorted({min(e for e in ends if e >= k) for k in (25, 50) if any(k <= e < 60 for e in ends)})
     latest = latest_checkpoint(ckpt_dir)
-    assert latest is not None and latest.steps == 50
+    assert latest is not None and latest.steps == expected[-1]
     assert latest.replay_buffer_path is not None and latest.extra_path is not None
-    assert sorted(p.name for p in ckpt_dir.glob("*.zip")) == ["model_25_steps.zip", "model_50_steps.zip"]
+    assert sorted(p.name for p in ckpt_dir.glob("*.zip")) == sorted(f"model_{s}_steps.zip" for s in expected)
     np_state_after_save = counter["np_state"]
 
     np.random.seed(12345)  # scramble: resume must restore the saved RNG state
-    resumed, extra_state = load_checkpoint(latest, SAC, make_env(), device="cpu")
-    assert extra_state["saves"] == 2 and torch.equal(extra_state["disc"], torch.arange(3))
-    assert resumed.num_timesteps == 50
-    assert resumed.replay_buffer.size() == 50
+    resumed = tiny_sac(make_env())
+    extra_state = load_checkpoint(latest, resumed)
+    assert extra_state["saves"] == len(expected) and torch.equal(extra_state["disc"], torch.arange(3))
+    assert resumed.num_timesteps == latest.steps
+    assert resumed.replay_buffer.size() == latest.steps
     np.testing.assert_array_equal(np.random.get_state()[1], np_state_after_save)
 
     resumed.set_logger(configure_logger(tmp_path / "log"))
     cb2 = ResumableCheckpointCallback(ckpt_dir, every_steps=25, keep_last=2)
-    resumed.learn(90 - resumed.num_timesteps, reset_num_timesteps=False,
+    resumed.learn(120 - resumed.num_timesteps, reset_num_timesteps=False,
                   callback=[cb2, EpisodeTermsCallback(tmp_path / "log" / "episodes.csv")])
-    assert resumed.num_timesteps == 90
-    assert latest_checkpoint(ckpt_dir).steps == 75  # the schedule continued: 75, not 50 + 25 * k from zero
-    assert not (ckpt_dir / "model_25_steps.zip").exists()  # pruned to keep_last
+    assert resumed.num_timesteps == 120
+    assert latest_checkpoint(ckpt_dir).steps >= 75  # the schedule continued from the resumed step
+    assert len(list(ckpt_dir.glob("*.zip"))) == 2  # pruned to keep_last
 
     with open(tmp_path / "log" / "episodes.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) >= 5  # 12-step episodes over 90 steps, across the resume
+    assert len(rows) >= 5  # episodes of at most 12 steps over 120 steps, across the resume
     assert {"return", "length", "green_mean", "steer_last"} <= set(rows[0])
-    steps = [int(r["step"]) for r in rows]
-    assert steps == sorted(steps) and steps[-1] > 50
     for r in rows:
         assert 1 <= int(r["length"]) <= 12
         assert 0.0 <= float(r["green_mean"]) <= 1.0
+
+
+def assert_same(x, y):
+    """Nested state dicts equal exactly (tensors bit for bit)."""
+    if isinstance(x, torch.Tensor):
+        assert torch.equal(x, y)
+    elif isinstance(x, dict):
+        assert x.keys() == y.keys()
+        for k in x:
+            assert_same(x[k], y[k])
+    elif isinstance(x, (list, tuple)):
+        assert len(x) == len(y)
+        for u, v in zip(x, y, strict=True):
+            assert_same(u, v)
+    else:
+        assert x == y
+
+
+def _run(tmp_path, name, steps, checkpoint=None):
+    """SAC for ``steps`` (resumed from ``checkpoint`` when given); its weights, buffer and episode log."""
+    model = tiny_sac(make_env())
+    if checkpoint is not None:
+        load_checkpoint(checkpoint, model)
+    log = tmp_path / name
+    model.set_logger(configure_logger(log, tensorboard=False))
+    callbacks = [ResumableCheckpointCallback(tmp_path / name / "ckpt", every_steps=20, keep_last=10),
+                 EpisodeTermsCallback(log / "episodes.csv")]
+    model.learn(steps - model.num_timesteps, callback=callbacks, reset_num_timesteps=checkpoint is None)
+    with open(log / "episodes.csv") as f:
+        episodes = [(r["step"], r["return"], r["length"]) for r in csv.DictReader(f)]
+    return model, episodes
+
+
+def test_resume_from_a_checkpoint_is_exact(tmp_path):
+    """A run stopped right after its first checkpoint and resumed takes exactly the uninterrupted run's
+    steps: same episodes, replay buffer, weights, optimiser moments and entropy coefficient."""
+    full, full_episodes = _run(tmp_path, "full", 80)
+    # the folder as a kill right after the first checkpoint leaves it: only that checkpoint's files
+    stopped = tmp_path / "stopped"
+    first = sorted((tmp_path / "full" / "ckpt").glob("*_steps.zip"), key=lambda p: int(p.name.split("_")[1]))[0]
+    stopped.mkdir()
+    for path in first.parent.glob(first.name[: -len(".zip")] + ".*"):
+        shutil.copy(path, stopped / path.name)
+    ckpt = latest_checkpoint(stopped)
+    assert 20 <= ckpt.steps < 80
+    resumed, resumed_episodes = _run(tmp_path, "resumed", 80, checkpoint=ckpt)
+    assert resumed_episodes == [e for e in full_episodes if int(e[0]) > ckpt.steps]
+    assert full.replay_buffer.pos == resumed.replay_buffer.pos == 80
+    for name in ("observations", "actions", "rewards", "dones"):
+        np.testing.assert_array_equal(getattr(full.replay_buffer, name), getattr(resumed.replay_buffer, name))
+    a, b = full.get_parameters(), resumed.get_parameters()
+    assert a.keys() == b.keys()
+    for key in a["policy"]:
+        assert torch.equal(a["policy"][key], b["policy"][key]), key
+    for opt in ("actor.optimizer", "critic.optimizer", "ent_coef_optimizer"):
+        assert_same(a[opt], b[opt])
+    assert torch.equal(full.log_ent_coef, resumed.log_ent_coef)
+    assert full._n_updates == resumed._n_updates and full._episode_num == resumed._episode_num
 
 
 def test_latest_checkpoint_ignores_incomplete_and_missing(tmp_path):

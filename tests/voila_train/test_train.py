@@ -78,13 +78,16 @@ def test_train_checkpoint_resume_and_evaluate(encoder, demo, tmp_path):
     assert trained.meta["total_steps"] == 40 and trained.meta["resumed_from_step"] == 0
     for name in ("model.zip", "config.json", "meta.json", "logs/episodes.csv", "logs/progress.csv"):
         assert (out / name).exists(), name
-    assert sorted(p.name for p in (out / "checkpoints").glob("*.zip")) == ["voila_20_steps.zip", "voila_40_steps.zip"]
+    # checkpoints wait for the first episode end at or after each multiple of 20 steps (exact resume)
+    ends = [int(line.split(",")[0]) for line in (out / "logs/episodes.csv").read_text().splitlines()[1:]]
+    saved = sorted(int(p.name.split("_")[1]) for p in (out / "checkpoints").glob("*.zip"))
+    assert saved and saved[0] >= 20 and set(saved) <= set(ends)
     assert VoilaConfig.from_dict(json.loads((out / "config.json").read_text())).total_steps == 40
 
     # an interrupted run: drop the final model, resume from the last checkpoint with a larger budget
     (out / "model.zip").unlink()
     resumed = train_voila(tiny_config(total_steps=60), [WORLD], [demo], encoder, out, seed=0, progress=False)
-    assert resumed.meta["resumed_from_step"] == 40 and resumed.meta["total_steps"] == 60
+    assert resumed.meta["resumed_from_step"] == saved[-1] and resumed.meta["total_steps"] == 60
 
     trajs = evaluate_policy_on_world(resumed.policy_fn, "voila/Road-03-v0", "car", n_episodes=1, seed=0,
                                      make_env=resumed.make_eval_env, max_steps=5)
