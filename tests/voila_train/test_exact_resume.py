@@ -1,0 +1,74 @@
+"""VOILA (SAC) on two real road worlds: a run stopped right after its first checkpoint and resumed ends
+byte-identical to the uninterrupted run (weights, training episodes, evaluation trajectory)."""
+
+import shutil
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.save_util import load_from_zip_file
+
+from algorithms.common.evaluation import evaluate_policy_on_world
+from algorithms.common.rae import RAEConfig, collect_frames, load_or_train_rae
+from algorithms.voila.config import VoilaConfig
+from algorithms.voila.train import train_voila
+
+torch.set_num_threads(1)
+WORLDS = ["voila/Road-01-v0", "voila/Road-02-v0"]
+
+
+@pytest.fixture(scope="module")
+def encoder():
+    config = RAEConfig.cpu(resolution_px=32, latent_dim=8, n_frames=32, train_steps=5, batch_size=16, device="cpu")
+    frames = collect_frames(WORLDS[:1], "car", 32, 32, seed=0, rollout_max_steps=16)
+    return load_or_train_rae(WORLDS[:1], "car", config, seed=0, frames=frames, progress=False)
+
+
+@pytest.fixture(scope="module")
+def demos():
+    from envs.demos import cached_demo
+
+    return [cached_demo(w, "car", resolution=64, seed=0) for w in WORLDS]
+
+
+def _config():
+    config = VoilaConfig(total_steps=36, learning_starts=8, batch_size=8, buffer_size=200, net_arch=(16, 16),
+                         checkpoint_every_steps=12, max_episode_steps=8, device="cpu")
+    config.override("reward.resolution_px", 64)
+    return config
+
+
+def _episodes(run_dir):
+    return (run_dir / "logs" / "episodes.csv").read_text().splitlines()
+
+
+def test_resume_after_first_checkpoint_is_byte_identical(encoder, demos, tmp_path):
+    full = train_voila(_config(), WORLDS, demos, encoder, tmp_path / "full", seed=0, progress=False)
+    ckpts = sorted((tmp_path / "full" / "checkpoints").glob("*_steps.zip"), key=lambda p: int(p.name.split("_")[1]))
+    first = ckpts[0]
+    first_step = int(first.name.split("_")[1])
+    assert 12 <= first_step < 36
+
+    # what a kill right after the first checkpoint leaves: config, logs up to then, that checkpoint's files
+    stopped = tmp_path / "stopped"
+    (stopped / "checkpoints").mkdir(parents=True)
+    for path in first.parent.glob(first.name[: -len(".zip")] + ".*"):
+        shutil.copy(path, stopped / "checkpoints" / path.name)
+    resumed = train_voila(_config(), WORLDS, demos, encoder, stopped, seed=0, progress=False)
+    assert resumed.meta["resumed_from_step"] == first_step and resumed.meta["total_steps"] == 36
+
+    # the training episodes after the checkpoint: same steps, worlds, returns, F/V terms, to the last digit
+    after = [row for row in _episodes(tmp_path / "full")[1:] if int(row.split(",")[0]) > first_step]
+    assert len(after) >= 2 and _episodes(stopped)[1:] == after
+    assert len({row.split(",")[2] for row in _episodes(tmp_path / "full")[1:]}) == 2  # both worlds were driven
+
+    _, a, _ = load_from_zip_file(tmp_path / "full" / "model.zip", load_data=False)
+    _, b, _ = load_from_zip_file(stopped / "model.zip", load_data=False)
+    for key, value in a["policy"].items():
+        assert torch.equal(value, b["policy"][key]), key
+    for key, value in a["critic.optimizer"]["state"].items():
+        assert torch.equal(value["exp_avg_sq"], b["critic.optimizer"]["state"][key]["exp_avg_sq"])
+
+    runs = [evaluate_policy_on_world(t.policy_fn, WORLDS[1], "car", n_episodes=1, seed=3, make_env=t.make_eval_env,
+                                     max_steps=20) for t in (full, resumed)]
+    np.testing.assert_array_equal(runs[0][0].xy, runs[1][0].xy)
