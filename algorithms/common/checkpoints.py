@@ -283,8 +283,8 @@ def load_weights(model: Any, path: str | os.PathLike, counters: bool = True) -> 
 
     The model must be built with the same architecture as the saved one; returns ``model``.
     """
-    from stable_baselines3.common.utils import get_device
     from stable_baselines3.common.save_util import recursive_getattr
+    from stable_baselines3.common.utils import get_device
 
     path = Path(path)
     params, variables = _zip_tensors(path, get_device(model.device))

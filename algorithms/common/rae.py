@@ -188,8 +188,13 @@ class FrozenEncoder:
         directory = Path(directory)
         config = RAEConfig.from_dict(json.loads((directory / "config.json").read_text()))
         encoder, _ = rae_nets.build(config.arch, config.resolution_px, config.latent_dim)
-        state = torch.load(directory / "model.pt", map_location="cpu", weights_only=True)
-        encoder.load_state_dict(state["encoder"])
+        try:  # weights_only: tensors and plain data, never code (the cache may be shared storage)
+            state = torch.load(directory / "model.pt", map_location="cpu", weights_only=True)
+            encoder.load_state_dict(state["encoder"])
+        except Exception as err:
+            first = (str(err).strip().splitlines() or [""])[0][:160]
+            raise RuntimeError(f"RAE weights {directory / 'model.pt'} are not a plain tensor file for this encoder "
+                               f"({type(err).__name__}: {first}); delete {directory} to retrain it") from None
         return cls(encoder, config, path=directory, device=device)
 
 

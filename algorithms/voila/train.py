@@ -27,11 +27,11 @@ from typing import Any
 import numpy as np
 
 from algorithms.common.checkpoints import (
+    EpisodeStartRecorder,
     EpisodeTermsCallback,
     ResumableCheckpointCallback,
     TqdmCallback,
     configure_logger,
-    EpisodeStartRecorder,
     latest_checkpoint,
     load_checkpoint,
     load_weights,
