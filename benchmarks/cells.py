@@ -120,6 +120,8 @@ def eval_seeds(seed: int, world_id: str, n_episodes: int) -> list[int]:
 
 
 def _set_seeds(seed: int, threads: int) -> None:
+    """Seed python/numpy/torch and fix torch's thread count (recorded in meta.json as ``torch_threads``):
+    the same cell gives the same numbers in any worker of any run."""
     import random
 
     random.seed(seed)
@@ -128,7 +130,9 @@ def _set_seeds(seed: int, threads: int) -> None:
         import torch
 
         torch.manual_seed(seed)
-        torch.set_num_threads(max(1, threads))
+        torch.set_num_threads(threads)
+        if torch.get_num_threads() != threads:
+            raise RuntimeError(f"torch runs {torch.get_num_threads()} threads, the config asks for {threads}")
     except ImportError:  # references do not need torch
         pass
 

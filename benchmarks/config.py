@@ -63,12 +63,13 @@ class ExperimentConfig(Config):
     """Training seeds per (algorithm, condition): cells use seeds 0..seeds-1."""
     rae_seed: int = 0
     """Seed of the shared RAE (frames collected and trained once per run, before cells start)."""
-    torch_threads: int = 0
-    """Torch threads per cell; 0 = the machine's cores divided by the workers (at least 1)."""
+    torch_threads: int = 1
+    """Torch threads per cell. Never derived from ``--workers``: float sums depend on the thread count, so
+    results would depend on the worker count; a different value is a different config hash (folder)."""
 
     def validate(self) -> None:
         require(self.seeds >= 1, f"seeds must be >= 1, got {self.seeds}")
-        require(self.torch_threads >= 0, f"torch_threads must be >= 0 (0 = auto), got {self.torch_threads}")
+        require(self.torch_threads >= 1, f"torch_threads must be >= 1 (threads per cell), got {self.torch_threads}")
 
     def content_hash(self) -> str:
         """Hash of everything but ``seeds`` (more seeds extend a run; anything else is another run)."""

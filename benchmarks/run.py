@@ -53,7 +53,10 @@ class RunReport:
 
 
 def _torch_threads(config: ExperimentConfig, workers: int) -> int:
-    return config.torch_threads or max(1, default_workers() // max(1, workers))
+    """Torch threads per cell: ``config.torch_threads`` (default 1), whatever ``workers`` is, so that
+    ``--workers 1`` and ``--workers 2`` compute the same numbers (the count is part of the config hash)."""
+    del workers
+    return config.torch_threads
 
 
 def validate_suite(suite: Suite, config: ExperimentConfig) -> None:

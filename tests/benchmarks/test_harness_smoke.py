@@ -53,3 +53,39 @@ def test_figures_cli_redraws_without_training(smoke_root, tmp_path, capsys):
     assert (copy / "figures" / "hausdorff_per_world.png").stat().st_size > 5000
     assert figures.main([str(tmp_path / "missing")]) == 2
     assert "not a results folder" in capsys.readouterr().err
+
+
+def test_killed_and_resumed_with_one_worker_gives_the_same_rows(smoke_root, tmp_path):
+    """Issue 13, points 2 and 3 on the real smoke grid (eval on Road-01 only, to keep it short): a run with
+    ``--workers 1``, SIGKILLed right after the VOILA cell's first checkpoint and rerun, gives byte-identical
+    summary rows to the uninterrupted ``--workers 2`` run of ``smoke_root``. Checkpoints every 20 steps
+    here (50 there): where a run checkpoints must not change what it computes either."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    args = ["--suite", "smoke", "--profile", "smoke", "--results-dir", str(tmp_path), "--workers", "1", "--quiet",
+            "--worlds", "voila/Road-01-v0", "--set", "voila.checkpoint_every_steps=20"]
+    root = tmp_path / "smoke" / "smoke"
+    ckpts = root / "runs" / ".partial" / "voila__mismatched__seed0" / "train" / "checkpoints"
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.run", *args], cwd=Path(__file__).resolve().parents[2],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 240
+    while not list(ckpts.glob("voila_*_steps.zip")) and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    _, err = proc.communicate()
+    assert list(ckpts.glob("voila_*_steps.zip")), f"no VOILA checkpoint before the kill: {err[-500:]}"
+    assert not (root / "runs" / "voila__mismatched__seed0").exists()  # killed before the cell finished
+
+    assert main(args) == 0
+    meta = pd.read_json(root / "runs" / "voila__mismatched__seed0" / "meta.json", typ="series")
+    assert meta["trained_meta"]["resumed_from_step"] >= 20 and meta["torch_threads"] == 1
+    resumed = pd.read_csv(root / "summary.csv")
+    full = pd.read_csv(smoke_root / "summary.csv")
+    full = full[full["world"] == "voila/Road-01-v0"].reset_index(drop=True)
+    assert len(resumed) == 4
+    assert resumed.to_csv(index=False) == full.to_csv(index=False)
