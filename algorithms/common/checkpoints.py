@@ -23,8 +23,11 @@ started; :class:`EpisodeStartRecorder` keeps that (the reset seed, or the env's 
 unseeded reset; WorldSwitchEnv then draws the same world and sub-env seed), and the resumed run starts
 that episode again. With the replay buffer, optimisers, SAC's entropy coefficient, global RNGs (python,
 numpy, torch), the action space's RNG and SB3's counters restored, the resumed run then takes the same
-steps as the uninterrupted one. On-policy learners (PPO) checkpoint at a rollout start (right after the
-update, when due); their envs restart their episodes from ``reset`` on resume, as before.
+steps as the uninterrupted one. On-policy learners (PPO) checkpoint at the first rollout start (right
+after the update) past each multiple, with their envs mid-episode: envs wrapped in
+``EpisodeStartRecorder(Monitor(env))`` record the actions since their episode began and the resume
+replays them (exact: weights, episodes, Monitor's returns); unwrapped envs restart from ``reset``.
+What a callback accumulates across a rollout boundary is the caller's to save through ``extra_state``.
 The naming follows SB3's ``CheckpointCallback``.
 """
 
@@ -173,35 +176,54 @@ def read_plain(path: str | os.PathLike, what: str = "checkpoint") -> Any:
 
 # ----------------------------------------------------------------------------- episode starts
 class EpisodeStartRecorder(gymnasium.Wrapper):
-    """Remembers how the current episode was started, so a resumed run can start it again identically.
+    """Remembers how the current episode started and the actions taken since, so that a resumed run can
+    rebuild the episode in progress exactly: reset as recorded, then replay the actions.
 
     A reset with a seed records the seed; an unseeded one (SB3's auto-reset) records the unwrapped env's
-    ``np_random`` state just before it. :meth:`start_again` makes the next reset replay that start, whatever
-    seed it is given. Exact only for envs whose reset is a function of that RNG (or seed) alone, e.g.
-    :class:`~algorithms.common.multiworld.WorldSwitchEnv`, which seeds each sub-env explicitly.
+    ``np_random`` state just before it. :meth:`start_again` makes the next reset replay the record, whatever
+    seed it is given, and return the observation after the last replayed action. Exact for envs whose
+    episode is a function of that RNG (or seed) and the actions, e.g. a WorldSwitchEnv (it seeds each
+    sub-env explicitly). Wrap it outside ``Monitor`` so that Monitor's episode return is rebuilt too.
     """
 
     def __init__(self, env: gymnasium.Env):
         super().__init__(env)
         self._start: dict[str, Any] | None = None
+        self._actions: list[np.ndarray] = []
         self._pending: dict[str, Any] | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        replay = None
         if self._pending is not None:
-            start, self._pending = self._pending, None
-            seed = start["seed"]
-            if start["rng"] is not None:
-                _set_generator_state(self.env.unwrapped.np_random, start["rng"])
+            replay, self._pending = self._pending, None
+            seed = replay["seed"]
+            if replay["rng"] is not None:
+                _set_generator_state(self.env.unwrapped.np_random, replay["rng"])
         rng = None if seed is not None else _generator_state(self.env.unwrapped.np_random)
         self._start = {"seed": None if seed is None else int(seed), "rng": rng}
-        return self.env.reset(seed=seed, options=options)
+        self._actions = []
+        obs, info = self.env.reset(seed=seed, options=options)
+        for i, action in enumerate(replay["actions"].numpy() if replay is not None else []):
+            obs, _, terminated, truncated, info = self.step(action)
+            if terminated or truncated:
+                raise RuntimeError(f"resume: the recorded episode ended at replayed step {i + 1} of "
+                                   f"{len(replay['actions'])}; the env is not deterministic given seed and actions")
+        return obs, info
+
+    def step(self, action):
+        self._actions.append(np.array(action, copy=True))
+        return self.env.step(action)
 
     def episode_start(self) -> dict[str, Any] | None:
-        """Plain-data record of how the current episode started (None before the first reset)."""
-        return copy.deepcopy(self._start)
+        """Plain-data record of the current episode: its start and the actions since (None before a reset)."""
+        if self._start is None:
+            return None
+        shape = (len(self._actions), *self.action_space.shape)
+        actions = np.stack(self._actions) if self._actions else np.zeros(shape, self.action_space.dtype)
+        return {**copy.deepcopy(self._start), "actions": torch.from_numpy(actions)}
 
     def start_again(self, start: dict[str, Any]) -> None:
-        """The next reset starts the episode recorded by :meth:`episode_start` (in this or another process)."""
+        """The next reset rebuilds the episode recorded by :meth:`episode_start` (in this or another process)."""
         self._pending = copy.deepcopy(start)
 
 
@@ -220,7 +242,8 @@ def _restart_episodes(model: Any, starts: list[dict[str, Any] | None]) -> None:
         if start is not None:
             venv.env_method("start_again", start, indices=[i])
     model._last_obs = venv.reset()
-    model._last_episode_starts = np.ones((venv.num_envs,), dtype=bool)
+    # as SB3 left it: an env starts an episode on its next step iff its last step ended one (no actions since)
+    model._last_episode_starts = np.array([s is None or len(s["actions"]) == 0 for s in starts], dtype=bool)
 
 
 # ------------------------------------------------------------------------------ replay buffer
@@ -287,6 +310,8 @@ def load_weights(model: Any, path: str | os.PathLike, counters: bool = True) -> 
     from stable_baselines3.common.utils import get_device
 
     path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"model {path} is missing; delete the run folder's checkpoints to retrain")
     params, variables = _zip_tensors(path, get_device(model.device))
     try:
         model.set_parameters(params, exact_match=True, device=model.device)

@@ -15,6 +15,7 @@ from algorithms.common.checkpoints import (
     configure_logger,
     latest_checkpoint,
     load_checkpoint,
+    read_plain,
 )
 from algorithms.common.wrappers import ImitationRewardWrapper, LatentHistoryWrapper
 
@@ -158,3 +159,46 @@ def test_progress_csv_appends_on_resume(tmp_path):
         rows = list(csv.DictReader(f))
     assert [r["a"] for r in rows] == ["1", "2"]
     assert rows[1]["b"] == "3" and rows[0]["b"] == ""
+
+
+def _ppo_run(tmp_path, name, steps, checkpoint=None):
+    """PPO on two stand-in envs, each ``EpisodeStartRecorder(Monitor(env))``; resumed from ``checkpoint``."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    def one():
+        return EpisodeStartRecorder(Monitor(LatentHistoryWrapper(
+            ImitationRewardWrapper(StandInCameraEnv(max_steps=12), RecordingReward()), FakeEncoder())))
+
+    model = PPO("MlpPolicy", DummyVecEnv([one, one]), n_steps=32, batch_size=32, n_epochs=2, seed=5, device="cpu",
+                policy_kwargs={"net_arch": [16]})
+    if checkpoint is not None:
+        load_checkpoint(checkpoint, model)
+    model.set_logger(configure_logger(tmp_path / name, tensorboard=False))
+    callbacks = [ResumableCheckpointCallback(tmp_path / name / "ckpt", every_steps=64, keep_last=10),
+                 EpisodeTermsCallback(tmp_path / name / "episodes.csv")]
+    model.learn(steps - model.num_timesteps, callback=callbacks, reset_num_timesteps=checkpoint is None)
+    with open(tmp_path / name / "episodes.csv") as f:
+        return model, [(r["step"], r["env"], r["return"], r["length"]) for r in csv.DictReader(f)]
+
+
+def test_on_policy_resume_mid_episode_is_exact(tmp_path):
+    """PPO checkpoints at a rollout start, with its envs mid-episode: the recorder replays each episode in
+    progress, so the resumed run equals the uninterrupted one (weights, episodes incl. Monitor's returns)."""
+    full, full_episodes = _ppo_run(tmp_path, "full", 256)
+    stopped = tmp_path / "stopped"
+    stopped.mkdir()
+    first = tmp_path / "full" / "ckpt" / "model_64_steps.zip"
+    for path in first.parent.glob("model_64_steps.*"):
+        shutil.copy(path, stopped / path.name)
+    ckpt = latest_checkpoint(stopped)
+    starts = read_plain(ckpt.extra_path)["episode_starts"]
+    assert any(len(s["actions"]) > 0 for s in starts)  # mid-episode: there is something to replay
+    resumed, resumed_episodes = _ppo_run(tmp_path, "resumed", 256, checkpoint=ckpt)
+    # episode ends at the same steps in the same envs; their returns from Monitor (rebuilt by the replay;
+    # EpisodeTermsCallback's own sums restart at the resume, so its first row per env is partial: logs only)
+    assert [e[:2] for e in resumed_episodes] == [e[:2] for e in full_episodes if int(e[0]) > ckpt.steps]
+    assert [(e["r"], e["l"]) for e in full.ep_info_buffer] == [(e["r"], e["l"]) for e in resumed.ep_info_buffer]
+    assert len(full.ep_info_buffer) > 10
+    assert_same(full.get_parameters(), resumed.get_parameters())
