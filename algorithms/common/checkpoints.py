@@ -34,6 +34,7 @@ The naming follows SB3's ``CheckpointCallback``.
 from __future__ import annotations
 
 import copy
+import csv
 import dataclasses
 import json
 import os
@@ -68,6 +69,7 @@ __all__ = [
     "EpisodeTermsCallback",
     "TqdmCallback",
     "configure_logger",
+    "drop_log_rows_after",
 ]
 
 FORMAT_VERSION = 2
@@ -490,3 +492,28 @@ def load_checkpoint(checkpoint: Checkpoint, model: Any, restore_rng: bool = True
         raise CheckpointError(f"checkpoint {checkpoint.extra_path} is incomplete ({_first_line(err)}); "
                               "delete the checkpoint folder to retrain from scratch") from None
     return payload["extra"]
+
+
+def drop_log_rows_after(log_dir: str | os.PathLike, steps: int) -> None:
+    """Drop the rows a killed run logged after its last checkpoint from ``progress.csv`` (SB3's
+    ``time/total_timesteps``) and ``episodes.csv`` (``step``), so the resumed run's rows are not doubled."""
+    for name, column in (("progress.csv", "time/total_timesteps"), ("episodes.csv", "step")):
+        path = Path(log_dir) / name
+        if not path.is_file():
+            continue
+        with open(path, newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            rows = list(reader)
+        if header is None or column not in header:
+            continue
+        i = header.index(column)
+        kept = [r for r in rows if i >= len(r) or not r[i] or float(r[i]) <= steps]
+        if len(kept) == len(rows):
+            continue
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(header)
+            writer.writerows(kept)
+        os.replace(tmp, path)

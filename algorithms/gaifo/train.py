@@ -46,6 +46,7 @@ from algorithms.common.checkpoints import (
     ResumableCheckpointCallback,
     TqdmCallback,
     configure_logger,
+    drop_log_rows_after,
     latest_checkpoint,
     load_checkpoint,
     load_weights,
@@ -142,6 +143,7 @@ def train_gaifo_on_envs(
     )
     if ckpt is not None:  # tensors and plain data only, loaded into the freshly built PPO (never unpickled)
         extra = load_checkpoint(ckpt, model)
+        drop_log_rows_after(out_dir / "logs", ckpt.steps)
         disc.load_state_dict(extra["disc"])
         state.update(extra["bookkeeping"])
     obs_dim = venv.observation_space.shape[0]

@@ -32,6 +32,7 @@ from algorithms.common.checkpoints import (
     ResumableCheckpointCallback,
     TqdmCallback,
     configure_logger,
+    drop_log_rows_after,
     latest_checkpoint,
     load_checkpoint,
     load_weights,
@@ -141,6 +142,7 @@ def train_voila(
         load_weights(model, final_path)
     elif ckpt is not None:
         load_checkpoint(ckpt, model)
+        drop_log_rows_after(log_dir, ckpt.steps)
     steps_before = int(model.num_timesteps)
     remaining = config.total_steps - steps_before
     if remaining > 0:

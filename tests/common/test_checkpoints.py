@@ -13,6 +13,7 @@ from algorithms.common.checkpoints import (
     ResumableCheckpointCallback,
     TqdmCallback,
     configure_logger,
+    drop_log_rows_after,
     latest_checkpoint,
     load_checkpoint,
     read_plain,
@@ -202,3 +203,12 @@ def test_on_policy_resume_mid_episode_is_exact(tmp_path):
     assert [(e["r"], e["l"]) for e in full.ep_info_buffer] == [(e["r"], e["l"]) for e in resumed.ep_info_buffer]
     assert len(full.ep_info_buffer) > 10
     assert_same(full.get_parameters(), resumed.get_parameters())
+
+
+def test_drop_log_rows_after_keeps_rows_up_to_the_checkpoint(tmp_path):
+    (tmp_path / "progress.csv").write_text("time/total_timesteps,loss\n10,1.0\n20,0.5\n30,\n")
+    (tmp_path / "episodes.csv").write_text("step,return\n12,1.5\n20,2.0\n21,3.0\n")
+    drop_log_rows_after(tmp_path, 20)
+    assert (tmp_path / "progress.csv").read_text().splitlines() == ["time/total_timesteps,loss", "10,1.0", "20,0.5"]
+    assert (tmp_path / "episodes.csv").read_text().splitlines() == ["step,return", "12,1.5", "20,2.0"]
+    drop_log_rows_after(tmp_path / "missing", 5)  # no logs yet: nothing to do

@@ -1,9 +1,11 @@
 """VOILA (SAC) on two real road worlds: a run stopped right after its first checkpoint and resumed ends
 byte-identical to the uninterrupted run (weights, training episodes, evaluation trajectory)."""
 
+import io
 import shutil
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from stable_baselines3.common.save_util import load_from_zip_file
@@ -49,17 +51,27 @@ def test_resume_after_first_checkpoint_is_byte_identical(encoder, demos, tmp_pat
     first_step = int(first.name.split("_")[1])
     assert 12 <= first_step < 36
 
-    # what a kill right after the first checkpoint leaves: config, logs up to then, that checkpoint's files
+    # what a kill after the first checkpoint (and just before the end) leaves: that checkpoint's files and
+    # the logs of every step; the rows logged after the checkpoint are dropped and logged again
     stopped = tmp_path / "stopped"
     (stopped / "checkpoints").mkdir(parents=True)
     for path in first.parent.glob(first.name[: -len(".zip")] + ".*"):
         shutil.copy(path, stopped / "checkpoints" / path.name)
+    (stopped / "logs").mkdir()
+    for name in ("episodes.csv", "progress.csv"):
+        shutil.copy(tmp_path / "full" / "logs" / name, stopped / "logs" / name)
     resumed = train_voila(_config(), WORLDS, demos, encoder, stopped, seed=0, progress=False)
     assert resumed.meta["resumed_from_step"] == first_step and resumed.meta["total_steps"] == 36
 
-    # the training episodes after the checkpoint: same steps, worlds, returns, F/V terms, to the last digit
+    # the training episodes: same steps, worlds, returns, F/V terms, to the last digit, none doubled
     after = [row for row in _episodes(tmp_path / "full")[1:] if int(row.split(",")[0]) > first_step]
-    assert len(after) >= 2 and _episodes(stopped)[1:] == after
+    assert len(after) >= 2 and _episodes(stopped) == _episodes(tmp_path / "full")
+    progress = [(d / "logs" / "progress.csv").read_text() for d in (tmp_path / "full", stopped)]
+    if progress[0]:  # SB3 dumps every 10 episodes: a run this short may have logged nothing
+        steps = [pd.read_csv(io.StringIO(t))["time/total_timesteps"].tolist() for t in progress]
+        assert steps[0] == steps[1]
+    else:
+        assert progress[1] == ""
     assert len({row.split(",")[2] for row in _episodes(tmp_path / "full")[1:]}) == 2  # both worlds were driven
 
     _, a, _ = load_from_zip_file(tmp_path / "full" / "model.zip", load_data=False)
