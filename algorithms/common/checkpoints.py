@@ -163,17 +163,17 @@ def restore_rng_state(state: dict[str, Any]) -> None:
         torch.cuda.set_rng_state_all(state["torch_cuda"])
 
 
-def read_plain(path: str | os.PathLike, what: str = "checkpoint") -> Any:
+def read_plain(path: str | os.PathLike, what: str = "file", fix: str = "delete it") -> Any:
     """``torch.load(path, weights_only=True)``: tensors and plain Python data only, never code.
 
-    Raises :class:`CheckpointError` (one line naming the file) for anything else, e.g. a planted pickle.
+    Raises :class:`CheckpointError` (one line naming the file and ``fix``) for anything else, e.g. a
+    planted pickle, or a checkpoint of the pickled format 1.
     """
     path = Path(path)
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # UnpicklingError, EOFError, RuntimeError (bad zip), ...: all mean "not ours"
-        raise CheckpointError(f"{what} {path} is not a plain tensor file ({_first_line(err)}); "
-                              "delete it to start that part over") from None
+        raise CheckpointError(f"{what} {path} is not a plain tensor file ({_first_line(err)}); {fix}") from None
 
 
 # ----------------------------------------------------------------------------- episode starts
@@ -466,7 +466,7 @@ def load_checkpoint(checkpoint: Checkpoint, model: Any, restore_rng: bool = True
     if checkpoint.extra_path is None:
         raise CheckpointError(f"checkpoint {checkpoint.model_path} has no .extra.pt beside it; "
                               "delete the checkpoint folder to retrain from scratch")
-    payload = read_plain(checkpoint.extra_path)
+    payload = read_plain(checkpoint.extra_path, "checkpoint", "delete the checkpoint folder to retrain from scratch")
     if not isinstance(payload, dict) or payload.get("format") != FORMAT_VERSION:
         raise CheckpointError(f"checkpoint {checkpoint.extra_path} is not a format-{FORMAT_VERSION} checkpoint; "
                               "delete the checkpoint folder to retrain from scratch")

@@ -121,8 +121,9 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
     _, meta2 = train_gaifo_on_envs(cfg2, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
     assert meta2["resumed_from"] == str(ckpt.model_path)
     assert meta2["total_steps"] == 384
-    # 384 - 128 = two more rounds, appended to the same progress.csv
-    assert len((tmp_path / "logs" / "progress.csv").read_text().splitlines()) == rows_before + 2
+    # 384 - 128 = two more rounds, appended to the same progress.csv; the first run's row of round 256 (logged
+    # after the 128-step checkpoint) is dropped on resume, so it is not there twice
+    assert len((tmp_path / "logs" / "progress.csv").read_text().splitlines()) == rows_before - 1 + 2
     disc_before = torch.load(ckpt.extra_path, weights_only=False)["extra"]["disc"]["net"]
     disc_after = torch.load(tmp_path / "final" / "model.disc.pt", weights_only=False)["disc"]["net"]
     assert any(not torch.equal(disc_before[k], disc_after[k]) for k in disc_before)

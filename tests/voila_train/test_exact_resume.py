@@ -81,6 +81,11 @@ def test_resume_after_first_checkpoint_is_byte_identical(encoder, demos, tmp_pat
     for key, value in a["critic.optimizer"]["state"].items():
         assert torch.equal(value["exp_avg_sq"], b["critic.optimizer"]["state"][key]["exp_avg_sq"])
 
+    # a finished run reloads its final model (tensors only) and trains nothing
+    again = train_voila(_config(), WORLDS, demos, encoder, stopped, seed=0, progress=False)
+    assert again.meta["resumed_from_step"] == 36 and again.meta["total_steps"] == 36
+
     runs = [evaluate_policy_on_world(t.policy_fn, WORLDS[1], "car", n_episodes=1, seed=3, make_env=t.make_eval_env,
-                                     max_steps=20) for t in (full, resumed)]
+                                     max_steps=20) for t in (full, resumed, again)]
     np.testing.assert_array_equal(runs[0][0].xy, runs[1][0].xy)
+    np.testing.assert_array_equal(runs[0][0].xy, runs[2][0].xy)
