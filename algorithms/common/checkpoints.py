@@ -28,6 +28,9 @@ after the update) past each multiple, with their envs mid-episode: envs wrapped 
 ``EpisodeStartRecorder(Monitor(env))`` record the actions since their episode began and the resume
 replays them (exact: weights, episodes, Monitor's returns); unwrapped envs restart from ``reset``.
 What a callback accumulates across a rollout boundary is the caller's to save through ``extra_state``.
+Why SAC waits for the episode end instead of replaying: a replay re-renders and re-scores up to a whole
+episode (VOILA's reward is most of a step's cost), while waiting delays a checkpoint by at most one
+episode, and a checkpoint at an episode start holds no env state but the start itself.
 The naming follows SB3's ``CheckpointCallback``.
 """
 
