@@ -466,6 +466,9 @@ def load_checkpoint(checkpoint: Checkpoint, model: Any, restore_rng: bool = True
     :class:`EpisodeStartRecorder`) and, last, the global RNGs. Continue with
     ``model.learn(total_steps - model.num_timesteps, reset_num_timesteps=False)``.
     """
+    if isinstance(model, type) or not hasattr(model, "set_parameters"):
+        raise TypeError("load_checkpoint(checkpoint, model): pass the SB3 model built as a fresh run builds it "
+                        "(not its class); the checkpoint's tensors are loaded into it")
     if checkpoint.extra_path is None:
         raise CheckpointError(f"checkpoint {checkpoint.model_path} has no .extra.pt beside it; "
                               "delete the checkpoint folder to retrain from scratch")
