@@ -4,6 +4,7 @@ import csv
 import shutil
 
 import numpy as np
+import pytest
 import torch
 from stable_baselines3 import SAC
 
@@ -56,6 +57,8 @@ def test_checkpoint_resume_continues_step_count(tmp_path):
     assert sorted(p.name for p in ckpt_dir.glob("*.zip")) == sorted(f"model_{s}_steps.zip" for s in expected)
     np_state_after_save = counter["np_state"]
 
+    with pytest.raises(TypeError, match="not its class"):  # the pre-format-2 call: load into a class
+        load_checkpoint(latest, SAC)
     np.random.seed(12345)  # scramble: resume must restore the saved RNG state
     resumed = tiny_sac(make_env())
     extra_state = load_checkpoint(latest, resumed)
