@@ -23,7 +23,8 @@ started; :class:`EpisodeStartRecorder` keeps that (the reset seed, or the env's 
 unseeded reset; WorldSwitchEnv then draws the same world and sub-env seed), and the resumed run starts
 that episode again. With the replay buffer, optimisers, SAC's entropy coefficient, global RNGs (python,
 numpy, torch), the action space's RNG and SB3's counters restored, the resumed run then takes the same
-steps as the uninterrupted one. On-policy learners (PPO) checkpoint at the first rollout start (right
+steps as the uninterrupted one (action noise, if any, is reset at every episode end and by ``learn``,
+so it too starts where the uninterrupted run is). On-policy learners (PPO) checkpoint at the first rollout start (right
 after the update) past each multiple, with their envs mid-episode: envs wrapped in
 ``EpisodeStartRecorder(Monitor(env))`` record the actions since their episode began and the resume
 replays them (exact: weights, episodes, Monitor's returns); unwrapped envs restart from ``reset``.
