@@ -1,0 +1,37 @@
+"""Redrawing a results folder never unpickles: payloads planted in the arrays the figures read
+(``experts.npz``, a cell's ``trajectories.npz``) do not run (stand-in suite; payload from tests/common)."""
+
+import numpy as np
+import pytest
+from test_harness_run import _cli
+
+from benchmarks import figures
+from benchmarks.run import main
+from tests.common.payloads import Payload, live
+
+
+@pytest.fixture
+def standin():
+    import harness_standin
+
+    harness_standin.install()
+    yield
+    harness_standin.uninstall()
+
+
+def test_planted_arrays_in_a_results_folder_do_not_run(standin, tmp_path):
+    assert main(_cli(tmp_path, "--workers", "1")) == 0
+    root = tmp_path / "standin" / "smoke"
+    marker = tmp_path / "PWNED"
+    cell = next(p for p in (root / "runs").iterdir() if (p / "trajectories.npz").is_file())
+    targets = [root / "experts.npz", cell / "trajectories.npz"]
+    for path in targets:
+        with np.load(path) as data:
+            keys = list(data.keys())
+        np.savez(path, **{k: np.array([Payload(marker)], dtype=object) for k in keys})
+        live(marker, lambda path=path, keys=keys: [np.load(path, allow_pickle=True)[k] for k in keys])
+    try:
+        figures.main([str(root)])  # may refuse the planted arrays; it must not run them
+    except ValueError as err:
+        assert "allow_pickle" in str(err)
+    assert not marker.exists()
