@@ -87,5 +87,5 @@ def test_killed_and_resumed_with_one_worker_gives_the_same_rows(smoke_root, tmp_
     resumed = pd.read_csv(root / "summary.csv")
     full = pd.read_csv(smoke_root / "summary.csv")
     full = full[full["world"] == "voila/Road-01-v0"].reset_index(drop=True)
-    assert len(resumed) == 4
+    assert len(resumed) == len(get_suite("smoke").cells(seeds=1))  # one eval world, one episode per cell
     assert resumed.to_csv(index=False) == full.to_csv(index=False)
