@@ -14,13 +14,12 @@ so a VOILA result that does not beat them is explained by survival, not by the d
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import hashlib
 import json
 import os
 import zlib
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -94,34 +93,15 @@ class SurvivalReward:
         return RewardOutput(reward=reward, terms=terms, done=lost)
 
 
-def _voila_reward(demo: Any, config: VoilaRewardConfig) -> VoilaReward:
-    if isinstance(demo, np.ndarray):
-        return VoilaReward(demo, config)
-    return VoilaReward.from_demo_file(demo, config)
-
-
 def survival_reward_factory(alive_bonus: float) -> Callable[[Any, Any], SurvivalReward]:
     """(demo, VoilaConfig) -> SurvivalReward tracking that demo: the shape train_voila builds rewards with."""
 
     def factory(demo: Any, config: Any) -> SurvivalReward:
-        return SurvivalReward(_voila_reward(demo, config.reward), alive_bonus, config.reward.done_penalty)
+        from algorithms.voila.train import voila_reward_for
+
+        return SurvivalReward(voila_reward_for(demo, config), alive_bonus, config.reward.done_penalty)
 
     return factory
-
-
-@contextlib.contextmanager
-def voila_reward_replaced(factory: Callable[[Any, Any], Any]) -> Iterator[None]:
-    """Inside the block, :func:`~algorithms.voila.train.train_voila` builds each world's reward with
-    ``factory(demo, config)`` instead of VOILA's. train_voila has no reward parameter; replacing its one
-    reward constructor keeps the trainer itself (SAC, wrappers, checkpoints, logs) exactly VOILA's."""
-    from algorithms.voila import train
-
-    original = train._reward_for
-    train._reward_for = factory
-    try:
-        yield
-    finally:
-        train._reward_for = original
 
 
 def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.PathLike,
@@ -186,9 +166,8 @@ def train_survival(config: Any, train_worlds: Sequence[str], demo_paths: Sequenc
     calibrations = [calibrate_alive_bonus(w, imitator_rigs[w], d, config.reward)
                     for w, d in zip(train_worlds, demo_paths, strict=True)]
     bonus = pooled_alive_bonus(calibrations)
-    with voila_reward_replaced(survival_reward_factory(bonus)):
-        trained = train_voila(config, list(train_worlds), list(demo_paths), encoder, out_dir, seed=seed,
-                              progress=progress)
+    trained = train_voila(config, list(train_worlds), list(demo_paths), encoder, out_dir, seed=seed,
+                          progress=progress, reward_factory=survival_reward_factory(bonus))
     control = {"kind": "survival", "alive_bonus": bonus, "done_penalty": config.reward.done_penalty,
                "calibration": calibrations}
     return _record(trained, "survival", control, out_dir)

@@ -20,7 +20,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -39,13 +39,18 @@ from algorithms.common.checkpoints import (
 )
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
+from algorithms.common.reward_api import RewardFunction
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.reward import VoilaReward
 
 DemoSource = str | os.PathLike | np.ndarray
+RewardFactory = Callable[[DemoSource, VoilaConfig], RewardFunction]
+"""(one world's demonstration, the run's config) -> that world's reward; VOILA's by default, a control's
+(``algorithms.voila.controls``) otherwise: everything else about the trainer stays VOILA's."""
 
 
-def _reward_for(demo: DemoSource, config: VoilaConfig) -> VoilaReward:
+def voila_reward_for(demo: DemoSource, config: VoilaConfig) -> VoilaReward:
+    """VOILA's own reward on one demonstration (a video path or uint8 frames [N, H, W, 3])."""
     if isinstance(demo, np.ndarray):
         return VoilaReward(demo, config.reward)
     return VoilaReward.from_demo_file(demo, config.reward)
@@ -58,16 +63,17 @@ def _default_rig(world_id: str) -> str:
 
 
 def make_training_env(
-    config: VoilaConfig, train_worlds: Sequence[str], demos: Sequence[DemoSource], encoder: Any, rig: Any
+    config: VoilaConfig, train_worlds: Sequence[str], demos: Sequence[DemoSource], encoder: Any, rig: Any,
+    reward_factory: RewardFactory = voila_reward_for,
 ):
-    """The env SAC trains on: per world, camera -> VOILA reward -> history wrapper; several worlds switch per episode."""
+    """The env SAC trains on: per world, camera -> reward -> history wrapper; several worlds switch per episode."""
     per_world = [
         make_policy_env(
             world_id,
             rig,
             encoder=encoder,
             policy_input=config.policy_input,
-            reward_fn=_reward_for(demo, config),
+            reward_fn=reward_factory(demo, config),
             reward_resolution_px=config.reward.resolution_px,
             max_episode_steps=config.max_episode_steps,
         )
@@ -90,12 +96,14 @@ def train_voila(
     progress: bool = True,
     rig: Any = None,
     resume: bool = True,
+    reward_factory: RewardFactory = voila_reward_for,
 ) -> TrainedPolicy:
     """Train (or resume, or reload) VOILA; returns a :class:`TrainedPolicy` evaluated on latent/lidar obs.
 
     train_worlds: gymnasium ids; demo_paths: one demonstration per world (a video path, or uint8
     frames [N, H, W, 3]). encoder: the shared FrozenEncoder (None allowed for ``policy_input="lidar"``).
-    rig: the imitator's rig (default: the first world's registered imitator rig).
+    rig: the imitator's rig (default: the first world's registered imitator rig). reward_factory: builds
+    each world's reward from its demonstration (default VOILA's; the controls pass theirs).
     """
     from stable_baselines3 import SAC
     from stable_baselines3.common.utils import set_random_seed
@@ -117,7 +125,7 @@ def train_voila(
 
     set_random_seed(seed)
     # the recorder lets a checkpoint taken at an episode end restart the next episode exactly (checkpoints.py)
-    env = EpisodeStartRecorder(make_training_env(config, train_worlds, demo_paths, encoder, rig))
+    env = EpisodeStartRecorder(make_training_env(config, train_worlds, demo_paths, encoder, rig, reward_factory))
     device = config.device
     started = time.perf_counter()
     final_path = out_dir / "model.zip"

@@ -79,19 +79,12 @@ def test_survival_reward_gives_the_done_penalty_on_voilas_done_events(demo_frame
         SurvivalReward(VoilaReward(demo_frames, sift_config()), float("nan"))
 
 
-def test_factory_and_replacement_give_train_voila_the_survival_reward(demo_frames):
-    from algorithms.voila import train
-
+def test_survival_factory_builds_the_survival_reward_for_train_voila(demo_frames):
     config = VoilaConfig()
     config.reward = sift_config()
     factory = controls.survival_reward_factory(0.3)
     built = factory(demo_frames, config)
     assert isinstance(built, SurvivalReward) and built.alive_bonus == 0.3 and built.done_penalty == -10.0
-    original = train._reward_for
-    with pytest.raises(RuntimeError, match="inside"), controls.voila_reward_replaced(factory):
-        assert train._reward_for is factory
-        raise RuntimeError("inside")
-    assert train._reward_for is original  # restored even when training fails
 
 
 def test_alive_bonus_is_the_mean_replay_f_and_cached_by_content(tmp_path, monkeypatch, demo_frames):
