@@ -24,6 +24,8 @@ from envs import registry
 from envs.experts import run_reference
 
 FOURCC = "mp4v"
+MAX_FRAMES_PER_STEP = 8
+"""Most demonstration frames per control step ``record_demo`` renders (8 = 53 fps on the road's 0.15 s step)."""
 
 
 class DemoError(RuntimeError):
@@ -76,16 +78,58 @@ def _trim_loop_closure(episode):
                                actions=episode.actions[: keep - 1])
 
 
-def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int = 128, seed: int = 0) -> Path:
-    """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (mp4) plus its pose sidecar; returns the path."""
+def _check_frames_per_step(frames_per_step) -> int:
+    if not isinstance(frames_per_step, int) or not 1 <= frames_per_step <= MAX_FRAMES_PER_STEP:
+        raise DemoError(f"frames_per_step={frames_per_step!r}: use an int in 1..{MAX_FRAMES_PER_STEP} (demo frames "
+                        f"per control step; 1 = the imitator's rate, 2 = a camera filming twice as fast)")
+    return frames_per_step
+
+
+def _denser(env, episode, frames_per_step: int):
+    """The episode as a camera filming ``frames_per_step`` times per control step would record it.
+
+    Why: a person's phone films at 30 fps while a robot acts at 4-7 Hz; the demonstration's frame rate is
+    a property of the recording, not of the imitator. Between two control steps the drive is smooth, so the
+    in-between frames are rendered at linearly interpolated poses (yaw the short way round) and times;
+    every ``frames_per_step``-th frame is the control-rate frame itself. Returns an Episode with
+    frames [(N-1)k+1, H, W, 3], poses [(N-1)k+1, 3] and each action repeated k times.
+    """
+    k = frames_per_step
+    if k == 1 or len(episode.poses) < 2:
+        return episode
+    base = env.unwrapped
+    dt_s = float(base.dt_s)
+    frames, poses = [episode.frames[0]], [episode.poses[0]]
+    for j in range(len(episode.poses) - 1):
+        p0, p1 = episode.poses[j], episode.poses[j + 1]
+        dyaw = (p1[2] - p0[2] + np.pi) % (2 * np.pi) - np.pi
+        for m in range(1, k):
+            alpha = m / k
+            pose = np.array([p0[0] + alpha * (p1[0] - p0[0]), p0[1] + alpha * (p1[1] - p0[1]), p0[2] + alpha * dyaw])
+            frames.append(base.render_pose(pose, time_s=(j + alpha) * dt_s))
+            poses.append(pose)
+        frames.append(episode.frames[j + 1])
+        poses.append(episode.poses[j + 1])
+    return dataclasses.replace(episode, frames=np.stack(frames), poses=np.stack(poses).astype(np.float64),
+                               actions=np.repeat(episode.actions, k, axis=0))
+
+
+def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int = 128, seed: int = 0,
+                frames_per_step: int = 1) -> Path:
+    """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (mp4) plus its pose sidecar; returns the path.
+
+    ``frames_per_step``: demonstration frames per control step (the camera films that much faster than the
+    imitator acts; the video's fps and the sidecar say so)."""
+    frames_per_step = _check_frames_per_step(frames_per_step)
     out = Path(out_path)
     if out.suffix.lower() != ".mp4":
         raise DemoError(f"{out}: demonstrations are written as .mp4; give an output path ending in .mp4")
     rig_obj = registry.get_rig(world_id, rig)
     env = gymnasium.make(world_id, rig=rig_obj, resolution=resolution)
     try:
-        episode = _trim_loop_closure(run_reference(env, "expert", seed))
-        fps = 1.0 / env.unwrapped.dt_s
+        episode = _trim_loop_closure(_denser(env, run_reference(env, "expert", seed), frames_per_step))
+        control_dt_s = float(env.unwrapped.dt_s)
+        fps = frames_per_step / control_dt_s
     finally:
         env.close()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -94,7 +138,8 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     os.close(fd)
     _write_video(Path(tmp_video), episode.frames, fps)
     meta = {"world_id": world_id, "rig": rig_obj.name, "rig_config": rig_obj.to_dict(), "seed": seed,
-            "resolution": resolution, "fps": fps, "n_frames": int(len(episode.frames)),
+            "resolution": resolution, "fps": fps, "control_dt_s": control_dt_s, "frames_per_step": frames_per_step,
+            "n_frames": int(len(episode.frames)),
             "collided": episode.collided, "poses": episode.poses.tolist()}
     tmp_meta = tmp_video + ".json"
     Path(tmp_meta).write_text(json.dumps(meta))
@@ -123,15 +168,21 @@ def demo_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
 
 
 def cached_demo(world_id: str, rig, resolution: int = 128, seed: int = 0,
-                cache_dir: str | os.PathLike | None = None) -> Path:
-    """Path of the expert demo for (world, rig config, resolution, seed, code version), recorded on first use."""
+                cache_dir: str | os.PathLike | None = None, frames_per_step: int = 1) -> Path:
+    """Path of the expert demo for (world, rig config, resolution, seed, frames per step, code version),
+    recorded on first use."""
     rig_obj = registry.get_rig(world_id, rig)
-    key = json.dumps({"world": world_id, "rig": rig_obj.to_dict(), "resolution": resolution, "seed": seed,
-                      "code": code_version()}, sort_keys=True)
-    digest = hashlib.sha1(key.encode()).hexdigest()[:16]
-    path = demo_cache_dir(cache_dir) / f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px-s{seed}-{digest}.mp4"
+    frames_per_step = _check_frames_per_step(frames_per_step)
+    content = {"world": world_id, "rig": rig_obj.to_dict(), "resolution": resolution, "seed": seed,
+               "code": code_version()}
+    if frames_per_step != 1:  # keeps the control-rate demos' keys as they were
+        content["frames_per_step"] = frames_per_step
+    digest = hashlib.sha1(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
+    rate = f"-x{frames_per_step}" if frames_per_step != 1 else ""
+    path = demo_cache_dir(cache_dir) / (f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px{rate}-s{seed}-"
+                                        f"{digest}.mp4")
     if not (path.exists() and sidecar_path(path).exists()):
-        record_demo(world_id, rig_obj, path, resolution=resolution, seed=seed)
+        record_demo(world_id, rig_obj, path, resolution=resolution, seed=seed, frames_per_step=frames_per_step)
     return path
 
 

@@ -1,12 +1,22 @@
 """Reward diagnostics: is VOILA's keypoint reward informative for this world and these two cameras?
 
-Karnan et al., ICRA 2022, sec. III-IV (reward, retrieval). A demonstration is recorded from rig A; the
-imitator's rig B is rendered at the demonstration's own poses (so the true expert frame of imitator frame
-i is i), on a laterally offset copy of that path and on a yaw-rotated copy. Reported:
+Karnan et al., ICRA 2022, sec. III-IV (reward, retrieval). A demonstration is recorded from rig A (``k``
+demo frames per control step, ``--frames-per-step``); the imitator's rig B is rendered at the
+demonstration's control-rate poses (so the true expert frame of imitator frame i is ``i * k``), on a
+laterally offset copy of that path and on a yaw-rotated copy. Reported (frame tolerances in demo frames):
 
 - ``retrieval_accuracy``: fraction of (evaluated) imitator frames whose whole-demo linear search picks a
   frame within +-3 of the truth (the reward's first-frame retrieval).
-- ``tracking_accuracy``: the same for the windowed tracker the reward runs along the expert path.
+- ``tracking_accuracy``: fraction of the replay's steps at which the reward's running index i_t (the
+  windowed tracker, reset at the first frame and never stopped) is within +-3 of the true frame.
+- ``first_frame_within`` / ``first_frame_lead_median``: over ``n_spawns`` randomised env spawns (seeds
+  1000..), the share whose first-frame linear search lands within +-3 of the demo frame nearest the
+  spawn, and the median lead (retrieved - true) [demo frames]; a lead the forward-only window never undoes.
+- ``alive_margin``: ``F_on_path - F_unrelated``, the mean F along the replay minus the mean density of
+  the same imitator frames against the demo frame half the demonstration away: how much more the reward
+  pays for being on the demonstration than for merely being alive.
+- ``reward_beats_offset`` / ``reward_beats_rotated``: fraction of steps whose on-path reward exceeds the
+  same step's reward on the offset / rotated path.
 - ``reward_on_path`` / ``reward_offset`` / ``reward_rotated``: mean per-step reward ``VoilaReward.step``
   returns along each path, reset at its first frame and never stopped (steps with fewer than
   ``min_matches`` matches score ``done_penalty`` and are counted in ``lost_*``).
@@ -17,7 +27,8 @@ i is i), on a laterally offset copy of that path and on a yaw-rotated copy. Repo
 
     python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --json
     python -m algorithms.voila.diagnose voila/Hallway-v0 --demo-rig human --rig height=0.3,pitch=10
-    python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --set window_start=0
+    python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --frames-per-step 2
+    python -m algorithms.voila.diagnose voila/Road-01-v0 --demo my_dashcam.mp4 --rig car   # a user's video
 """
 
 from __future__ import annotations
@@ -70,24 +81,66 @@ def parse_rig(text: str, world_id: str) -> Any:
 
 @dataclasses.dataclass
 class Demo:
-    """frames uint8 [N, H, W, 3] from the demonstrator rig; poses float64 [N, 3]; source for messages."""
+    """frames uint8 [N, H, W, 3] from the demonstrator rig; poses float64 [N, 3] (None for a user's video
+    without a sidecar); source for messages; frames_per_step demo frames per imitator control step."""
 
     frames: np.ndarray
-    poses: np.ndarray
+    poses: np.ndarray | None
     source: str
+    frames_per_step: int = 1
 
 
-def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int) -> Demo:
+def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int, frames_per_step: int = 1) -> Demo:
     """The demonstration with its poses, through the same video path training uses (envs.demos)."""
     from envs import demos
 
-    path = demos.cached_demo(world_id, rig, resolution=resolution_px, seed=seed)
+    path = demos.cached_demo(world_id, rig, resolution=resolution_px, seed=seed, frames_per_step=frames_per_step)
     demo = demos.load_demo(path)
     if demo.poses is None:
         raise SystemExit(
             f"{path}: no pose sidecar {demos.sidecar_path(path)}; delete the video to re-record it"
         )
-    return Demo(np.asarray(demo.frames), np.asarray(demo.poses, np.float64), str(path))
+    return Demo(np.asarray(demo.frames), np.asarray(demo.poses, np.float64), str(path), frames_per_step)
+
+
+def load_user_demo(path: Path, resolution_px: int) -> Demo:
+    """A demonstration video given by the user (``--demo``): frames, and poses if it has a pose sidecar.
+
+    Runs the content checks of :mod:`envs.demos` where it has them (``check_demo``), else load_demo's own.
+    """
+    from envs import demos
+
+    demo = demos.load_demo(path, resolution=resolution_px)
+    check = getattr(demos, "check_demo", None)
+    if check is not None:
+        check(demo, path)
+    k = int(demo.meta.get("frames_per_step", 1))
+    poses = None if demo.poses is None else np.asarray(demo.poses, np.float64)
+    return Demo(np.asarray(demo.frames), poses, str(path), k)
+
+
+def nearest_demo_frame(demo_poses: np.ndarray, pose: np.ndarray) -> int:
+    """Index of the demo pose [N, 3] nearest (in x, y) to ``pose`` [3]: a spawn's true demo frame (scoring only)."""
+    return int(np.argmin(np.linalg.norm(demo_poses[:, :2] - np.asarray(pose)[None, :2], axis=1)))
+
+
+def render_spawns(world_id: str, rig: Any, resolution_px: int, n_spawns: int, first_seed: int = 1000
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """First imitator frames of ``n_spawns`` seeded env resets: frames uint8 [S, R, R, 3], poses float64 [S, 3]."""
+    import gymnasium
+
+    import envs  # noqa: F401
+
+    env = gymnasium.make(world_id, rig=rig, resolution=resolution_px)
+    frames, poses = [], []
+    try:
+        for s in range(n_spawns):
+            _, info = env.reset(seed=first_seed + s)
+            poses.append(np.asarray(info["pose"], np.float64))
+            frames.append(env.unwrapped.render_pose(info["pose"], resolution_px, rig, time_s=0.0))
+    finally:
+        env.close()
+    return np.stack(frames), np.stack(poses)
 
 
 def shifted_poses(poses: np.ndarray, lateral_m: float = 0.0, yaw_deg: float = 0.0) -> np.ndarray:
@@ -126,6 +179,12 @@ def reward_along(reward: VoilaReward, frames: np.ndarray) -> dict[str, np.ndarra
     return out
 
 
+def first_frame_leads(reward: VoilaReward, spawn_frames: np.ndarray, spawn_truth: np.ndarray) -> np.ndarray:
+    """Lead (retrieved - true demo frame) of the reward's first-frame search for each spawn frame -> int [S]."""
+    found = [reward.retriever.search_all(reward.features(f))[0] for f in spawn_frames]
+    return np.asarray(found, np.int64) - np.asarray(spawn_truth, np.int64)
+
+
 def diagnose_frames(
     demo_frames: np.ndarray,
     paths: dict[str, np.ndarray],
@@ -133,13 +192,22 @@ def diagnose_frames(
     eval_every: int = 1,
     tolerance: int = 3,
     progress: bool = False,
+    frames_per_step: int = 1,
+    spawn_frames: np.ndarray | None = None,
+    spawn_truth: np.ndarray | None = None,
 ) -> dict[str, Any]:
     """The diagnostics from frames alone (no env): demo [N, H, W, 3]; paths ``on``, ``offset``, ``rotated``
-    each [N, H, W, 3] with imitator frame i truly matching demo frame i."""
+    each [M, H, W, 3] with imitator frame i truly matching demo frame ``min(i * frames_per_step, N - 1)``;
+    optional spawn frames [S, H, W, 3] with their true demo frames int [S]. Tolerances in demo frames."""
+    k = int(frames_per_step)
+    if k < 1:
+        raise ValueError(f"frames_per_step must be >= 1, got {frames_per_step}")
     reward = VoilaReward(demo_frames, config, demo_source="diagnostics demo")
     det, demo = reward.detector, reward.demo.features
     n = len(demo)
-    eval_idx = np.arange(0, n, max(1, eval_every))
+    m = len(paths["on"])
+    eval_idx = np.arange(0, m, max(1, eval_every))
+    true_of = np.minimum(eval_idx * k, n - 1)  # the demo frame each evaluated imitator frame shows
     feats = {name: [reward.features(f) for f in frames] for name, frames in paths.items()}
 
     retrieved = []
@@ -147,24 +215,28 @@ def diagnose_frames(
         retrieved.append(reward.retriever.search_all(feats["on"][i])[0])
     retrieved = np.asarray(retrieved)
     dens = {
-        name: np.asarray([match_density(det, f[i], demo[i]) for i in eval_idx]) for name, f in feats.items()
+        name: np.asarray([match_density(det, f[i], demo[j]) for i, j in zip(eval_idx, true_of, strict=True)])
+        for name, f in feats.items()
     }
-    far = (eval_idx + n // 2) % n
+    far = (true_of + n // 2) % n
     unrelated = np.asarray(
         [match_density(det, feats["on"][i], demo[j]) for i, j in zip(eval_idx, far, strict=True)]
     )
 
     runs = {name: reward_along(reward, frames) for name, frames in paths.items()}
-    truth = np.arange(1, n)
+    truth = np.minimum(np.arange(1, m) * k, n - 1)
     track = runs["on"]["retrieval_index"]
     result: dict[str, Any] = {
         "detector": config.detector,
         "resolution_px": config.resolution_px,
+        "frames_per_step": k,
         "n_demo_frames": int(n),
+        "n_replay_steps": int(m - 1),
         "n_eval_frames": int(len(eval_idx)),
-        "retrieval_accuracy": float(np.mean(np.abs(retrieved - eval_idx) <= tolerance)),
+        "retrieval_accuracy": float(np.mean(np.abs(retrieved - true_of) <= tolerance)),
         "tracking_accuracy": float(np.mean(np.abs(track - truth) <= tolerance)),
         "density_unrelated": float(unrelated.mean()),
+        "F_unrelated": float(unrelated.mean()),
         "demo_keypoints_mean": float(reward.demo.keypoint_counts.mean()),
     }
     for name, run in runs.items():
@@ -173,17 +245,52 @@ def diagnose_frames(
         result[f"F_{key}"] = float(run["F"].mean())
         result[f"lost_{key}"] = float(run["lost"].mean())
         result[f"density_{name}"] = float(dens[name].mean())
+    result["alive_margin"] = result["F_on_path"] - result["F_unrelated"]
     for name in ("offset", "rotated"):
         if name in dens:
             result[f"on_beats_{name}"] = float(np.mean(dens["on"] > dens[name]))
+            result[f"reward_beats_{name}"] = float(np.mean(runs["on"]["reward"] > runs[name]["reward"]))
+    leads = np.zeros(0, np.int64)
+    if spawn_frames is not None and len(spawn_frames):
+        if spawn_truth is None or len(spawn_truth) != len(spawn_frames):
+            raise ValueError("spawn_truth must give one true demo frame per spawn frame")
+        leads = first_frame_leads(reward, spawn_frames, spawn_truth)
+        result["n_spawns"] = int(len(leads))
+        result["first_frame_within"] = float(np.mean(np.abs(leads) <= tolerance))
+        result["first_frame_lead_median"] = float(np.median(leads))
     result["_series"] = {
         "eval_idx": eval_idx,
+        "true_of": true_of,
+        "truth": truth,
         "retrieved": retrieved,
         "density": dens,
         "runs": runs,
         "unrelated": unrelated,
+        "leads": leads,
     }
     return result
+
+
+def demo_only(demo_frames: np.ndarray, config: VoilaRewardConfig, gap_frames: int = 1) -> dict[str, Any]:
+    """What a demonstration without poses allows: its keypoints and how distinct its frames are.
+
+    ``density_next``: mean density of frame i against frame i + ``gap_frames``; ``density_unrelated``:
+    against the frame half the demonstration away (the floor a lost imitator is still paid).
+    """
+    reward = VoilaReward(demo_frames, config, demo_source="diagnostics demo")
+    det, feats = reward.detector, reward.demo.features
+    n = len(feats)
+    idx = np.arange(0, max(n - gap_frames, 1))
+    nxt = [match_density(det, feats[i], feats[min(i + gap_frames, n - 1)]) for i in idx]
+    far = [match_density(det, feats[i], feats[(i + n // 2) % n]) for i in idx]
+    return {
+        "detector": config.detector,
+        "resolution_px": config.resolution_px,
+        "n_demo_frames": int(n),
+        "demo_keypoints_mean": float(reward.demo.keypoint_counts.mean()),
+        "density_next": float(np.mean(nxt)),
+        "density_unrelated": float(np.mean(far)),
+    }
 
 
 def plot(
@@ -198,19 +305,21 @@ def plot(
     series = result["_series"]
     fig, axes = plt.subplots(2, 2, figsize=(11, 8))
     n = len(demo_frames)
-    picks = np.linspace(0, n - 1, 4).astype(int)
-    top = np.concatenate([demo_frames[i] for i in picks], axis=1)
+    k = int(result.get("frames_per_step", 1))
+    picks = np.linspace(0, len(paths["on"]) - 1, 4).astype(int)
+    top = np.concatenate([demo_frames[min(i * k, n - 1)] for i in picks], axis=1)
     bottom = np.concatenate([paths["on"][i] for i in picks], axis=1)
     axes[0, 0].imshow(np.concatenate([top, bottom], axis=0))
     axes[0, 0].set_title("demo (top) vs imitator on path (bottom)")
     axes[0, 0].axis("off")
+    m = len(series["runs"]["on"]["retrieval_index"]) + 1
     axes[0, 1].plot(series["eval_idx"], series["retrieved"], ".", label="linear search")
-    axes[0, 1].plot(np.arange(1, n), series["runs"]["on"]["retrieval_index"], "-", label="reward tracker")
-    axes[0, 1].plot([0, n - 1], [0, n - 1], "k--", lw=0.8, label="truth")
+    axes[0, 1].plot(np.arange(1, m), series["runs"]["on"]["retrieval_index"], "-", label="reward tracker")
+    axes[0, 1].plot(np.arange(1, m), series["truth"], "k--", lw=0.8, label="truth")
     axes[0, 1].set(
-        xlabel="imitator frame",
+        xlabel="imitator frame (control step)",
         ylabel="retrieved demo frame",
-        title=f"retrieval acc {result['retrieval_accuracy']:.2f}, tracking {result['tracking_accuracy']:.2f}",
+        title=f"retrieval {result['retrieval_accuracy']:.2f}, tracking {result['tracking_accuracy']:.2f}",
     )
     axes[0, 1].legend()
     for name, run in series["runs"].items():
@@ -230,7 +339,7 @@ def plot(
 
 def diagnose_world(
     world_id: str,
-    demo_rig: str,
+    demo_rig: str | None,
     rig: str,
     config: VoilaRewardConfig,
     offset_m: float = 0.75,
@@ -240,32 +349,49 @@ def diagnose_world(
     eval_every: int = 2,
     figure: Path | None = None,
     progress: bool = True,
+    frames_per_step: int = 1,
+    n_spawns: int = 20,
+    demo_path: Path | None = None,
 ) -> dict[str, Any]:
-    """Record/load the demo from ``demo_rig``, render ``rig`` along on/offset/rotated paths, diagnose."""
-    rig_a, rig_b = parse_rig(demo_rig, world_id), parse_rig(rig, world_id)
+    """Record/load the demo from ``demo_rig`` (or read ``demo_path``), render ``rig`` along the on/offset/
+    rotated paths at the demo's control-rate poses and at ``n_spawns`` randomised spawns, diagnose."""
+    from envs import registry
+
+    registry.get_world(world_id)  # unknown world: UnknownWorldError before any rendering
+    rig_b = parse_rig(rig, world_id)
     # record at the reward's resolution, as the trainer does (algorithms.voila.train)
     demo_px = demo_resolution_px or config.resolution_px
-    demo = record_expert_demo(world_id, rig_a, demo_px, seed)
+    if demo_path is not None:
+        demo = load_user_demo(Path(demo_path), demo_px)
+        demo_name = Path(demo_path).name
+    else:
+        if demo_rig is None:
+            raise SystemExit("diagnose: give --demo-rig RIG (record the expert) or --demo PATH (your own video)")
+        rig_a = parse_rig(demo_rig, world_id)
+        demo = record_expert_demo(world_id, rig_a, demo_px, seed, frames_per_step=frames_per_step)
+        demo_name = rig_a.name
+    info = {"world": world_id, "demo_rig": demo_name, "rig": rig_b.name, "seed": seed, "demo_source": demo.source}
+    if demo.poses is None:  # a user's video without a pose sidecar: nothing to render the imitator along
+        result = demo_only(demo.frames, config)
+        result.update(info, note="no pose sidecar: only the demonstration's own checks")
+        return result
+    k = demo.frames_per_step
+    control_poses = demo.poses[::k]  # the imitator acts once per k demo frames
     render_px = max(config.resolution_px, 64)
     paths = {
-        "on": render_path(world_id, rig_b, demo.poses, render_px),
-        "offset": render_path(world_id, rig_b, shifted_poses(demo.poses, lateral_m=offset_m), render_px),
-        "rotated": render_path(world_id, rig_b, shifted_poses(demo.poses, yaw_deg=rotate_deg), render_px),
+        "on": render_path(world_id, rig_b, control_poses, render_px),
+        "offset": render_path(world_id, rig_b, shifted_poses(control_poses, lateral_m=offset_m), render_px),
+        "rotated": render_path(world_id, rig_b, shifted_poses(control_poses, yaw_deg=rotate_deg), render_px),
     }
-    result = diagnose_frames(demo.frames, paths, config, eval_every=eval_every, progress=progress)
-    result.update(
-        {
-            "world": world_id,
-            "demo_rig": rig_a.name,
-            "rig": rig_b.name,
-            "offset_m": offset_m,
-            "rotate_deg": rotate_deg,
-            "seed": seed,
-            "demo_source": demo.source,
-        }
-    )
+    spawn_frames = spawn_truth = None
+    if n_spawns > 0:
+        spawn_frames, spawn_poses = render_spawns(world_id, rig_b, render_px, n_spawns)
+        spawn_truth = np.asarray([nearest_demo_frame(demo.poses, p) for p in spawn_poses])
+    result = diagnose_frames(demo.frames, paths, config, eval_every=eval_every, progress=progress,
+                             frames_per_step=k, spawn_frames=spawn_frames, spawn_truth=spawn_truth)
+    result.update(info, offset_m=offset_m, rotate_deg=rotate_deg)
     if figure is not None:
-        title = f"{world_id}: demo {rig_a.name} -> imitator {rig_b.name}, {config.detector} {config.resolution_px} px"
+        title = f"{world_id}: demo {demo_name} (x{k}) -> imitator {rig_b.name}, {config.detector} {config.resolution_px} px"
         plot(result, demo.frames, paths, title, Path(figure))
     return result
 
@@ -275,12 +401,17 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m algorithms.voila.diagnose", description=__doc__.split("\n")[0]
     )
     parser.add_argument("world", help="world id, e.g. voila/Road-01-v0 (python -m envs list)")
-    parser.add_argument(
-        "--demo-rig", required=True, help="demonstrator rig: name or height=..,pitch=..,fov=.."
-    )
+    parser.add_argument("--demo-rig", default=None,
+                        help="demonstrator rig: name or height=..,pitch=..,fov=.. (required without --demo)")
+    parser.add_argument("--demo", type=Path, default=None, metavar="PATH",
+                        help="your own demonstration video instead of recording the expert (with a "
+                             ".poses.json sidecar for the path diagnostics)")
     parser.add_argument("--rig", required=True, help="imitator rig: name or height=..,pitch=..,fov=..")
     parser.add_argument("--detector", default=VoilaRewardConfig.detector)
     parser.add_argument("--resolution", type=int, default=VoilaRewardConfig.resolution_px, help="reward px")
+    parser.add_argument("--frames-per-step", type=int, default=1,
+                        help="demo frames recorded per imitator control step (camera rate / control rate)")
+    parser.add_argument("--spawns", type=int, default=20, help="randomised spawns for the first-frame lead")
     parser.add_argument("--offset-m", type=float, default=0.75, help="lateral offset of the off path [m]")
     parser.add_argument("--rotate-deg", type=float, default=15.0, help="yaw of the rotated path [deg]")
     parser.add_argument("--seed", type=int, default=0, help="demonstration seed")
@@ -290,11 +421,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
                         help="other VoilaRewardConfig fields, e.g. --set window_start=0 mnn_ratio=0.95")
     args = parser.parse_args(argv)
+    if args.demo is None and args.demo_rig is None:
+        parser.error("give --demo-rig RIG (record the expert from that rig) or --demo PATH (your own video)")
+    if args.spawns < 0:
+        parser.error(f"--spawns must be >= 0, got {args.spawns}")
 
     import torch
 
     torch.set_num_threads(1)  # the reward runs in every env worker; diagnose like it is used
     from algorithms.common.config import ConfigError
+    from envs.demos import DemoError
+    from envs.registry import UnknownRigError, UnknownWorldError
 
     try:
         config = VoilaRewardConfig(detector=args.detector, resolution_px=args.resolution)
@@ -303,27 +440,34 @@ def main(argv: list[str] | None = None) -> int:
             if not sep:
                 raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. window_start=0")
             config.override(key, value)
-    except ConfigError as err:
+        result = diagnose_world(
+            args.world,
+            args.demo_rig,
+            args.rig,
+            config,
+            offset_m=args.offset_m,
+            rotate_deg=args.rotate_deg,
+            seed=args.seed,
+            eval_every=args.eval_every,
+            figure=args.figure,
+            progress=not args.json,
+            frames_per_step=args.frames_per_step,
+            n_spawns=args.spawns,
+            demo_path=args.demo,
+        )
+    except (UnknownWorldError, UnknownRigError) as err:
+        # KeyError's str() quotes its message; print the message itself
+        print(f"error: {err.args[0] if err.args else err}", file=sys.stderr)
+        return 2
+    except (ConfigError, DemoError, ValueError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    result = diagnose_world(
-        args.world,
-        args.demo_rig,
-        args.rig,
-        config,
-        offset_m=args.offset_m,
-        rotate_deg=args.rotate_deg,
-        seed=args.seed,
-        eval_every=args.eval_every,
-        figure=args.figure,
-        progress=not args.json,
-    )
-    result.pop("_series")
+    result.pop("_series", None)
     if args.json:
         print(json.dumps(result))
     else:
         for key, value in result.items():
-            print(f"{key:>22}: {value:.3f}" if isinstance(value, float) else f"{key:>22}: {value}")
+            print(f"{key:>24}: {value:.3f}" if isinstance(value, float) else f"{key:>24}: {value}")
     return 0
 
 

@@ -64,3 +64,83 @@ def test_rig_by_height_pitch_fov_keeps_the_imitator_rig_for_the_rest():
     assert (rig.height_m, rig.pitch_deg, rig.fov_deg) == (0.3, 10.0, car.fov_deg)
     with pytest.raises(SystemExit, match="KEY=VALUE"):
         parse_rig("altitude=3", "voila/Road-01-v0")
+
+
+def test_tracking_started_ahead_never_comes_back_and_the_lead_is_measured():
+    """Known answer: a replay whose first frame shows demo frame 10 resets the tracker there; the window
+    advances at least one frame a step, so i_t >= min(11 + t, 23) while the truth is t + 1: only the
+    steps t = 19..22 (index clipped at the last frame 23, truth 20..23) are within +-3, i.e. 4 of 23."""
+    strip = textured_strip(seed=5, width_px=900)
+    demo = sliding_frames(strip, 24, step_px=24, size_px=96)
+    on = sliding_frames(strip, 24, step_px=24, size_px=96, start_px=2)
+    on[0] = demo[10]
+    spawns = np.stack([demo[3], demo[8], demo[14]])
+    result = diagnose_frames(demo, {"on": on}, VoilaRewardConfig(detector="sift", resolution_px=96),
+                             eval_every=4, spawn_frames=spawns, spawn_truth=np.array([3, 8, 9]))
+    assert result["tracking_accuracy"] == pytest.approx(4 / 23)
+    np.testing.assert_array_equal(result["_series"]["leads"], [0, 0, 5])  # the third "truth" is 5 behind
+    assert result["first_frame_within"] == pytest.approx(2 / 3)
+    assert result["first_frame_lead_median"] == 0.0
+    assert result["alive_margin"] == pytest.approx(result["F_on_path"] - result["F_unrelated"])
+
+
+def test_a_demo_filmed_twice_as_fast_is_tracked_at_the_control_rate():
+    """Demo: 47 frames 12 px apart; imitator: every second view (24 px per step). With frames_per_step=2
+    the truth of imitator frame i is demo frame 2i, and the paper's window (next three) keeps up."""
+    strip = textured_strip(seed=7, width_px=900)
+    demo = sliding_frames(strip, 47, step_px=12, size_px=96)
+    on = sliding_frames(strip, 24, step_px=24, size_px=96, start_px=2)
+    offset = sliding_frames(strip, 24, step_px=24, size_px=96, start_px=40)
+    config = VoilaRewardConfig(detector="sift", resolution_px=96)
+    result = diagnose_frames(demo, {"on": on, "offset": offset}, config, eval_every=3, frames_per_step=2)
+    assert result["frames_per_step"] == 2 and result["n_replay_steps"] == 23
+    np.testing.assert_array_equal(result["_series"]["truth"], np.arange(1, 24) * 2)
+    assert result["tracking_accuracy"] == 1.0
+    assert result["retrieval_accuracy"] == 1.0
+    assert result["alive_margin"] > 0.1
+    assert result["on_beats_offset"] > 0.8
+    # read as if filmed at the control rate, the same replay is mostly off by more than 3 frames
+    same_rate = diagnose_frames(demo, {"on": on}, config, eval_every=3, frames_per_step=1)
+    assert same_rate["tracking_accuracy"] < 0.3
+
+
+def test_demo_only_reports_how_distinct_the_frames_are():
+    from algorithms.voila.diagnose import demo_only
+
+    strip = textured_strip(seed=3, width_px=900)
+    frames = sliding_frames(strip, 20, step_px=20, size_px=96)
+    out = demo_only(frames, VoilaRewardConfig(detector="sift", resolution_px=96))
+    assert out["n_demo_frames"] == 20
+    assert out["density_next"] > out["density_unrelated"] + 0.1
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["voila/Nope-v0", "--demo-rig", "truck", "--rig", "car"], "unknown world 'voila/Nope-v0'; valid ids"),
+        (["voila/Road-01-v0", "--demo-rig", "bus", "--rig", "car"], "unknown rig 'bus' for voila/Road-01-v0"),
+        (["voila/Road-01-v0", "--demo-rig", "truck", "--rig", "tram"], "unknown rig 'tram'"),
+        (["voila/Road-01-v0", "--demo", "/nonexistent/clip.mp4", "--rig", "car"], "clip.mp4 does not exist"),
+    ],
+)
+def test_cli_bad_world_rig_or_demo_is_one_line(capsys, argv, message):
+    from algorithms.voila.diagnose import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err and "Traceback" not in err
+
+
+def test_cli_user_video_without_poses_gets_the_demo_checks(tmp_path, capsys):
+    import json
+
+    from algorithms.voila.diagnose import main
+
+    strip = textured_strip(seed=9, width_px=900)
+    path = tmp_path / "clip.mp4"
+    _write_video(path, sliding_frames(strip, 12, step_px=20, size_px=96)[..., ::-1])
+    assert main(["voila/Road-01-v0", "--demo", str(path), "--rig", "car", "--detector", "sift",
+                 "--resolution", "96", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n_demo_frames"] == 12 and out["demo_rig"] == "clip.mp4"
+    assert out["density_next"] > out["density_unrelated"]
