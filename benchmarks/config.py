@@ -40,9 +40,15 @@ class DemoConfig(Config):
     """Square size of the recorded demonstration frames [px]."""
     seed: int = 0
     """Seed of the demonstrator's episode (its spawn)."""
+    frames_per_step: int = 2
+    """Demonstration frames per imitator control step: the camera films this much faster than the robot acts
+    (a phone at 30 fps, a robot at 4-7 Hz); the video's fps and its sidecar record it. At 1 the paper's
+    window (the next three frames, advancing every step) drifts ahead of the imitator under any noise
+    (python -m algorithms.voila.diagnose ... --frames-per-step 1 vs 2; README diagnostics table)."""
 
     def validate(self) -> None:
         require(16 <= self.resolution_px <= 2048, f"demo.resolution_px must be in 16..2048, got {self.resolution_px}")
+        require(1 <= self.frames_per_step <= 8, f"demo.frames_per_step must be in 1..8, got {self.frames_per_step}")
 
 
 @dataclasses.dataclass

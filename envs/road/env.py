@@ -38,6 +38,14 @@ class RoadEnv(EgoCameraEnv):
     def _scene(self) -> tuple[list[Prim], Lighting]:
         return scene.build_prims(self.track), scene.lighting(self.track)
 
+    def _build_bodies(self, client_id: int, prims) -> list[int]:
+        """Textured boxes as meshes showing the whole image per face: pybullet's own cube shows one 1/16
+        cell of it magnified 4x, so asphalt looked like repeating blocks and house fronts like flat
+        colour (unrelated frames then matched as well as the true one)."""
+        from envs.hallway import meshes
+
+        return meshes.build_scene(client_id, prims)
+
     def _sim_reset(self, rng: np.random.Generator) -> np.ndarray:
         x = self.track.start_x_m + float(rng.uniform(-1.0, 1.0))
         lateral = float(rng.uniform(-SPAWN_LATERAL_M, SPAWN_LATERAL_M))

@@ -145,4 +145,29 @@ def build_prims(spec: TrackSpec) -> list[Prim]:
                     prims.append(Prim("box", (sx, sy, 1.9), (0.55, 0.04, 0.5), yaw_rad=side * float(rng.uniform(0.5, 1.1)),
                                       texture=_tex(spec, "poster", count, 128), tag="sign"))
             x += width + float(rng.uniform(1.5, 6.0))
+
+    # street furniture at the curb, where both rigs see it: lamp posts with banners, bus-stop posters,
+    # bins; each with its own seeded texture and spacing, so no two stretches of a street look alike
+    furniture = spec.rng("furniture")  # its own stream: the houses above keep their layout
+    for side in (-1, 1):
+        x = x_lo + float(furniture.uniform(0, 8))
+        while x < x_hi:
+            if not spec.in_intersection(x, margin_m=1.5):
+                y = side * (hw + 0.55)
+                face_traffic = side * float(furniture.uniform(0.4, 1.1))
+                pick = furniture.random()
+                if pick < 0.4:  # lamp post with a banner at 2.4-3.4 m
+                    pole_h = float(furniture.uniform(4.0, 5.5))
+                    prims.append(Prim("cylinder", (x, y, pole_h / 2), (0.07, 0.07, pole_h / 2),
+                                      rgba=(0.25, 0.26, 0.28, 1.0), tag="furniture", solid=False))
+                    prims.append(Prim("box", (x, y, float(furniture.uniform(2.4, 3.4))), (0.35, 0.03, 0.5),
+                                      yaw_rad=face_traffic, texture=_tex(spec, "poster", count, 128),
+                                      tag="furniture", solid=False))
+                elif pick < 0.75:  # a poster board on legs at 0.4-2.2 m
+                    prims.append(Prim("box", (x, y, 1.3), (0.6, 0.04, 0.9), yaw_rad=face_traffic,
+                                      texture=_tex(spec, "poster", count, 128), tag="furniture", solid=False))
+                else:  # a bin
+                    prims.append(Prim("box", (x, y, 0.45), (0.3, 0.3, 0.45), yaw_rad=face_traffic,
+                                      texture=_tex(spec, "solid_noise", count, 64), tag="furniture", solid=False))
+            x += float(furniture.uniform(5.0, 12.0))
     return prims

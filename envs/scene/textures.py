@@ -146,10 +146,15 @@ def _poster(rng: np.random.Generator, size_px: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 @register("asphalt")
 def _asphalt(rng: np.random.Generator, size_px: int) -> np.ndarray:
-    """Grey asphalt with grain, tar-sealed cracks, patches and a manhole: every segment unique."""
+    """Grey asphalt with faint grain, tar-sealed cracks, patches, a manhole and road paint: every segment unique.
+
+    The grain is kept faint: at a camera's 128 px real asphalt is nearly smooth, and a strong pixel grit gave
+    every frame hundreds of look-alike keypoints that matched any other stretch of road (the unrelated-frame
+    density floor); the distinctive marks (cracks, patches, paint) are what a detector should find.
+    """
     grey = rng.uniform(70, 110)
-    image = to_rgb(noise(rng, size_px, octaves=5, base=grey, contrast=14.0))
-    image = image.astype(np.int16) + rng.integers(-12, 13, size=(size_px, size_px, 1))  # fine grit
+    image = to_rgb(noise(rng, size_px, octaves=4, base=grey, contrast=7.0))
+    image = image.astype(np.int16) + rng.integers(-3, 4, size=(size_px, size_px, 1))  # faint grit
     image = np.clip(image, 0, 255).astype(np.uint8)
     for _ in range(int(rng.integers(1, 4))):  # repair patches, darker or lighter
         p0 = rng.integers(0, size_px, 2)
@@ -164,6 +169,16 @@ def _asphalt(rng: np.random.Generator, size_px: int) -> np.ndarray:
         centre = tuple(int(v) for v in rng.integers(size_px // 5, 4 * size_px // 5, 2))
         cv2.circle(image, centre, size_px // 14, (45, 45, 48), -1)
         cv2.circle(image, centre, size_px // 14, (120, 120, 120), 2)
+    if rng.random() < 0.6:  # worn road paint: a word, a number or an arrow, as on real streets
+        paint = tuple(int(c) for c in rng.uniform(170, 235) * np.array([1.0, 1.0, rng.uniform(0.6, 1.0)]))
+        org = (int(rng.integers(0, size_px // 2)), int(rng.integers(size_px // 4, size_px)))
+        if rng.random() < 0.5:
+            word = str(rng.choice(["SLOW", "STOP", "BUS", "XING", "KEEP", "ONLY", "AHEAD", "20", "30", "PED"]))
+            cv2.putText(image, word, org, cv2.FONT_HERSHEY_SIMPLEX, size_px / 160 * rng.uniform(0.7, 1.3), paint,
+                        max(1, size_px // 64), cv2.LINE_AA)
+        else:
+            tip = (org[0] + int(rng.integers(size_px // 6, size_px // 2)), org[1] - int(rng.integers(-20, 20)))
+            cv2.arrowedLine(image, org, tip, paint, max(1, size_px // 48), cv2.LINE_AA, tipLength=0.35)
     return image
 
 

@@ -89,3 +89,29 @@ def test_cli_strip_writes_both_rigs(tmp_path):
     assert cli(["strip", "voila/Road-01-v0", "--rigs", "car", "truck", "--frames", "2", "--resolution", "32",
                 "--out", str(out)]) == 0
     assert cv2.imread(str(out)).shape == (64, 64, 3)
+
+
+def test_denser_recording_adds_in_between_frames_and_says_so(tmp_path, recorded):
+    """frames_per_step=2: a camera filming twice per control step. Every second frame is the control-rate
+    frame, the poses in between are the midpoints, and the video's fps and the sidecar record the rate."""
+    dense = demos.load_demo(demos.record_demo("voila/Road-01-v0", "truck", tmp_path / "x2.mp4", resolution=48,
+                                              seed=2, frames_per_step=2))
+    base = demos.load_demo(recorded)
+    n = len(base.frames)
+    assert len(dense.frames) == 2 * n - 1 and len(dense.poses) == 2 * n - 1
+    np.testing.assert_allclose(dense.poses[::2], base.poses)
+    np.testing.assert_allclose(dense.poses[1::2, :2], (base.poses[:-1, :2] + base.poses[1:, :2]) / 2)
+    error = np.abs(dense.frames[::2].astype(float) - base.frames.astype(float)).mean()
+    assert error < 10.0
+    assert dense.meta["frames_per_step"] == 2 and base.meta["frames_per_step"] == 1
+    assert dense.meta["fps"] == pytest.approx(2 * base.meta["fps"])
+    assert dense.meta["control_dt_s"] == pytest.approx(1 / base.meta["fps"])
+    capture = cv2.VideoCapture(str(tmp_path / "x2.mp4"))
+    assert capture.get(cv2.CAP_PROP_FPS) == pytest.approx(dense.meta["fps"], rel=0.01)
+    capture.release()
+
+
+@pytest.mark.parametrize("bad", [0, 9, 1.5, "2"])
+def test_bad_frames_per_step_is_a_clear_error(tmp_path, bad):
+    with pytest.raises(demos.DemoError, match="frames_per_step"):
+        demos.cached_demo("voila/Road-01-v0", "truck", resolution=32, frames_per_step=bad, cache_dir=tmp_path)
