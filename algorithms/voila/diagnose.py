@@ -27,7 +27,7 @@ laterally offset copy of that path and on a yaw-rotated copy. Reported (frame to
 
     python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --json
     python -m algorithms.voila.diagnose voila/Hallway-v0 --demo-rig human --rig height=0.3,pitch=10
-    python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --frames-per-step 2
+    python -m algorithms.voila.diagnose voila/Road-01-v0 --demo-rig truck --rig car --frames-per-step 1
     python -m algorithms.voila.diagnose voila/Road-01-v0 --demo my_dashcam.mp4 --rig car   # a user's video
 """
 
@@ -409,8 +409,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rig", required=True, help="imitator rig: name or height=..,pitch=..,fov=..")
     parser.add_argument("--detector", default=VoilaRewardConfig.detector)
     parser.add_argument("--resolution", type=int, default=VoilaRewardConfig.resolution_px, help="reward px")
-    parser.add_argument("--frames-per-step", type=int, default=1,
-                        help="demo frames recorded per imitator control step (camera rate / control rate)")
+    parser.add_argument("--frames-per-step", type=int, default=2,
+                        help="demo frames recorded per imitator control step (camera rate / control rate); "
+                             "default 2, the benchmark's demo.frames_per_step")
     parser.add_argument("--spawns", type=int, default=20, help="randomised spawns for the first-frame lead")
     parser.add_argument("--offset-m", type=float, default=0.75, help="lateral offset of the off path [m]")
     parser.add_argument("--rotate-deg", type=float, default=15.0, help="yaw of the rotated path [deg]")

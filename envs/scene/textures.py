@@ -146,15 +146,14 @@ def _poster(rng: np.random.Generator, size_px: int) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 @register("asphalt")
 def _asphalt(rng: np.random.Generator, size_px: int) -> np.ndarray:
-    """Grey asphalt with faint grain, tar-sealed cracks, patches, a manhole and road paint: every segment unique.
+    """Grey asphalt with grain, tar-sealed cracks, patches, a manhole and road paint: every segment unique.
 
-    The grain is kept faint: at a camera's 128 px real asphalt is nearly smooth, and a strong pixel grit gave
-    every frame hundreds of look-alike keypoints that matched any other stretch of road (the unrelated-frame
-    density floor); the distinctive marks (cracks, patches, paint) are what a detector should find.
+    (A fainter grain, tried to lower the unrelated-frame density, cut the keypoints by a third and the
+    retrieval with them: README diagnostics table.)
     """
     grey = rng.uniform(70, 110)
-    image = to_rgb(noise(rng, size_px, octaves=4, base=grey, contrast=7.0))
-    image = image.astype(np.int16) + rng.integers(-3, 4, size=(size_px, size_px, 1))  # faint grit
+    image = to_rgb(noise(rng, size_px, octaves=5, base=grey, contrast=14.0))
+    image = image.astype(np.int16) + rng.integers(-12, 13, size=(size_px, size_px, 1))  # fine grit
     image = np.clip(image, 0, 255).astype(np.uint8)
     for _ in range(int(rng.integers(1, 4))):  # repair patches, darker or lighter
         p0 = rng.integers(0, size_px, 2)
