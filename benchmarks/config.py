@@ -46,8 +46,14 @@ class DemoConfig(Config):
     window (the next three frames, advancing every step) drifts ahead of the imitator under any noise
     (python -m algorithms.voila.diagnose ... --frames-per-step 1 vs 2; README diagnostics table)."""
 
+    run_up_m: float = 6.0
+    """Road worlds: the recording starts this far before the imitators' spawn area, centred and aligned in
+    the lane (a clip already rolling), so every spawn has demo views from just behind it; 0 = the seeded
+    spawn. The hallway patrol starts at its start (0 applied; the sidecar says so)."""
+
     def validate(self) -> None:
         require(16 <= self.resolution_px <= 2048, f"demo.resolution_px must be in 16..2048, got {self.resolution_px}")
+        require(0.0 <= self.run_up_m <= 8.0, f"demo.run_up_m must be in 0..8 m, got {self.run_up_m}")
         require(1 <= self.frames_per_step <= 8, f"demo.frames_per_step must be in 1..8, got {self.frames_per_step}")
 
 

@@ -110,7 +110,8 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             rig = demo_rig(provider, w, condition)
             say(f"demonstration {w} from rig {rig!r} ({condition})")
             demo_paths[condition][w] = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed,
-                                                              frames_per_step=config.demo.frames_per_step))
+                                                              frames_per_step=config.demo.frames_per_step,
+                                                              run_up_m=config.demo.run_up_m))
 
     encoder_spec = None
     if any(entries[c.algorithm].needs_encoder for c in cells):

@@ -34,7 +34,8 @@ class WorldProvider(Protocol):
     def expert_xy(self, world_id: str, seed: int) -> np.ndarray:
         """The expert's path on ``world_id``: float64 [N, 2] (x_m, y_m); the Hausdorff reference."""
 
-    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1) -> Path:
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1,
+                  run_up_m: float = 0.0) -> Path:
         """A cached demonstration video of ``world_id`` recorded from ``rig`` (``frames_per_step`` frames
         per control step)."""
 
@@ -79,7 +80,9 @@ class EnvsProvider:
 
         return np.asarray(expert_trajectory(world_id, seed=seed), dtype=np.float64)
 
-    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1) -> Path:
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1,
+                  run_up_m: float = 0.0) -> Path:
         from envs.demos import cached_demo
 
-        return Path(cached_demo(world_id, rig, resolution=resolution_px, seed=seed, frames_per_step=frames_per_step))
+        return Path(cached_demo(world_id, rig, resolution=resolution_px, seed=seed,
+                                frames_per_step=frames_per_step, run_up_m=run_up_m))

@@ -24,6 +24,9 @@ from envs import registry
 from envs.experts import run_reference
 
 FOURCC = "mp4v"
+MAX_RUN_UP_M = 8.0
+"""Longest run-up before the spawn area a road demonstration may start with [m]: tracks start 4 m along
+the lane, and highway-env's on-road test allows a car length (5 m) before the lane's start."""
 MAX_FRAMES_PER_STEP = 8
 """Most demonstration frames per control step ``record_demo`` renders (8 = 53 fps on the road's 0.15 s step)."""
 
@@ -114,12 +117,25 @@ def _denser(env, episode, frames_per_step: int):
                                actions=np.repeat(episode.actions, k, axis=0))
 
 
+def _run_up(env, world_id: str, run_up_m: float) -> float:
+    """Start the demonstrator ``run_up_m`` before the spawn area where the world supports it (road worlds);
+    returns the run-up applied (0 where the world has none: the hallway patrol starts at its start)."""
+    if not isinstance(run_up_m, (int, float)) or not 0.0 <= run_up_m <= MAX_RUN_UP_M:
+        raise DemoError(f"run_up_m={run_up_m!r}: use a number of metres in 0..{MAX_RUN_UP_M:g} (0 = the seeded spawn)")
+    if run_up_m == 0 or not hasattr(env.unwrapped, "demonstrator_run_up_m"):
+        return 0.0
+    env.unwrapped.demonstrator_run_up_m = float(run_up_m)
+    return float(run_up_m)
+
+
 def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int = 128, seed: int = 0,
-                frames_per_step: int = 1) -> Path:
+                frames_per_step: int = 1, run_up_m: float = 0.0) -> Path:
     """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (mp4) plus its pose sidecar; returns the path.
 
     ``frames_per_step``: demonstration frames per control step (the camera films that much faster than the
-    imitator acts; the video's fps and the sidecar say so)."""
+    imitator acts; the video's fps and the sidecar say so). ``run_up_m``: on road worlds the recording
+    starts this far before the imitators' spawn area, centred and aligned (the sidecar's ``run_up_m``
+    says what was applied: 0 on worlds without a run-up)."""
     frames_per_step = _check_frames_per_step(frames_per_step)
     out = Path(out_path)
     if out.suffix.lower() != ".mp4":
@@ -127,6 +143,7 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     rig_obj = registry.get_rig(world_id, rig)
     env = gymnasium.make(world_id, rig=rig_obj, resolution=resolution)
     try:
+        applied_run_up_m = _run_up(env, world_id, run_up_m)
         episode = _trim_loop_closure(_denser(env, run_reference(env, "expert", seed), frames_per_step))
         control_dt_s = float(env.unwrapped.dt_s)
         fps = frames_per_step / control_dt_s
@@ -139,6 +156,7 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     _write_video(Path(tmp_video), episode.frames, fps)
     meta = {"world_id": world_id, "rig": rig_obj.name, "rig_config": rig_obj.to_dict(), "seed": seed,
             "resolution": resolution, "fps": fps, "control_dt_s": control_dt_s, "frames_per_step": frames_per_step,
+            "run_up_m": applied_run_up_m,
             "n_frames": int(len(episode.frames)),
             "collided": episode.collided, "poses": episode.poses.tolist()}
     tmp_meta = tmp_video + ".json"
@@ -168,21 +186,24 @@ def demo_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
 
 
 def cached_demo(world_id: str, rig, resolution: int = 128, seed: int = 0,
-                cache_dir: str | os.PathLike | None = None, frames_per_step: int = 1) -> Path:
-    """Path of the expert demo for (world, rig config, resolution, seed, frames per step, code version),
-    recorded on first use."""
+                cache_dir: str | os.PathLike | None = None, frames_per_step: int = 1, run_up_m: float = 0.0) -> Path:
+    """Path of the expert demo for (world, rig config, resolution, seed, frames per step, run-up, code
+    version), recorded on first use."""
     rig_obj = registry.get_rig(world_id, rig)
     frames_per_step = _check_frames_per_step(frames_per_step)
     content = {"world": world_id, "rig": rig_obj.to_dict(), "resolution": resolution, "seed": seed,
                "code": code_version()}
     if frames_per_step != 1:  # keeps the control-rate demos' keys as they were
         content["frames_per_step"] = frames_per_step
+    if run_up_m:
+        content["run_up_m"] = float(run_up_m)
     digest = hashlib.sha1(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
-    rate = f"-x{frames_per_step}" if frames_per_step != 1 else ""
+    rate = (f"-x{frames_per_step}" if frames_per_step != 1 else "") + (f"-r{run_up_m:g}m" if run_up_m else "")
     path = demo_cache_dir(cache_dir) / (f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px{rate}-s{seed}-"
                                         f"{digest}.mp4")
     if not (path.exists() and sidecar_path(path).exists()):
-        record_demo(world_id, rig_obj, path, resolution=resolution, seed=seed, frames_per_step=frames_per_step)
+        record_demo(world_id, rig_obj, path, resolution=resolution, seed=seed, frames_per_step=frames_per_step,
+                    run_up_m=run_up_m)
     return path
 
 

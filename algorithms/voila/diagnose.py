@@ -9,6 +9,7 @@ laterally offset copy of that path and on a yaw-rotated copy. Reported (frame to
   frame within +-3 of the truth (the reward's first-frame retrieval).
 - ``tracking_accuracy``: fraction of the replay's steps at which the reward's running index i_t (the
   windowed tracker, reset at the first frame and never stopped) is within +-3 of the true frame.
+- (``--run-up-m``: road demonstrations start that far before the spawn area, centred and aligned.)
 - ``first_frame_within`` / ``first_frame_lead_median``: over ``n_spawns`` randomised env spawns (seeds
   1000..), the share whose first-frame linear search lands within +-3 of the demo frame nearest the
   spawn, and the median lead (retrieved - true) [demo frames]; a lead the forward-only window never undoes.
@@ -90,11 +91,14 @@ class Demo:
     frames_per_step: int = 1
 
 
-def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int, frames_per_step: int = 1) -> Demo:
-    """The demonstration with its poses, through the same video path training uses (envs.demos)."""
+def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int, frames_per_step: int = 1,
+                       run_up_m: float = 0.0) -> Demo:
+    """The demonstration with its poses, through the same video path training uses (envs.demos); pass the
+    run's ``demo.frames_per_step`` and ``demo.run_up_m`` to get the demo the benchmark trains on."""
     from envs import demos
 
-    path = demos.cached_demo(world_id, rig, resolution=resolution_px, seed=seed, frames_per_step=frames_per_step)
+    path = demos.cached_demo(world_id, rig, resolution=resolution_px, seed=seed, frames_per_step=frames_per_step,
+                             run_up_m=run_up_m)
     demo = demos.load_demo(path)
     if demo.poses is None:
         raise SystemExit(
@@ -352,6 +356,7 @@ def diagnose_world(
     frames_per_step: int = 1,
     n_spawns: int = 20,
     demo_path: Path | None = None,
+    run_up_m: float = 0.0,
 ) -> dict[str, Any]:
     """Record/load the demo from ``demo_rig`` (or read ``demo_path``), render ``rig`` along the on/offset/
     rotated paths at the demo's control-rate poses and at ``n_spawns`` randomised spawns, diagnose."""
@@ -368,9 +373,10 @@ def diagnose_world(
         if demo_rig is None:
             raise SystemExit("diagnose: give --demo-rig RIG (record the expert) or --demo PATH (your own video)")
         rig_a = parse_rig(demo_rig, world_id)
-        demo = record_expert_demo(world_id, rig_a, demo_px, seed, frames_per_step=frames_per_step)
+        demo = record_expert_demo(world_id, rig_a, demo_px, seed, frames_per_step=frames_per_step, run_up_m=run_up_m)
         demo_name = rig_a.name
-    info = {"world": world_id, "demo_rig": demo_name, "rig": rig_b.name, "seed": seed, "demo_source": demo.source}
+    info = {"world": world_id, "demo_rig": demo_name, "rig": rig_b.name, "seed": seed, "demo_source": demo.source,
+            "run_up_m": None if demo_path is not None else run_up_m}
     if demo.poses is None:  # a user's video without a pose sidecar: nothing to render the imitator along
         result = demo_only(demo.frames, config)
         result.update(info, note="no pose sidecar: only the demonstration's own checks")
@@ -412,6 +418,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--frames-per-step", type=int, default=2,
                         help="demo frames recorded per imitator control step (camera rate / control rate); "
                              "default 2, the benchmark's demo.frames_per_step")
+    parser.add_argument("--run-up-m", type=float, default=6.0,
+                        help="road demos start this far before the spawn area, aligned (default 6, the "
+                             "benchmark's demo.run_up_m; 0 = the demonstrator's seeded spawn)")
     parser.add_argument("--spawns", type=int, default=20, help="randomised spawns for the first-frame lead")
     parser.add_argument("--offset-m", type=float, default=0.75, help="lateral offset of the off path [m]")
     parser.add_argument("--rotate-deg", type=float, default=15.0, help="yaw of the rotated path [deg]")
@@ -455,6 +464,7 @@ def main(argv: list[str] | None = None) -> int:
             frames_per_step=args.frames_per_step,
             n_spawns=args.spawns,
             demo_path=args.demo,
+            run_up_m=args.run_up_m,
         )
     except (UnknownWorldError, UnknownRigError) as err:
         # KeyError's str() quotes its message; print the message itself

@@ -28,6 +28,10 @@ class RoadEnv(EgoCameraEnv):
 
     dt_s = 0.15
     control_step = (0.25, 0.2)
+    demonstrator_run_up_m: float | None = None
+    """Set by ``envs.demos.record_demo``: reset then starts this far before the spawn area, centred in the
+    lane and aligned with it, like a dash-cam clip already rolling when the car passes where imitators
+    start (its first frames are then views from just behind every spawn). None: the seeded spawn."""
 
     def __init__(self, world_id: str, track: int, **kwargs):
         self.track = tracks.make_track(track)
@@ -50,6 +54,8 @@ class RoadEnv(EgoCameraEnv):
         x = self.track.start_x_m + float(rng.uniform(-1.0, 1.0))
         lateral = float(rng.uniform(-SPAWN_LATERAL_M, SPAWN_LATERAL_M))
         heading = float(rng.uniform(-SPAWN_HEADING_RAD, SPAWN_HEADING_RAD))
+        if self.demonstrator_run_up_m is not None:  # drawn above all the same: the seed stream is unchanged
+            x, lateral, heading = self.track.start_x_m - float(self.demonstrator_run_up_m), 0.0, 0.0
         self.sim.spawn(x, lateral, heading, world.CRUISE_SPEED_MPS)
         return np.array([0.0, self._cruise_throttle()])
 

@@ -47,7 +47,8 @@ class StandInProvider:
         x = np.linspace(0.0, 10.0, 21)
         return np.stack([x, np.zeros_like(x)], axis=1)
 
-    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1) -> Path:
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1,
+                  run_up_m: float = 0.0) -> Path:
         return Path(f"/nonexistent/{world_id.replace('/', '_')}-{rig}.mp4")
 
 

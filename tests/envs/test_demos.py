@@ -115,3 +115,15 @@ def test_denser_recording_adds_in_between_frames_and_says_so(tmp_path, recorded)
 def test_bad_frames_per_step_is_a_clear_error(tmp_path, bad):
     with pytest.raises(demos.DemoError, match="frames_per_step"):
         demos.cached_demo("voila/Road-01-v0", "truck", resolution=32, frames_per_step=bad, cache_dir=tmp_path)
+
+
+def test_run_up_starts_the_road_demo_before_the_spawns_centred_and_aligned(tmp_path):
+    from envs.road.tracks import make_track
+
+    track = make_track(1)
+    demo = demos.load_demo(demos.record_demo("voila/Road-01-v0", "truck", tmp_path / "r.mp4", resolution=32,
+                                             seed=3, run_up_m=6.0))
+    np.testing.assert_allclose(demo.poses[0], [track.start_x_m - 6.0, track.ego_lane_y_m, 0.0], atol=1e-9)
+    assert demo.meta["run_up_m"] == 6.0
+    with pytest.raises(demos.DemoError, match="run_up_m"):
+        demos.cached_demo("voila/Road-01-v0", "truck", resolution=32, run_up_m=30.0, cache_dir=tmp_path)
