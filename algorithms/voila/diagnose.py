@@ -2,7 +2,9 @@
 
 Karnan et al., ICRA 2022, sec. III-IV (reward, retrieval). A demonstration is recorded from rig A (``k``
 demo frames per control step, ``--frames-per-step``); the imitator's rig B is rendered at the
-demonstration's control-rate poses (so the true expert frame of imitator frame i is ``i * k``), on a
+demonstration's control-rate poses from where imitators start (``replay_start_frame`` s: the demo frame
+nearest the earliest of the randomised spawns, so a road demo's run-up is not replayed; the true expert
+frame of imitator frame i is ``s + i * k``), on a
 laterally offset copy of that path and on a yaw-rotated copy. Reported (frame tolerances in demo frames):
 
 - ``retrieval_accuracy``: fraction of (evaluated) imitator frames whose whole-demo linear search picks a
@@ -199,9 +201,11 @@ def diagnose_frames(
     frames_per_step: int = 1,
     spawn_frames: np.ndarray | None = None,
     spawn_truth: np.ndarray | None = None,
+    first_true_frame: int = 0,
 ) -> dict[str, Any]:
     """The diagnostics from frames alone (no env): demo [N, H, W, 3]; paths ``on``, ``offset``, ``rotated``
-    each [M, H, W, 3] with imitator frame i truly matching demo frame ``min(i * frames_per_step, N - 1)``;
+    each [M, H, W, 3] with imitator frame i truly matching demo frame
+    ``min(first_true_frame + i * frames_per_step, N - 1)``;
     optional spawn frames [S, H, W, 3] with their true demo frames int [S]. Tolerances in demo frames."""
     k = int(frames_per_step)
     if k < 1:
@@ -211,7 +215,7 @@ def diagnose_frames(
     n = len(demo)
     m = len(paths["on"])
     eval_idx = np.arange(0, m, max(1, eval_every))
-    true_of = np.minimum(eval_idx * k, n - 1)  # the demo frame each evaluated imitator frame shows
+    true_of = np.minimum(first_true_frame + eval_idx * k, n - 1)  # the demo frame each evaluated frame shows
     feats = {name: [reward.features(f) for f in frames] for name, frames in paths.items()}
 
     retrieved = []
@@ -228,12 +232,13 @@ def diagnose_frames(
     )
 
     runs = {name: reward_along(reward, frames) for name, frames in paths.items()}
-    truth = np.minimum(np.arange(1, m) * k, n - 1)
+    truth = np.minimum(first_true_frame + np.arange(1, m) * k, n - 1)
     track = runs["on"]["retrieval_index"]
     result: dict[str, Any] = {
         "detector": config.detector,
         "resolution_px": config.resolution_px,
         "frames_per_step": k,
+        "replay_start_frame": int(first_true_frame),
         "n_demo_frames": int(n),
         "n_replay_steps": int(m - 1),
         "n_eval_frames": int(len(eval_idx)),
@@ -311,7 +316,8 @@ def plot(
     n = len(demo_frames)
     k = int(result.get("frames_per_step", 1))
     picks = np.linspace(0, len(paths["on"]) - 1, 4).astype(int)
-    top = np.concatenate([demo_frames[min(i * k, n - 1)] for i in picks], axis=1)
+    first = int(result.get("replay_start_frame", 0))
+    top = np.concatenate([demo_frames[min(first + i * k, n - 1)] for i in picks], axis=1)
     bottom = np.concatenate([paths["on"][i] for i in picks], axis=1)
     axes[0, 0].imshow(np.concatenate([top, bottom], axis=0))
     axes[0, 0].set_title("demo (top) vs imitator on path (bottom)")
@@ -382,19 +388,24 @@ def diagnose_world(
         result.update(info, note="no pose sidecar: only the demonstration's own checks")
         return result
     k = demo.frames_per_step
-    control_poses = demo.poses[::k]  # the imitator acts once per k demo frames
     render_px = max(config.resolution_px, 64)
+    spawn_frames = spawn_truth = None
+    start = 0
+    if n_spawns > 0:
+        spawn_frames, spawn_poses = render_spawns(world_id, rig_b, render_px, n_spawns)
+        spawn_truth = np.asarray([nearest_demo_frame(demo.poses, p) for p in spawn_poses])
+        # the replay drives the expert path from where imitators start: with a run-up the demo begins
+        # before the spawn area, and no imitator ever starts in the run-up
+        start = int(spawn_truth.min()) // k * k
+    control_poses = demo.poses[start::k]  # the imitator acts once per k demo frames
     paths = {
         "on": render_path(world_id, rig_b, control_poses, render_px),
         "offset": render_path(world_id, rig_b, shifted_poses(control_poses, lateral_m=offset_m), render_px),
         "rotated": render_path(world_id, rig_b, shifted_poses(control_poses, yaw_deg=rotate_deg), render_px),
     }
-    spawn_frames = spawn_truth = None
-    if n_spawns > 0:
-        spawn_frames, spawn_poses = render_spawns(world_id, rig_b, render_px, n_spawns)
-        spawn_truth = np.asarray([nearest_demo_frame(demo.poses, p) for p in spawn_poses])
     result = diagnose_frames(demo.frames, paths, config, eval_every=eval_every, progress=progress,
-                             frames_per_step=k, spawn_frames=spawn_frames, spawn_truth=spawn_truth)
+                             frames_per_step=k, spawn_frames=spawn_frames, spawn_truth=spawn_truth,
+                             first_true_frame=start)
     result.update(info, offset_m=offset_m, rotate_deg=rotate_deg)
     if figure is not None:
         title = f"{world_id}: demo {demo_name} (x{k}) -> imitator {rig_b.name}, {config.detector} {config.resolution_px} px"

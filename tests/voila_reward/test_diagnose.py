@@ -144,3 +144,15 @@ def test_cli_user_video_without_poses_gets_the_demo_checks(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["n_demo_frames"] == 12 and out["demo_rig"] == "clip.mp4"
     assert out["density_next"] > out["density_unrelated"]
+
+
+def test_replay_from_a_later_demo_frame_is_scored_against_that_frame():
+    """The replay may start inside the demonstration (a road demo's run-up is not replayed): imitator frame
+    i then shows demo frame first_true_frame + i * k."""
+    strip = textured_strip(seed=13, width_px=900)
+    demo = sliding_frames(strip, 47, step_px=12, size_px=96)
+    on = sliding_frames(strip, 18, step_px=24, size_px=96, start_px=6 * 12 + 2)
+    result = diagnose_frames(demo, {"on": on}, VoilaRewardConfig(detector="sift", resolution_px=96),
+                             eval_every=3, frames_per_step=2, first_true_frame=6)
+    np.testing.assert_array_equal(result["_series"]["truth"], 6 + 2 * np.arange(1, 18))
+    assert result["replay_start_frame"] == 6 and result["tracking_accuracy"] == 1.0
