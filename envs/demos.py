@@ -117,7 +117,7 @@ def _denser(env, episode, frames_per_step: int):
                                actions=np.repeat(episode.actions, k, axis=0))
 
 
-def _run_up(env, world_id: str, run_up_m: float) -> float:
+def _run_up(env, run_up_m: float) -> float:
     """Start the demonstrator ``run_up_m`` before the spawn area where the world supports it (road worlds);
     returns the run-up applied (0 where the world has none: the hallway patrol starts at its start)."""
     if not isinstance(run_up_m, (int, float)) or not 0.0 <= run_up_m <= MAX_RUN_UP_M:
@@ -143,7 +143,7 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     rig_obj = registry.get_rig(world_id, rig)
     env = gymnasium.make(world_id, rig=rig_obj, resolution=resolution)
     try:
-        applied_run_up_m = _run_up(env, world_id, run_up_m)
+        applied_run_up_m = _run_up(env, run_up_m)
         episode = _trim_loop_closure(_denser(env, run_reference(env, "expert", seed), frames_per_step))
         control_dt_s = float(env.unwrapped.dt_s)
         fps = frames_per_step / control_dt_s
