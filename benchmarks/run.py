@@ -207,7 +207,9 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
                 continue
             rig = demo_rig(provider, w, condition)
             say(f"demonstration {w} from rig {rig!r} ({condition})")
-            path = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed))
+            path = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed,
+                                              frames_per_step=config.demo.frames_per_step,
+                                              run_up_m=config.demo.run_up_m))
             demo_paths[condition][w] = path
             if path not in demo_sha256:
                 demo_sha256[path] = checked_demo_sha256(path)

@@ -28,7 +28,7 @@ import numpy as np
 from algorithms.common.reward_api import RewardOutput
 from algorithms.voila.reward import VoilaReward, VoilaRewardConfig
 
-CALIBRATION_VERSION = 1
+CALIBRATION_VERSION = 2
 """Bump when the calibration's computation changes: cached bonuses of older versions are not reused."""
 
 
@@ -129,15 +129,32 @@ def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.
     if demo.poses is None:
         raise ValueError(f"survival calibration: {demo_path} has no pose sidecar {sidecar_path(demo_path)}; "
                          "the alive bonus needs the demonstration's poses (record it with envs.demos)")
-    frames = render_path(world_id, imitator_rig, np.asarray(demo.poses, np.float64), config.resolution_px)
+    poses = np.asarray(demo.poses, np.float64)
+    k = int(demo.meta.get("frames_per_step", 1))
+    start = replay_start_frame(poses, float(demo.meta.get("run_up_m") or 0.0), k)
+    # as in diagnose: the imitator acts once per k demo frames, from where imitators start (after the run-up)
+    frames = render_path(world_id, imitator_rig, poses[start::k], config.resolution_px)
     run = reward_along(VoilaReward(np.asarray(demo.frames), config, demo_source=str(demo_path)), frames)
     result = {"world": world_id, "alive_bonus": float(np.mean(run["F"])), "n_steps": int(len(run["F"])),
-              "lost_share": float(np.mean(run["lost"])), "demo": str(demo_path)}
+              "lost_share": float(np.mean(run["lost"])), "demo": str(demo_path), "frames_per_step": k,
+              "replay_start_frame": start}
     cached.parent.mkdir(parents=True, exist_ok=True)
     tmp = cached.with_suffix(f".{os.getpid()}.tmp")
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(cached)  # atomic: two cells may calibrate at once
     return {**result, "cached": False}
+
+
+def replay_start_frame(poses: np.ndarray, run_up_m: float, frames_per_step: int) -> int:
+    """First demo frame past the recording's run-up (poses float64 [N, 3]), on the control-rate grid.
+
+    A road demonstration starts ``run_up_m`` before the imitators' spawn area (the sidecar says how far);
+    no imitator ever starts there, so the replay that calibrates the bonus starts after it."""
+    if run_up_m <= 0 or len(poses) < 2:
+        return 0
+    travelled_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(poses[:, :2], axis=0), axis=1))])
+    first = int(np.searchsorted(travelled_m, run_up_m))
+    return min(first, len(poses) - 1) // frames_per_step * frames_per_step
 
 
 def pooled_alive_bonus(calibrations: Sequence[dict[str, Any]]) -> float:

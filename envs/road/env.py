@@ -28,6 +28,10 @@ class RoadEnv(EgoCameraEnv):
 
     dt_s = 0.15
     control_step = (0.25, 0.2)
+    demonstrator_run_up_m: float | None = None
+    """Set by ``envs.demos.record_demo``: reset then starts this far before the spawn area, centred in the
+    lane and aligned with it, like a dash-cam clip already rolling when the car passes where imitators
+    start (its first frames are then views from just behind every spawn). None: the seeded spawn."""
 
     def __init__(self, world_id: str, track: int, **kwargs):
         self.track = tracks.make_track(track)
@@ -38,10 +42,20 @@ class RoadEnv(EgoCameraEnv):
     def _scene(self) -> tuple[list[Prim], Lighting]:
         return scene.build_prims(self.track), scene.lighting(self.track)
 
+    def _build_bodies(self, client_id: int, prims) -> list[int]:
+        """Textured boxes as meshes showing the whole image per face: pybullet's own cube shows one 1/16
+        cell of it magnified 4x, so asphalt looked like repeating blocks and house fronts like flat
+        colour (unrelated frames then matched as well as the true one)."""
+        from envs.hallway import meshes
+
+        return meshes.build_scene(client_id, prims)
+
     def _sim_reset(self, rng: np.random.Generator) -> np.ndarray:
         x = self.track.start_x_m + float(rng.uniform(-1.0, 1.0))
         lateral = float(rng.uniform(-SPAWN_LATERAL_M, SPAWN_LATERAL_M))
         heading = float(rng.uniform(-SPAWN_HEADING_RAD, SPAWN_HEADING_RAD))
+        if self.demonstrator_run_up_m is not None:  # drawn above all the same: the seed stream is unchanged
+            x, lateral, heading = self.track.start_x_m - float(self.demonstrator_run_up_m), 0.0, 0.0
         self.sim.spawn(x, lateral, heading, world.CRUISE_SPEED_MPS)
         return np.array([0.0, self._cruise_throttle()])
 

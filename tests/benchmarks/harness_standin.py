@@ -47,7 +47,8 @@ class StandInProvider:
         x = np.linspace(0.0, 10.0, 21)
         return np.stack([x, np.zeros_like(x)], axis=1)
 
-    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int) -> Path:
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1,
+                  run_up_m: float = 0.0) -> Path:
         """A real (tiny) video, so the harness's demo checks run on it: seeded noise, 8 frames of 32 px."""
         root = Path(os.environ.get("VOILA_CACHE", "/tmp")) / "standin-demos"
         path = root / f"{world_id.replace('/', '_')}-{rig}-s{seed}.mp4"

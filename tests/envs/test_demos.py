@@ -191,3 +191,40 @@ def test_gaifo_cli_bad_arguments_are_one_line(tmp_path, recorded, capfd, args, m
     assert main([*args, "--demo", str(recorded), "--out", str(tmp_path / "run")]) == 2
     err = capfd.readouterr().err.strip()
     assert err.startswith("error: ") and message in err and "\n" not in err
+
+def test_denser_recording_adds_in_between_frames_and_says_so(tmp_path, recorded):
+    """frames_per_step=2: a camera filming twice per control step. Every second frame is the control-rate
+    frame, the poses in between are the midpoints, and the video's fps and the sidecar record the rate."""
+    dense = demos.load_demo(demos.record_demo("voila/Road-01-v0", "truck", tmp_path / "x2.mp4", resolution=48,
+                                              seed=2, frames_per_step=2))
+    base = demos.load_demo(recorded)
+    n = len(base.frames)
+    assert len(dense.frames) == 2 * n - 1 and len(dense.poses) == 2 * n - 1
+    np.testing.assert_allclose(dense.poses[::2], base.poses)
+    np.testing.assert_allclose(dense.poses[1::2, :2], (base.poses[:-1, :2] + base.poses[1:, :2]) / 2)
+    error = np.abs(dense.frames[::2].astype(float) - base.frames.astype(float)).mean()
+    assert error < 10.0
+    assert dense.meta["frames_per_step"] == 2 and base.meta["frames_per_step"] == 1
+    assert dense.meta["fps"] == pytest.approx(2 * base.meta["fps"])
+    assert dense.meta["control_dt_s"] == pytest.approx(1 / base.meta["fps"])
+    capture = cv2.VideoCapture(str(tmp_path / "x2.mp4"))
+    assert capture.get(cv2.CAP_PROP_FPS) == pytest.approx(dense.meta["fps"], rel=0.01)
+    capture.release()
+
+
+@pytest.mark.parametrize("bad", [0, 9, 1.5, "2"])
+def test_bad_frames_per_step_is_a_clear_error(tmp_path, bad):
+    with pytest.raises(demos.DemoError, match="frames_per_step"):
+        demos.cached_demo("voila/Road-01-v0", "truck", resolution=32, frames_per_step=bad, cache_dir=tmp_path)
+
+
+def test_run_up_starts_the_road_demo_before_the_spawns_centred_and_aligned(tmp_path):
+    from envs.road.tracks import make_track
+
+    track = make_track(1)
+    demo = demos.load_demo(demos.record_demo("voila/Road-01-v0", "truck", tmp_path / "r.mp4", resolution=32,
+                                             seed=3, run_up_m=6.0))
+    np.testing.assert_allclose(demo.poses[0], [track.start_x_m - 6.0, track.ego_lane_y_m, 0.0], atol=1e-9)
+    assert demo.meta["run_up_m"] == 6.0
+    with pytest.raises(demos.DemoError, match="run_up_m"):
+        demos.cached_demo("voila/Road-01-v0", "truck", resolution=32, run_up_m=30.0, cache_dir=tmp_path)

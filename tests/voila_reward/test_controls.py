@@ -110,3 +110,24 @@ def test_alive_bonus_is_the_mean_replay_f_and_cached_by_content(tmp_path, monkey
         == pytest.approx(0.25)
     with pytest.raises(FileNotFoundError, match="record it first"):
         controls.calibrate_alive_bonus("voila/Road-01-v0", "car", tmp_path / "nope.mp4", sift_config())
+
+
+def test_calibration_replays_control_rate_poses_after_the_run_up(tmp_path, monkeypatch, demo_frames):
+    """A x2 demo with a 1 m run-up: the replay renders every 2nd pose, from the first one past 1 m."""
+    from algorithms.voila import diagnose
+    from envs import demos
+
+    n = len(demo_frames)
+    poses = np.zeros((n, 3))
+    poses[:, 0] = 0.25 * np.arange(n)  # 0.25 m between demo frames: the run-up ends at frame 4
+    video = tmp_path / "demo.mp4"
+    video.write_bytes(b"x2 demo")
+    seen = []
+    monkeypatch.setattr(demos, "load_demo", lambda path, resolution=None: demos.Demo(
+        demo_frames, poses, {"frames_per_step": 2, "run_up_m": 1.0}))
+    monkeypatch.setattr(diagnose, "render_path", lambda w, rig, p, px: (seen.append(p), demo_frames[: len(p)])[1])
+    result = controls.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    assert result["replay_start_frame"] == 4 and result["frames_per_step"] == 2
+    np.testing.assert_array_equal(seen[0], poses[4::2])
+    assert controls.replay_start_frame(poses, 0.0, 2) == 0
+    assert controls.replay_start_frame(poses, 1.1, 2) == 4  # frame 5 is the first past 1.1 m; grid of 2 -> 4
