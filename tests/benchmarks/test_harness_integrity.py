@@ -189,7 +189,7 @@ def test_bad_user_demo_is_one_line_exit_2_nothing_written(standin, tmp_path, cap
 def test_recorded_demo_that_fails_the_check_stops_the_run_before_training(standin, tmp_path, capsys,
                                                                          monkeypatch):
     black = _black_video(tmp_path / "black.mp4")
-    monkeypatch.setattr(harness_standin.StandInProvider, "demo_path", lambda self, *a: black)
+    monkeypatch.setattr(harness_standin.StandInProvider, "demo_path", lambda self, *a, **kw: black)
     assert main(_cli(tmp_path / "r")) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "black.mp4 is blank" in err
