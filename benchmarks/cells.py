@@ -30,16 +30,15 @@ from benchmarks.store import (
     EPISODE_COLUMNS,
     CellLock,
     Layout,
-    atomic_write_text,
     commit_cell,
     file_sha256,
     git_commit,
     package_versions,
     quarantine_cell,
     verify_cell,
-    write_json,
     write_manifest,
 )
+from core.atomic import atomic_write_text, write_json
 
 
 class SharedArtifactError(RuntimeError):
@@ -93,8 +92,8 @@ class CellContext:
         """The driver's RAE from this worker's cache; never trains one (a cache miss is an error)."""
         if self.encoder_spec is None:
             raise RuntimeError(f"cell {self.algorithm}: no shared encoder was prepared for this cell")
-        from algorithms.common.cache import cache_root
         from algorithms.common.rae import FrozenEncoder
+        from core.cache import cache_root
 
         spec = self.encoder_spec
         folder = cache_root() / "rae" / spec["key"]
@@ -177,7 +176,7 @@ def _set_seeds(seed: int, threads: int) -> None:
 
 
 def _cache_root() -> Path:
-    from algorithms.common.cache import cache_root
+    from core.cache import cache_root
 
     return cache_root()
 

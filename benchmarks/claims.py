@@ -45,8 +45,8 @@ from benchmarks.metrics import (
     score_interval,
     seed_scores,
 )
-from benchmarks.store import atomic_write_text
 from benchmarks.tables import short_world, to_markdown
+from core.atomic import atomic_write_text
 
 REPRODUCED, NOT_REPRODUCED, REVERSED, NO_DATA = "reproduced", "not reproduced", "reversed", "no data"
 MIN_SEEDS = 5

@@ -11,10 +11,10 @@ import dataclasses
 import hashlib
 import json
 
-from algorithms.common.config import Config, require
 from algorithms.common.rae import RAEConfig
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.voila.config import VoilaConfig
+from core.config import Config, require
 
 
 @dataclasses.dataclass

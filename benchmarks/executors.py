@@ -61,7 +61,7 @@ def cell_env() -> dict[str, str]:
     """Environment variables every Ray task gets (``runtime_env={"env_vars": ...}``): the driver's
     ``VOILA_*`` settings, with ``VOILA_CACHE`` set to the driver's cache root (absolute) even when the
     driver relies on the default. The experiment config itself travels inside each pickled :class:`CellTask`."""
-    from algorithms.common.cache import cache_root
+    from core.cache import cache_root
 
     env = {k: v for k, v in os.environ.items() if k.startswith("VOILA_")}
     env["VOILA_CACHE"] = str(cache_root().resolve())

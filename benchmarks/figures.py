@@ -14,9 +14,7 @@ Error bars are 95% bootstrap intervals over seeds (:mod:`benchmarks.metrics`), n
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -28,8 +26,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from benchmarks.store import Layout, StoreError, atomic_write_text, read_json  # noqa: E402
+from benchmarks.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.tables import collect_summary, hausdorff_table, short_world, write_tables  # noqa: E402
+from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive"}
@@ -223,11 +222,9 @@ def load_learning_curves(layout: Layout) -> pd.DataFrame:
 
 
 def _save(fig: Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp.png")  # two runs may redraw at once
-    fig.savefig(tmp, dpi=110)
+    with atomic_path(path) as tmp:  # two runs may redraw at once
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    tmp.replace(path)
     return path
 
 

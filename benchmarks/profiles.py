@@ -15,8 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from algorithms.common.config import ConfigError
 from benchmarks.config import ExperimentConfig
+from core.config import parse_overrides
 
 GAIFO_STEPS_PER_VOILA_STEP = 10
 
@@ -94,14 +94,8 @@ def get_profile(name: str) -> Profile:
 
 
 def parse_set(items: list[str] | None) -> dict[str, str]:
-    """``["a.b=1", ...]`` -> ``{"a.b": "1"}`` (values stay strings: Config.override parses them)."""
-    parsed: dict[str, str] = {}
-    for item in items or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set voila.total_steps=20000")
-        parsed[key.strip()] = value.strip()
-    return parsed
+    """``--set`` items of ``benchmarks.run`` (dotted keys into ExperimentConfig) -> {key: value}."""
+    return parse_overrides(items, example="voila.total_steps=20000")
 
 
 def resolve_config(profile: Profile | str, overrides: dict[str, Any] | None = None,

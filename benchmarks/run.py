@@ -21,7 +21,6 @@ import argparse
 import io
 import sys
 import time
-import uuid
 import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -30,7 +29,6 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from algorithms.common.config import ConfigError
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
 from benchmarks.cells import CellContext, CellResult, CellTask, quarantine_if_corrupt, run_cell
 from benchmarks.config import ExperimentConfig
@@ -44,10 +42,11 @@ from benchmarks.store import (
     check_results_dir,
     read_json,
     verify_cell,
-    write_json,
 )
 from benchmarks.suites import SUITES, Suite, UnknownSuiteError, get_suite
 from benchmarks.worlds import demo_rig
+from core.atomic import atomic_write_bytes, write_json
+from core.config import ConfigError
 
 BAD_INPUT = (ConfigError, UnknownSuiteError, UnknownProfileError, UnknownAlgorithmError, StoreError, KeyError,
              ValueError, BackendError)
@@ -159,10 +158,7 @@ def write_experts(suite: Suite, config: ExperimentConfig, layout: Layout, progre
                for w in tqdm(suite.eval_worlds, desc="experts", disable=not progress, leave=False)}
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **{expert_key(w): xy for w, xy in experts.items()})
-    layout.root.mkdir(parents=True, exist_ok=True)
-    tmp = layout.root / f".experts.npz.{uuid.uuid4().hex}.tmp"  # unique: two runs may prepare at once
-    tmp.write_bytes(buffer.getvalue())
-    tmp.replace(layout.root / "experts.npz")
+    atomic_write_bytes(layout.root / "experts.npz", buffer.getvalue())  # two runs may prepare at once
     return experts
 
 
@@ -216,9 +212,9 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
 
     encoder_spec = None
     if any(entries[c.algorithm].needs_encoder for c in cells):
-        from algorithms.common.cache import cache_root
         from algorithms.common.rae import load_or_train_rae
         from benchmarks.store import file_sha256
+        from core.cache import cache_root
 
         say(f"shared RAE on {len(suite.train_worlds)} training world(s) (trained once, cached)")
         encoder = load_or_train_rae(list(suite.train_worlds), rigs[suite.train_worlds[0]], config.rae,

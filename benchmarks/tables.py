@@ -15,7 +15,8 @@ import numpy as np
 import pandas as pd
 
 from benchmarks.metrics import SUMMARY_COLUMNS, summarise
-from benchmarks.store import EPISODE_COLUMNS, Layout, StoreError, atomic_write_text, verify_cell
+from benchmarks.store import EPISODE_COLUMNS, Layout, StoreError, verify_cell
+from core.atomic import atomic_write_text
 
 TABLE_COLUMNS = ("algorithm", "condition", "world", "split", *SUMMARY_COLUMNS)
 

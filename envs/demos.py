@@ -13,7 +13,6 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +20,7 @@ import cv2
 import gymnasium
 import numpy as np
 
+from core.atomic import atomic_path, atomic_write_text
 from envs import registry
 from envs.experts import run_reference
 
@@ -154,20 +154,15 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
         fps = frames_per_step / control_dt_s
     finally:
         env.close()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    # write both files under temporary names first so a concurrent reader never sees half a demo
-    fd, tmp_video = tempfile.mkstemp(suffix=".mp4", dir=out.parent)
-    os.close(fd)
-    _write_video(Path(tmp_video), episode.frames, fps)
     meta = {"world_id": world_id, "rig": rig_obj.name, "rig_config": rig_obj.to_dict(), "seed": seed,
             "resolution": resolution, "fps": fps, "control_dt_s": control_dt_s, "frames_per_step": frames_per_step,
             "run_up_m": applied_run_up_m,
             "n_frames": int(len(episode.frames)),
             "collided": episode.collided, "poses": episode.poses.tolist()}
-    tmp_meta = tmp_video + ".json"
-    Path(tmp_meta).write_text(json.dumps(meta))
-    os.replace(tmp_video, out)
-    os.replace(tmp_meta, sidecar_path(out))
+    # the video first, then its sidecar: a reader that finds the sidecar finds a whole video
+    with atomic_path(out) as tmp_video:
+        _write_video(tmp_video, episode.frames, fps)
+    atomic_write_text(sidecar_path(out), json.dumps(meta))
     return out
 
 
@@ -252,10 +247,7 @@ def _stamp_video_sha256(path: Path) -> None:
     side = sidecar_path(path)
     meta = json.loads(side.read_text())
     meta[VIDEO_SHA256_KEY] = video_sha256(path)
-    fd, tmp = tempfile.mkstemp(suffix=".json", dir=side.parent)
-    with os.fdopen(fd, "w") as fh:
-        json.dump(meta, fh)
-    os.replace(tmp, side)
+    atomic_write_text(side, json.dumps(meta))
 
 
 MIN_DEMO_FRAMES = 2

@@ -19,7 +19,7 @@ from typing import Any
 
 import gymnasium
 
-from algorithms.common.config import ConfigError
+from core.config import ConfigError
 from envs.scene.camera import Rig
 
 DOMAINS = ("road", "hallway")

@@ -58,6 +58,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 from algorithms.common.logging_callbacks import EpisodeTermsCallback, TqdmCallback, configure_logger
+from core.atomic import atomic_path
 
 __all__ = [
     "Checkpoint",
@@ -258,9 +259,8 @@ def _save_replay_buffer(buffer: Any, path: Path) -> None:
         raise TypeError(f"checkpoint: replay buffer {type(buffer).__name__} is not supported (only SB3's ReplayBuffer)")
     n = buffer.buffer_size if buffer.full else buffer.pos
     arrays = {name: getattr(buffer, name)[:n] for name in _BUFFER_FIELDS if getattr(buffer, name, None) is not None}
-    tmp = path.with_name(path.name + ".tmp.npz")
-    np.savez(tmp, pos=np.int64(buffer.pos), full=np.bool_(buffer.full), **arrays)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        np.savez(tmp, pos=np.int64(buffer.pos), full=np.bool_(buffer.full), **arrays)
 
 
 def _load_replay_buffer(buffer: Any, path: Path) -> None:
@@ -415,13 +415,11 @@ class ResumableCheckpointCallback(BaseCallback):
             "extra": self.extra_state() if self.extra_state else None,
         }
         _check_plain(payload, "checkpoint")
-        tmp = extra_path.with_name(extra_path.name + ".tmp")
-        torch.save(payload, tmp)
-        os.replace(tmp, extra_path)
+        with atomic_path(extra_path) as tmp:
+            torch.save(payload, tmp)
         model_path = base.with_name(base.name + ".zip")
-        tmp = base.with_name(base.name + ".tmp.zip")
-        model.save(tmp)
-        os.replace(tmp, model_path)
+        with atomic_path(model_path) as tmp:
+            model.save(tmp)
         self._next_due = (steps // self.every_steps + 1) * self.every_steps
         self._prune()
         if self.verbose:
@@ -518,9 +516,7 @@ def drop_log_rows_after(log_dir: str | os.PathLike, steps: int) -> None:
         kept = [r for r in rows if i >= len(r) or not r[i] or float(r[i]) <= steps]
         if len(kept) == len(rows):
             continue
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "w", newline="") as f:
+        with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
             writer = csv.writer(f)
             writer.writerow(header)
             writer.writerows(kept)
-        os.replace(tmp, path)

@@ -31,8 +31,8 @@ import torch
 from tqdm.auto import tqdm
 
 from algorithms.common import rae_nets
-from algorithms.common.cache import cache_root, content_key
-from algorithms.common.config import Config, require
+from core.cache import cache_root, content_key
+from core.config import Config, require
 
 RAE_CODE_VERSION = 1  # bump when training or architecture code changes what a config produces
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from algorithms.common.config import Config, require
+from core.config import Config, require
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
 """Reward transforms of the discriminator logit ``l = log D - log(1 - D)``, with ``D = P(expert)``:

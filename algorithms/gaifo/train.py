@@ -241,8 +241,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     Bad input (unknown world or rig, a --set key or value, a missing, empty, undecodable, blank, still or
     featureless demo) exits 2 with one line on stderr, before the RAE or anything else is trained.
     """
-    from algorithms.common.config import ConfigError
     from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from core.config import ConfigError
     from envs.demos import DemoError, check_demo, load_demo
     from envs.registry import get_rig, get_world
 

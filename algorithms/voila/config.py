@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from algorithms.common.config import Config, require
 from algorithms.voila.reward import VoilaRewardConfig
+from core.config import Config, require
 
 POLICY_INPUTS = ("latent", "lidar")
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from algorithms.common.reward_api import RewardOutput
 from algorithms.voila.reward import VoilaReward, VoilaRewardConfig
+from core.atomic import atomic_write_text
 
 CALIBRATION_VERSION = 2
 """Bump when the calibration's computation changes: cached bonuses of older versions are not reused."""
@@ -113,8 +114,8 @@ def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.
     steps. Returns ``{"alive_bonus", "n_steps", "lost_share", "demo", "cached"}``; cached under
     ``$VOILA_CACHE/controls`` by (world, rig, reward config, demo file bytes, code version).
     """
-    from algorithms.common.cache import cache_root, content_key
     from algorithms.voila.diagnose import render_path, reward_along
+    from core.cache import cache_root, content_key
     from envs.demos import load_demo, sidecar_path
 
     demo_path = Path(demo_path)
@@ -138,10 +139,7 @@ def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.
     result = {"world": world_id, "alive_bonus": float(np.mean(run["F"])), "n_steps": int(len(run["F"])),
               "lost_share": float(np.mean(run["lost"])), "demo": str(demo_path), "frames_per_step": k,
               "replay_start_frame": start}
-    cached.parent.mkdir(parents=True, exist_ok=True)
-    tmp = cached.with_suffix(f".{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    tmp.replace(cached)  # atomic: two cells may calibrate at once
+    atomic_write_text(cached, json.dumps(result, indent=2))  # two cells may calibrate at once
     return {**result, "cached": False}
 
 

@@ -439,8 +439,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-every", type=int, default=2, help="evaluate retrieval on every k-th frame")
     parser.add_argument("--figure", type=Path, default=None, help="write a PNG figure here")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
-                        help="other VoilaRewardConfig fields, e.g. --set window_start=0 mnn_ratio=0.95")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="another VoilaRewardConfig field, e.g. --set window_start=0 (repeatable)")
     args = parser.parse_args(argv)
     if args.demo is None and args.demo_rig is None:
         parser.error("give --demo-rig RIG (record the expert from that rig) or --demo PATH (your own video)")
@@ -450,17 +450,13 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(1)  # the reward runs in every env worker; diagnose like it is used
-    from algorithms.common.config import ConfigError
+    from core.config import ConfigError, parse_overrides
     from envs.demos import DemoError
     from envs.registry import UnknownRigError, UnknownWorldError
 
     try:
         config = VoilaRewardConfig(detector=args.detector, resolution_px=args.resolution)
-        for item in args.set:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. window_start=0")
-            config.override(key, value)
+        config.apply(parse_overrides(args.set, example="window_start=0"))
         result = diagnose_world(
             args.world,
             args.demo_rig,

@@ -28,12 +28,12 @@ from typing import Any
 import cv2
 import numpy as np
 
-from algorithms.common.config import Config, require
 from algorithms.common.reward_api import RewardOutput
 from algorithms.voila.density import density_from_counts
 from algorithms.voila.detectors import DETECTORS, Detector, Features, make_detector
 from algorithms.voila.detectors.base import check_frame
 from algorithms.voila.retrieval import DemoFeatures, ExpertRetriever, cached_demo_features
+from core.config import Config, require
 
 
 @dataclasses.dataclass

@@ -5,7 +5,7 @@ fully connected, input [z_t, z_{t-1}, a_{t-1}], SAC). The paper trains one polic
 each episode runs on one training world (drawn from the seeded RNG) with that world's demonstration.
 
     python -m algorithms.voila.train --worlds voila/Road-01-v0 voila/Road-02-v0 --demo-rig car \
-        --out runs/voila-matched --set total_steps=2000 --rae-set arch=small_conv resolution_px=64 latent_dim=50
+        --out runs/voila-matched --set total_steps=2000 --set rae.arch=small_conv --set rae.resolution_px=64
 
 Run folder: ``config.json`` (resolved), ``meta.json``, ``model.zip`` (final), ``checkpoints/`` (resumable),
 ``logs/progress.csv``, ``logs/episodes.csv`` (episode reward, F, V, matches, retrieval index,
@@ -188,8 +188,8 @@ def train_voila(
 
 # ------------------------------------------------------------------------------------------------ CLI
 def main(argv: list[str] | None = None) -> int:
-    from algorithms.common.config import ConfigError
     from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from core.config import ConfigError, parse_overrides, split_prefixed
 
     parser = argparse.ArgumentParser(prog="python -m algorithms.voila.train", description=__doc__.split("\n")[0])
     parser.add_argument("--worlds", nargs="+", default=["voila/Road-01-v0", "voila/Road-02-v0"])
@@ -198,25 +198,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--demo-seed", type=int, default=0)
     parser.add_argument("--out", required=True, help="run folder (re-run to resume)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="VoilaConfig overrides")
-    parser.add_argument("--rae-set", nargs="*", default=[], metavar="KEY=VALUE", help="RAEConfig overrides")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="VoilaConfig override, e.g. --set total_steps=2000 (repeatable; prefix rae. for the RAE)")
     parser.add_argument("--rae-cpu", action="store_true", help="start from RAEConfig.cpu() (small conv, 64 px)")
     parser.add_argument("--eval-episodes", type=int, default=0, help="evaluate on each training world after")
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
 
-    def pairs(items: list[str]) -> dict[str, str]:
-        out = {}
-        for item in items:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. total_steps=2000")
-            out[key] = value
-        return out
-
     try:
-        config = VoilaConfig().apply(pairs(args.set))
-        rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(pairs(args.rae_set))
+        voila_overrides, rae_overrides = split_prefixed(parse_overrides(args.set, "total_steps=2000"), "rae")
+        config = VoilaConfig().apply(voila_overrides)
+        rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae_overrides)
         config.check_consistent()
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)

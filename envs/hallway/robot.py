@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from algorithms.common.config import Config, require
+from core.config import Config, require
 from envs.scene.builder import Prim
 
 

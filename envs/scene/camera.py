@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pybullet
 
-from algorithms.common.config import Config, require
+from core.config import Config, require
 
 
 @dataclasses.dataclass

@@ -12,12 +12,13 @@ import dataclasses
 import functools
 import hashlib
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
 import cv2
 import numpy as np
+
+from core.atomic import atomic_path
 
 GENERATORS: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {}
 
@@ -65,10 +66,8 @@ def texture_file(spec: TextureSpec) -> Path:
     path = cache_dir() / f"{spec.kind}-{spec.seed}-{spec.size_px}-{version}.png"
     if not path.exists():
         image = make(spec)
-        fd, tmp = tempfile.mkstemp(suffix=".png", dir=path.parent)
-        os.close(fd)
-        cv2.imwrite(tmp, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
-        os.replace(tmp, path)
+        with atomic_path(path) as tmp:  # safe across processes rendering the same texture
+            cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
     return path
 
 

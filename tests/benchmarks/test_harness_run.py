@@ -30,7 +30,7 @@ def _cli(results: Path, *extra: str, suite: str = "standin") -> list[str]:
 
 
 def _spawn(results: Path, *extra: str, sleep_s: float = 0.0) -> subprocess.Popen:
-    env = {**os.environ, "STANDIN_SLEEP_S": str(sleep_s), "PYTHONPATH": str(STANDIN.parent)}
+    env = {**os.environ, "STANDIN_SLEEP_S": str(sleep_s), "PYTHONPATH": os.pathsep.join([str(STANDIN.parent), str(ROOT)])}  # this checkout, not the install
     return subprocess.Popen([sys.executable, str(STANDIN), *_cli(results, *extra)], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 

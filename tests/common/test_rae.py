@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from algorithms.common.config import ConfigError
 from algorithms.common.rae import FrozenEncoder, RAEConfig, load_or_train_rae, reconstruction_loss, train_rae
+from core.config import ConfigError
 
 from .conftest import synthetic_frames
 

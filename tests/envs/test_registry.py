@@ -3,7 +3,7 @@ import dataclasses
 import gymnasium
 import pytest
 
-from algorithms.common.config import ConfigError
+from core.config import ConfigError
 from envs import registry
 from envs.scene.camera import Rig
 

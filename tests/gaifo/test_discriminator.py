@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 import torch
 
-from algorithms.common.config import ConfigError
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import (
     DiscriminatorTrainer,
     consecutive_pairs,
     reward_from_logits,
 )
+from core.config import ConfigError
 
 LATENT = 8
 

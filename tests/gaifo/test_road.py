@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from algorithms.common.config import ConfigError
 from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.rae import RAEConfig, collect_frames, load_or_train_rae
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import train_gaifo
+from core.config import ConfigError
 
 torch.set_num_threads(1)
 WORLDS = ["voila/Road-01-v0", "voila/Road-02-v0"]

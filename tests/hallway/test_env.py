@@ -166,7 +166,7 @@ def test_lidar_config_override_and_bad_key():
         assert obs["lidar"].shape == (181,) and env.observation_space["lidar"].high.max() == pytest.approx(20.0)
     finally:
         env.close()
-    from algorithms.common.config import ConfigError
+    from core.config import ConfigError
 
     with pytest.raises(ConfigError, match="unknown config key 'n_beam'"):
         gymnasium.make("voila/Hallway-v0", lidar=True, lidar_config={"n_beam": 10})

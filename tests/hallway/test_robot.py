@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from algorithms.common.config import ConfigError
+from core.config import ConfigError
 from envs.hallway import robot
 from envs.scene.builder import Prim
 

@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from algorithms.common.config import ConfigError
 from algorithms.common.reward_api import RewardFunction, RewardOutput
 from algorithms.voila.density import match_density
 from algorithms.voila.retrieval import NoKeypointsError
 from algorithms.voila.reward import VoilaReward, VoilaRewardConfig, resize_frame
+from core.config import ConfigError
 
 from .synthetic import sliding_frames, textured_strip
 

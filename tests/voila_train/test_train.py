@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from algorithms.common.config import ConfigError
 from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.rae import RAEConfig, collect_frames, load_or_train_rae
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.train import main, make_training_env, train_voila
+from core.config import ConfigError
 
 torch.set_num_threads(1)
 WORLD = "voila/Road-01-v0"

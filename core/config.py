@@ -126,3 +126,28 @@ def require(condition: bool, message: str) -> None:
     """Raise :class:`ConfigError` with ``message`` unless ``condition`` holds (for ``validate``)."""
     if not condition:
         raise ConfigError(message)
+
+
+SET_HELP = "KEY=VALUE"
+
+
+def parse_overrides(items: list[str] | None, example: str = "voila.total_steps=20000") -> dict[str, str]:
+    """The one ``--set KEY=VALUE`` syntax of every CLI (repeatable): ``["a.b=1", ...]`` -> ``{"a.b": "1"}``.
+
+    Values stay strings (:meth:`Config.override` parses them against the field's type). ``example`` is a
+    valid item for the calling command, shown when an item has no ``=``.
+    """
+    parsed: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set {example}")
+        parsed[key.strip()] = value.strip()
+    return parsed
+
+
+def split_prefixed(overrides: dict[str, str], prefix: str) -> tuple[dict[str, str], dict[str, str]]:
+    """(overrides without ``prefix.``, those with it, prefix removed): ``rae.arch=x`` addresses the RAE."""
+    mine = {k: v for k, v in overrides.items() if not k.startswith(prefix + ".")}
+    theirs = {k[len(prefix) + 1:]: v for k, v in overrides.items() if k.startswith(prefix + ".")}
+    return mine, theirs

@@ -1,0 +1,5 @@
+"""The bottom layer: configuration, errors, the content-keyed cache and atomic writes.
+
+``envs``, ``algorithms`` and ``benchmarks`` all import it; it imports none of them (checked by
+``tests/test_layers.py``), so the worlds never depend on the learners or the harness.
+"""

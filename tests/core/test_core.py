@@ -1,0 +1,40 @@
+"""The bottom layer: the one --set parser and atomic writes."""
+
+import pytest
+
+from core.atomic import atomic_path, atomic_write_text, write_json
+from core.config import ConfigError, parse_overrides, split_prefixed
+
+
+def test_parse_overrides_keeps_strings_and_names_the_bad_item():
+    assert parse_overrides(["a.b=1", " c = x=y "]) == {"a.b": "1", "c": "x=y"}
+    assert parse_overrides(None) == {}
+    with pytest.raises(ConfigError, match=r"--set 'total_steps': expected KEY=VALUE, e.g. --set total_steps=2000"):
+        parse_overrides(["total_steps"], example="total_steps=2000")
+    with pytest.raises(ConfigError, match="expected KEY=VALUE"):
+        parse_overrides(["=3"])
+
+
+def test_split_prefixed_routes_rae_fields():
+    mine, rae = split_prefixed({"total_steps": "5", "rae.arch": "small_conv", "raex": "1"}, "rae")
+    assert mine == {"total_steps": "5", "raex": "1"} and rae == {"arch": "small_conv"}
+
+
+def test_atomic_path_renames_on_success_and_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "sub" / "model.zip"
+    with atomic_path(target) as tmp:
+        assert tmp.suffix == ".zip" and tmp.parent == target.parent  # libraries pick formats by suffix
+        tmp.write_bytes(b"new")
+    assert target.read_bytes() == b"new"
+    with pytest.raises(RuntimeError), atomic_path(target) as tmp:
+        tmp.write_bytes(b"half")
+        raise RuntimeError("killed mid-write")
+    assert target.read_bytes() == b"new"  # the old file is untouched
+    assert sorted(p.name for p in target.parent.iterdir()) == ["model.zip"]  # no temporary left
+
+
+def test_write_json_and_text(tmp_path):
+    write_json(tmp_path / "a.json", {"b": 1, "a": (1, 2)})
+    assert (tmp_path / "a.json").read_text() == '{\n  "a": [\n    1,\n    2\n  ],\n  "b": 1\n}\n'
+    atomic_write_text(tmp_path / "t.txt", "héllo")
+    assert (tmp_path / "t.txt").read_text(encoding="utf-8") == "héllo"
