@@ -55,6 +55,10 @@ class AlgorithmEntry:
     """Gets demonstration videos of the training worlds (prepared by the parent process)."""
     needs_encoder: bool = True
     """Uses the shared RAE (prepared by the parent process, loaded from the cache in the cell)."""
+    demo_at_policy_px: bool = False
+    """Its demonstrations are recorded losslessly at the policy camera's resolution (``rae.resolution_px``)
+    instead of ``demo.resolution_px``: GAIfO's discriminator compares demo frames with the policy's own
+    renders, so both must take the same path (issue 12)."""
 
 
 # -- learned -----------------------------------------------------------------------------------------
@@ -137,7 +141,7 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
         AlgorithmEntry("voila-lidar", "VOILA's reward, SAC on the lidar scan (paper Table I)",
                        _train_voila_lidar, _evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
-                       _evaluate_learned),
+                       _evaluate_learned, demo_at_policy_px=True),
         AlgorithmEntry("expert", "scripted expert from randomised spawns (no training)", train_expert,
                        evaluate_reference, needs_demo=False, needs_encoder=False),
         AlgorithmEntry("suboptimal", "zig-zag reference (no training)", train_suboptimal, evaluate_reference,

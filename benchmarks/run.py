@@ -14,6 +14,7 @@ at the end (exit 1); the other cells are kept.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import sys
 import time
@@ -103,13 +104,17 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     tmp.write_bytes(buffer.getvalue())
     tmp.replace(layout.root / "experts.npz")
 
-    demo_paths: dict[str, dict[str, str]] = {}
-    for condition in dict.fromkeys(c.condition for c in cells if entries[c.algorithm].needs_demo):
-        demo_paths[condition] = {}
+    demo_paths: dict[tuple[str, bool], dict[str, str]] = {}  # (condition, at policy px) -> world -> path
+    for key in dict.fromkeys((c.condition, entries[c.algorithm].demo_at_policy_px) for c in cells
+                             if entries[c.algorithm].needs_demo):
+        condition, policy_px = key
+        demo_paths[key] = {}
         for w in suite.train_worlds:
             rig = demo_rig(provider, w, condition)
-            say(f"demonstration {w} from rig {rig!r} ({condition})")
-            demo_paths[condition][w] = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed))
+            say(f"demonstration {w} from rig {rig!r} ({condition}{', lossless at policy px' if policy_px else ''})")
+            extra = {"lossless": True} if policy_px else {}  # providers without the option never get it
+            res = config.rae.resolution_px if policy_px else config.demo.resolution_px
+            demo_paths[key][w] = str(provider.demo_path(w, rig, res, config.demo.seed, **extra))
 
     encoder_spec = None
     if any(entries[c.algorithm].needs_encoder for c in cells):
@@ -126,7 +131,8 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         CellTask(c.id, entries[c.algorithm], CellContext(
             suite=suite.name, profile=profile, algorithm=c.algorithm, condition=c.condition, seed=c.seed,
             config=config, train_worlds=suite.train_worlds, eval_worlds=suite.eval_worlds, splits=splits,
-            imitator_rigs=rigs, demo_paths=demo_paths.get(c.condition, {}), expert_xy=experts,
+            imitator_rigs=rigs, expert_xy=experts,
+            demo_paths=demo_paths.get((c.condition, entries[c.algorithm].demo_at_policy_px), {}),
             encoder_spec=encoder_spec if entries[c.algorithm].needs_encoder else None, progress=progress),
             results_root=str(layout.root), torch_threads=threads)
         for c in cells
@@ -233,6 +239,19 @@ def list_text(suite_name: str | None, profile_name: str, config: ExperimentConfi
     return "\n".join(lines)
 
 
+def only_entries(suite: Suite, spec: str) -> Suite:
+    """``suite`` restricted to the entries ``ALGO[:CONDITION],...`` name (a bare ALGO keeps all its conditions)."""
+    wanted = [tuple(item.strip().split(":", 1)) for item in spec.split(",") if item.strip()]
+    keep = tuple(e for e in suite.entries
+                 if any(w[0] == e.algorithm and (len(w) == 1 or w[1] == e.condition) for w in wanted))
+    unmatched = [":".join(w) for w in wanted
+                 if not any(w[0] == e.algorithm and (len(w) == 1 or w[1] == e.condition) for e in suite.entries)]
+    if unmatched:
+        valid = ", ".join(f"{e.algorithm}:{e.condition}" for e in suite.entries)
+        raise ValueError(f"--only {', '.join(unmatched)}: not an entry of suite {suite.name}; valid: {valid}")
+    return dataclasses.replace(suite, entries=keep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__.split("\n\n")[0])
     p.add_argument("--suite", default=None, help=f"one of {', '.join(SUITES)} (default mismatch)")
@@ -245,6 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="config override, e.g. --set voila.total_steps=20000 (repeatable)")
     p.add_argument("--worlds", default=None, help="comma-separated eval worlds instead of the suite's")
+    p.add_argument("--only", default=None, metavar="ALGO[:CONDITION],...",
+                   help="run only these entries of the suite, e.g. gaifo:matched,random")
     p.add_argument("--list", action="store_true", help="show suites, profiles and the grid; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bars (one line per cell still printed)")
     return p
@@ -261,6 +282,8 @@ def main(argv: list[str] | None = None) -> int:
         suite = get_suite(args.suite or "mismatch")
         if args.worlds:
             suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
+        if args.only:
+            suite = only_entries(suite, args.only)
         workers = args.workers if args.workers is not None else default_workers()
         layout = validate_run(suite, profile.name, config, args.results_dir, workers, args.backend)
     except BAD_INPUT as err:

@@ -34,8 +34,8 @@ class WorldProvider(Protocol):
     def expert_xy(self, world_id: str, seed: int) -> np.ndarray:
         """The expert's path on ``world_id``: float64 [N, 2] (x_m, y_m); the Hausdorff reference."""
 
-    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int) -> Path:
-        """A cached demonstration video of ``world_id`` recorded from ``rig``."""
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, lossless: bool = False) -> Path:
+        """A cached demonstration video of ``world_id`` recorded from ``rig`` (lossless: bit-exact frames)."""
 
 
 def demo_rig(provider: WorldProvider, world_id: str, condition: str) -> str | None:
@@ -78,7 +78,7 @@ class EnvsProvider:
 
         return np.asarray(expert_trajectory(world_id, seed=seed), dtype=np.float64)
 
-    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int) -> Path:
+    def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, lossless: bool = False) -> Path:
         from envs.demos import cached_demo
 
-        return Path(cached_demo(world_id, rig, resolution=resolution_px, seed=seed))
+        return Path(cached_demo(world_id, rig, resolution=resolution_px, seed=seed, lossless=lossless))

@@ -24,6 +24,10 @@ from envs import registry
 from envs.experts import run_reference
 
 FOURCC = "mp4v"
+VIDEO_CODECS = {".mp4": FOURCC, ".mkv": "FFV1"}
+"""Container suffix -> OpenCV fourcc. ``.mp4``: MPEG-4 part 2 (lossy, plays anywhere); ``.mkv``: FFV1,
+lossless (frames decode bit-exact), used where a learner compares demo frames with its own renders."""
+LOSSLESS_SUFFIXES = (".mkv",)
 
 
 class DemoError(RuntimeError):
@@ -44,10 +48,14 @@ def sidecar_path(video_path: str | os.PathLike) -> Path:
 
 
 def _write_video(path: Path, frames: np.ndarray, fps: float) -> None:
+    """frames uint8 [N,H,W,3] RGB -> ``path``, codec by suffix (:data:`VIDEO_CODECS`)."""
+    fourcc = VIDEO_CODECS.get(path.suffix.lower())
+    if fourcc is None:
+        raise DemoError(f"{path}: no codec for {path.suffix!r}; use one of {', '.join(VIDEO_CODECS)}")
     height, width = frames.shape[1:3]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*FOURCC), fps, (width, height))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, (width, height))
     if not writer.isOpened():
-        raise DemoError(f"{path}: OpenCV cannot open a {FOURCC} video writer here; check the path is writable")
+        raise DemoError(f"{path}: OpenCV cannot open a {fourcc} video writer here; check the path is writable")
     for frame in frames:
         writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
     writer.release()
@@ -77,10 +85,11 @@ def _trim_loop_closure(episode):
 
 
 def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int = 128, seed: int = 0) -> Path:
-    """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (mp4) plus its pose sidecar; returns the path."""
+    """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (.mp4, or lossless .mkv) plus its
+    pose sidecar; returns the path."""
     out = Path(out_path)
-    if out.suffix.lower() != ".mp4":
-        raise DemoError(f"{out}: demonstrations are written as .mp4; give an output path ending in .mp4")
+    if out.suffix.lower() not in VIDEO_CODECS:
+        raise DemoError(f"{out}: demonstrations are written as {' or '.join(VIDEO_CODECS)}; change the suffix")
     rig_obj = registry.get_rig(world_id, rig)
     env = gymnasium.make(world_id, rig=rig_obj, resolution=resolution)
     try:
@@ -90,7 +99,7 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
         env.close()
     out.parent.mkdir(parents=True, exist_ok=True)
     # write both files under temporary names first so a concurrent reader never sees half a demo
-    fd, tmp_video = tempfile.mkstemp(suffix=".mp4", dir=out.parent)
+    fd, tmp_video = tempfile.mkstemp(suffix=out.suffix.lower(), dir=out.parent)
     os.close(fd)
     _write_video(Path(tmp_video), episode.frames, fps)
     meta = {"world_id": world_id, "rig": rig_obj.name, "rig_config": rig_obj.to_dict(), "seed": seed,
@@ -123,13 +132,17 @@ def demo_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
 
 
 def cached_demo(world_id: str, rig, resolution: int = 128, seed: int = 0,
-                cache_dir: str | os.PathLike | None = None) -> Path:
-    """Path of the expert demo for (world, rig config, resolution, seed, code version), recorded on first use."""
+                cache_dir: str | os.PathLike | None = None, lossless: bool = False) -> Path:
+    """Path of the expert demo for (world, rig config, resolution, seed, code version), recorded on first use.
+
+    lossless: FFV1 ``.mkv`` instead of mp4 (bit-exact frames, for GAIfO's discriminator)."""
     rig_obj = registry.get_rig(world_id, rig)
+    suffix = ".mkv" if lossless else ".mp4"
     key = json.dumps({"world": world_id, "rig": rig_obj.to_dict(), "resolution": resolution, "seed": seed,
-                      "code": code_version()}, sort_keys=True)
+                      "code": code_version(), **({"codec": VIDEO_CODECS[suffix]} if lossless else {})},
+                     sort_keys=True)
     digest = hashlib.sha1(key.encode()).hexdigest()[:16]
-    path = demo_cache_dir(cache_dir) / f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px-s{seed}-{digest}.mp4"
+    path = demo_cache_dir(cache_dir) / f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px-s{seed}-{digest}{suffix}"
     if not (path.exists() and sidecar_path(path).exists()):
         record_demo(world_id, rig_obj, path, resolution=resolution, seed=seed)
     return path

@@ -12,6 +12,11 @@ import dataclasses
 from algorithms.common.config import Config, require
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
+REWARD_SOURCES = ("discriminator", "ground_truth")
+"""What PPO is trained on: ``discriminator`` (GAIfO) or ``ground_truth``, the world's own task reward
+(road: progress [m] per step), like imitation's ``debug_use_ground_truth``: the same trainer, envs, latent
+and checkpoint selection, no discriminator. It tells "PPO cannot learn on this latent" apart from "the
+discriminator gives nothing"."""
 """Reward transforms of the discriminator logit ``l = log D - log(1 - D)``, with ``D = P(expert)``:
 
 - ``softplus``: ``-log(1 - D) = softplus(l)`` (GAIL/GAIfO's usual choice; positive, favours survival);
@@ -33,7 +38,7 @@ achieved maximum on-policy returns during training"):
 
 @dataclasses.dataclass
 class GaifoConfig(Config):
-    """GAIfO: transition discriminator D(z_t, z_{t+1}) on frozen RAE latents, PPO on its reward."""
+    """GAIfO: transition discriminator D(z_{t-1}, z_t, z_{t+1}) on frozen RAE latents, PPO on its reward."""
 
     total_steps: int = 1_000_000
     """Environment steps over all parallel envs (paper: 1M = 10x VOILA's 100k; keep the 10x ratio)."""
@@ -58,7 +63,24 @@ class GaifoConfig(Config):
     net_arch: tuple[int, ...] = (256, 256, 256)
     """Policy and value MLP hidden sizes (same 3x256 as VOILA's SAC)."""
     disc_net_arch: tuple[int, ...] = (256, 256)
-    """Discriminator MLP hidden sizes over the concatenated pair [z_t, z_{t+1}]."""
+    """Discriminator MLP hidden sizes over the flattened window (``disc_frames`` latents + flags)."""
+    disc_frames: int = 3
+    """Latents per discriminator transition. 3 = (s_t, s_{t+1}) with the policy's state s_t = (z_t, z_{t-1}),
+    i.e. (z_{t-1}, z_t, z_{t+1}): D sees speed and its change (issue 12: with 2, a car parked at the
+    expert's poses was paid as much as the moving expert). 2 = the original pair (z_t, z_{t+1})."""
+    disc_frame_stride: int = 1
+    """Steps between the window's latents (k): (z_{t+1-2k}, z_{t+1-k}, z_{t+1}); > 1 sees slower motion."""
+    disc_input_norm: bool = True
+    """Standardise D's latents by a running mean/std over every expert + agent minibatch (RunningNorm)."""
+    absorbing: bool = True
+    """DAC absorbing states (Kostrikov et al. 2019): a terminated episode (crash, off-road) continues in an
+    absorbing state that D judges, so ending an episode pays what D thinks of it, not a fixed 0. Expert
+    demos never terminate, so D learns the absorbing state is the agent's: under ``softplus`` crashing then
+    earns ~0 for ever, no better than the least expert-like transition (instead of a guaranteed 0 beside
+    positive rewards for any surviving step); under ``logit`` it earns a negative logit for ever, so
+    crashing at once stops paying (the 3-13 step episodes of issue 12). False: episodes just end (GAIL)."""
+    reward_source: str = "discriminator"
+    """``discriminator`` (GAIfO) or ``ground_truth`` (the world's task reward; see REWARD_SOURCES)."""
     disc_updates_per_round: int = 10
     """Discriminator gradient steps after each rollout (rollout-vs-demo minibatches)."""
     disc_learning_rate: float = 3e-4
@@ -100,6 +122,12 @@ class GaifoConfig(Config):
                 f"gaifo.max_episode_steps must be None or >= 1, got {self.max_episode_steps}")
         require(self.vec_env in ("dummy", "subproc"),
                 f"gaifo.vec_env {self.vec_env!r} unknown; use 'dummy' or 'subproc'")
+        require(self.disc_frames >= 2, f"gaifo.disc_frames must be >= 2, got {self.disc_frames}")
+        require(self.disc_frame_stride >= 1, f"gaifo.disc_frame_stride must be >= 1, got {self.disc_frame_stride}")
+        require(self.reward_source in REWARD_SOURCES,
+                f"gaifo.reward_source {self.reward_source!r} unknown; use one of {REWARD_SOURCES}")
+        require(not self.absorbing or self.gamma < 1.0,
+                "gaifo.absorbing needs gamma < 1 (the absorbing tail is infinite); set gamma=0.99 or absorbing=false")
         require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")
         rollout = self.n_envs * self.n_steps
         require(rollout % self.batch_size == 0,

@@ -1,11 +1,20 @@
-"""State-transition discriminator of GAIfO (Torabi, Warnell & Stone 2019, "Generative Adversarial
-Imitation from Observation", Sec. 4; Karnan et al. 2022 use it on the RAE latent, Sec. V).
+"""Transition discriminator of GAIfO (Torabi, Warnell & Stone 2019, "Generative Adversarial Imitation
+from Observation", Sec. 4; Karnan et al. 2022 use it on the RAE latent, Sec. V).
 
-``D(z_t, z_{t+1}) = sigmoid(logit)`` is the probability that a transition between two consecutive latents
-came from the demonstration. Label convention: ``EXPERT_LABEL = 1`` (expert_is_one), ``AGENT_LABEL = 0``.
-Loss: binary cross-entropy on balanced expert/agent minibatches, plus an optional gradient penalty
-(Gulrajani et al. 2017: ``(||grad_x logit(x)|| - 1)^2`` on random interpolates of expert and agent pairs).
-The imitator's reward is a transform of the logit (see :func:`reward_from_logits`).
+``D(window) = sigmoid(logit)`` is the probability that a transition came from the demonstration. A
+transition is a window of ``n_frames`` latents (default 3: ``(z_{t-1}, z_t, z_{t+1})`` = the policy's
+state ``(z_t, z_{t-1})`` and the next one, see :mod:`algorithms.gaifo.transitions`), each slot with an
+absorbing-state flag (DAC). Never actions: observation only.
+
+Inputs are standardised by a running mean/std over every expert and agent minibatch D trains on (as
+imitation's ``RunningNorm``): raw RAE latents have per-dimension std ~0.12, so without it the gradient
+penalty held D's output near constant (mean reward 0.2-0.65 in every latent run of issue 12). The
+gradient penalty ``(||grad_x logit(x)|| - 1)^2`` (Gulrajani et al. 2017) acts on the *standardised*
+input, on random interpolates of expert and agent windows.
+
+Label convention: ``EXPERT_LABEL = 1`` (expert_is_one), ``AGENT_LABEL = 0``; loss: binary cross-entropy on
+balanced expert/agent minibatches. The imitator's reward is a transform of the logit
+(:func:`reward_from_logits`).
 """
 
 from __future__ import annotations
@@ -18,6 +27,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from algorithms.gaifo.config import REWARD_TRANSFORMS, GaifoConfig
+from algorithms.gaifo.transitions import Transitions, episode_windows
 
 EXPERT_LABEL = 1.0
 """Target of demonstration transitions (expert_is_one): D -> 1 means 'looks like the expert'."""
@@ -41,24 +51,58 @@ def reward_from_logits(logits: torch.Tensor, transform: str) -> torch.Tensor:
 
 
 def consecutive_pairs(latents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Transitions of one video: latents float [N, L] -> (z_t [N-1, L], z_{t+1} [N-1, L])."""
-    latents = np.asarray(latents, dtype=np.float32)
-    if latents.ndim != 2 or latents.shape[0] < 2:
-        raise ValueError(f"demonstration latents must be [N>=2, L], got shape {latents.shape}; "
-                         "record a demonstration with at least two frames")
-    return latents[:-1], latents[1:]
+    """Two-frame transitions of one video: latents float [N, L] -> (z_t [N-1, L], z_{t+1} [N-1, L])."""
+    windows = episode_windows(latents, n_frames=2)
+    return windows.z[:, 0], windows.z[:, 1]
+
+
+class RunningNorm(nn.Module):
+    """Per-dimension running mean/variance (Chan et al.'s parallel update), stored as tensor buffers.
+
+    Like imitation's ``RunningNorm``: cumulative over every batch passed to :meth:`update`, no momentum.
+    """
+
+    def __init__(self, dim: int, eps: float = 1e-5):
+        super().__init__()
+        self.eps = eps
+        self.register_buffer("count", torch.zeros((), dtype=torch.float64))
+        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
+        self.register_buffer("m2", torch.zeros(dim, dtype=torch.float64))
+
+    @torch.no_grad()
+    def update(self, x: torch.Tensor) -> None:
+        """x: float [B, dim]."""
+        x = x.detach().to(torch.float64)
+        n_b = float(len(x))
+        if n_b == 0:
+            return
+        mean_b = x.mean(0)
+        m2_b = ((x - mean_b) ** 2).sum(0)
+        total = self.count + n_b
+        delta = mean_b - self.mean
+        self.mean += delta * n_b / total
+        self.m2 += m2_b + delta**2 * self.count * n_b / total
+        self.count.copy_(total)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if float(self.count) < 2:
+            return x
+        std = torch.sqrt(self.m2 / self.count + self.eps).to(x.dtype)
+        return (x - self.mean.to(x.dtype)) / std
 
 
 class TransitionDiscriminator(nn.Module):
-    """MLP over the concatenated pair [z_t, z_{t+1}] (float [B, 2L]) -> logit float [B]."""
+    """MLP over a window: z float [B, n_frames, L] + absorbing flags [B, n_frames] -> logit float [B]."""
 
-    def __init__(self, latent_dim: int, hidden: Sequence[int] = (256, 256), spectral_norm: bool = False):
+    def __init__(self, latent_dim: int, n_frames: int = 3, hidden: Sequence[int] = (256, 256),
+                 spectral_norm: bool = False, normalize: bool = True):
         super().__init__()
         if latent_dim <= 0:
             raise ValueError(f"latent_dim must be > 0, got {latent_dim}")
-        self.latent_dim = int(latent_dim)
+        self.latent_dim, self.n_frames = int(latent_dim), int(n_frames)
+        self.norm = RunningNorm(self.latent_dim) if normalize else None
         layers: list[nn.Module] = []
-        width = 2 * self.latent_dim
+        width = self.n_frames * (self.latent_dim + 1)
         for size in [*hidden, 1]:
             linear = nn.Linear(width, size)
             layers.append(nn.utils.parametrizations.spectral_norm(linear) if spectral_norm else linear)
@@ -66,8 +110,30 @@ class TransitionDiscriminator(nn.Module):
             width = size
         self.net = nn.Sequential(*layers[:-1])  # no activation after the logit layer
 
-    def forward(self, z_t: torch.Tensor, z_t1: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([z_t, z_t1], dim=-1)).squeeze(-1)
+    def update_norm(self, z: torch.Tensor, absorbing: torch.Tensor) -> None:
+        """Add the real (non-absorbing) latents of a batch to the running statistics."""
+        if self.norm is not None:
+            self.norm.update(z[~absorbing])
+
+    def features(self, z: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
+        """Standardised, flattened input float [B, n_frames * (L + 1)]; absorbing slots are 0 + flag 1."""
+        if z.shape[1:] != (self.n_frames, self.latent_dim):
+            raise ValueError(f"discriminator expects windows [B, {self.n_frames}, {self.latent_dim}], got "
+                             f"{tuple(z.shape)}; use the policy's encoder and gaifo.disc_frames")
+        zn = self.norm(z) if self.norm is not None else z
+        flags = absorbing.to(z.dtype)
+        zn = zn * (1.0 - flags).unsqueeze(-1)
+        return torch.cat([zn.flatten(1), flags], dim=-1)
+
+    def head(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x).squeeze(-1)
+
+    def forward(self, z: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
+        return self.head(self.features(z, absorbing))
+
+
+def _tensors(t: Transitions) -> tuple[torch.Tensor, torch.Tensor]:
+    return torch.as_tensor(t.z, dtype=torch.float32), torch.as_tensor(t.absorbing, dtype=torch.bool)
 
 
 class DiscriminatorTrainer:
@@ -77,36 +143,33 @@ class DiscriminatorTrainer:
     from each PPO rollout.
     """
 
-    def __init__(self, latent_dim: int, expert_z: np.ndarray, expert_z1: np.ndarray, config: GaifoConfig,
-                 seed: int):
-        if expert_z.shape != expert_z1.shape or expert_z.shape[1:] != (latent_dim,):
-            raise ValueError(f"expert transitions must both be [N, {latent_dim}], got {expert_z.shape} and "
-                             f"{expert_z1.shape}; encode the demonstration with the policy's encoder")
+    def __init__(self, latent_dim: int, expert: Transitions, config: GaifoConfig, seed: int):
+        if expert.latent_dim != latent_dim or expert.n_frames != config.disc_frames or len(expert) == 0:
+            raise ValueError(f"expert transitions must be [N>0, {config.disc_frames}, {latent_dim}], got "
+                             f"{expert.z.shape}; encode the demonstration with the policy's encoder")
         self.config = config
         with torch.random.fork_rng(devices=[]):  # seeded init without touching the global RNG
             torch.manual_seed(seed)
-            self.net = TransitionDiscriminator(latent_dim, config.disc_net_arch, config.spectral_norm)
+            self.net = TransitionDiscriminator(latent_dim, config.disc_frames, config.disc_net_arch,
+                                               config.spectral_norm, normalize=config.disc_input_norm)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.disc_learning_rate)
         self.rng = np.random.default_rng(seed)
-        self.expert_z = torch.as_tensor(expert_z, dtype=torch.float32)
-        self.expert_z1 = torch.as_tensor(expert_z1, dtype=torch.float32)
+        self.expert_z, self.expert_abs = _tensors(expert)
 
-    def _loss(self, ez: torch.Tensor, ez1: torch.Tensor, az: torch.Tensor, az1: torch.Tensor
+    def _loss(self, ez: torch.Tensor, ea: torch.Tensor, az: torch.Tensor, aa: torch.Tensor
               ) -> tuple[torch.Tensor, dict[str, float]]:
-        expert_logits = self.net(ez, ez1)
-        agent_logits = self.net(az, az1)
+        ex, ax = self.net.features(ez, ea), self.net.features(az, aa)
+        expert_logits, agent_logits = self.net.head(ex), self.net.head(ax)
         bce = F.binary_cross_entropy_with_logits(
             expert_logits, torch.full_like(expert_logits, EXPERT_LABEL)
         ) + F.binary_cross_entropy_with_logits(agent_logits, torch.full_like(agent_logits, AGENT_LABEL))
         loss = bce
         penalty = torch.zeros(())
         if self.config.gradient_penalty > 0:
-            n = min(len(ez), len(az))
+            n = min(len(ex), len(ax))
             alpha = torch.as_tensor(self.rng.random((n, 1)), dtype=torch.float32)
-            mix = torch.cat([alpha * ez[:n] + (1 - alpha) * az[:n], alpha * ez1[:n] + (1 - alpha) * az1[:n]],
-                            dim=-1).requires_grad_(True)
-            mix_logits = self.net.net(mix).squeeze(-1)
-            (grad,) = torch.autograd.grad(mix_logits.sum(), mix, create_graph=True)
+            mix = (alpha * ex[:n].detach() + (1 - alpha) * ax[:n].detach()).requires_grad_(True)
+            (grad,) = torch.autograd.grad(self.net.head(mix).sum(), mix, create_graph=True)
             penalty = ((grad.norm(dim=-1) - 1.0) ** 2).mean()
             loss = bce + self.config.gradient_penalty * penalty
         stats = {
@@ -118,22 +181,24 @@ class DiscriminatorTrainer:
         }
         return loss, stats
 
-    def update(self, agent_z: np.ndarray, agent_z1: np.ndarray, n_updates: int | None = None) -> dict[str, float]:
+    def update(self, agent: Transitions, n_updates: int | None = None) -> dict[str, float]:
         """Run ``n_updates`` (default ``config.disc_updates_per_round``) Adam steps on balanced minibatches.
 
-        agent_z, agent_z1: float [M, L]. Returns the mean of each statistic over the steps (BCE loss,
+        agent: the rollout's windows. Each minibatch first updates the input statistics (expert and agent
+        alike), then the weights. Returns the mean of each statistic over the steps (BCE loss,
         grad_penalty, acc_expert, acc_agent), measured on the minibatches before each step.
         """
         n_updates = self.config.disc_updates_per_round if n_updates is None else n_updates
-        az_all = torch.as_tensor(agent_z, dtype=torch.float32)
-        az1_all = torch.as_tensor(agent_z1, dtype=torch.float32)
+        az_all, aa_all = _tensors(agent)
         batch = self.config.disc_batch_size
         totals: dict[str, float] = {}
         self.net.train()
         for _ in range(n_updates):
             ei = torch.as_tensor(self.rng.integers(0, len(self.expert_z), size=batch))
             ai = torch.as_tensor(self.rng.integers(0, len(az_all), size=batch))
-            loss, stats = self._loss(self.expert_z[ei], self.expert_z1[ei], az_all[ai], az1_all[ai])
+            ez, ea, az, aa = self.expert_z[ei], self.expert_abs[ei], az_all[ai], aa_all[ai]
+            self.net.update_norm(torch.cat([ez, az]), torch.cat([ea, aa]))
+            loss, stats = self._loss(ez, ea, az, aa)
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
             self.optimizer.step()
@@ -142,20 +207,20 @@ class DiscriminatorTrainer:
         return totals
 
     @torch.no_grad()
-    def logits(self, z_t: np.ndarray, z_t1: np.ndarray) -> np.ndarray:
-        """Logits float [B] for transitions z_t, z_t1: float [B, L]."""
+    def logits(self, transitions: Transitions) -> np.ndarray:
+        """Logits float [B] of a batch of windows."""
         self.net.eval()
-        return self.net(torch.as_tensor(z_t, dtype=torch.float32),
-                        torch.as_tensor(z_t1, dtype=torch.float32)).numpy()
+        return self.net(*_tensors(transitions)).numpy()
 
     @torch.no_grad()
-    def reward(self, z_t: np.ndarray, z_t1: np.ndarray) -> np.ndarray:
+    def reward(self, transitions: Transitions) -> np.ndarray:
         """Imitation reward float32 [B] under ``config.reward_transform`` (see :func:`reward_from_logits`)."""
-        logits = torch.as_tensor(self.logits(z_t, z_t1))
+        logits = torch.as_tensor(self.logits(transitions))
         return reward_from_logits(logits, self.config.reward_transform).numpy().astype(np.float32)
 
     def state_dict(self) -> dict:
-        """Everything needed to resume: weights, optimiser moments and the minibatch RNG state."""
+        """Everything needed to resume: weights + input statistics (tensors), optimiser moments and the
+        minibatch RNG state (a dict of numbers and strings)."""
         return {"net": self.net.state_dict(), "optimizer": self.optimizer.state_dict(),
                 "rng": self.rng.bit_generator.state}
 

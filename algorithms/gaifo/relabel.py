@@ -11,7 +11,15 @@ time-limit truncations; that bootstrap is kept (buffer reward minus the env rewa
 
 Transitions: the policy observation is ``[z_t, z_{t-1}, a_{t-1}]`` (LatentHistoryWrapper), so
 ``z_t = obs[:L]``; ``z_{t+1}`` is read in ``on_step`` from the next observation, or from
-``info["terminal_observation"]`` when the episode ended (the VecEnv has already reset).
+``info["terminal_observation"]`` when the episode ended (the VecEnv has already reset). A per-env
+:class:`~algorithms.gaifo.transitions.WindowHistory` turns each new latent into the window D judges
+(default ``(z_{t-1}, z_t, z_{t+1})``). After a resume the first window of a running episode is rebuilt
+from its observation (exact for stride 1).
+
+Absorbing states (``config.absorbing``, DAC): at a *termination* (not a truncation) the terminal step's
+reward also gets the discounted value of the absorbing tail, and the tail's windows join the agent data D
+trains on. Ground truth (``config.reward_source="ground_truth"``): no D update, no relabelling; PPO keeps
+the env's reward (SB3 already computed its advantages).
 """
 
 from __future__ import annotations
@@ -20,6 +28,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
+from algorithms.gaifo.transitions import Transitions, WindowHistory, absorbing_tail, absorbing_value
 
 
 class GaifoRoundCallback(BaseCallback):
@@ -33,6 +42,7 @@ class GaifoRoundCallback(BaseCallback):
     def __init__(self, disc: DiscriminatorTrainer, latent_dim: int, on_round=None, verbose: int = 0):
         super().__init__(verbose)
         self.disc = disc
+        self.config = disc.config
         self.latent_dim = int(latent_dim)
         self.on_round = on_round
         self.round_stats: dict[str, float] = {}
@@ -40,26 +50,44 @@ class GaifoRoundCallback(BaseCallback):
         self.round_env_returns: list[float] = []
         self.round_lengths: list[int] = []
         self._running_disc_return: np.ndarray | None = None
+        self._history: WindowHistory | None = None
 
-    # -- per step: remember z_{t+1}, the env reward and dones -------------------------------------
+    @property
+    def ground_truth(self) -> bool:
+        return self.config.reward_source == "ground_truth"
+
+    # -- per step: remember the window ending at z_{t+1}, the env reward and how the step ended ------
     def _on_rollout_start(self) -> None:
-        n_steps, n_envs = self.model.n_steps, self.model.n_envs
-        self._next_z = np.zeros((n_steps, n_envs, self.latent_dim), dtype=np.float32)
+        n_steps, n_envs, L = self.model.n_steps, self.model.n_envs, self.latent_dim
+        self._next_z = np.zeros((n_steps, n_envs, L), dtype=np.float32)
+        self._windows = np.zeros((n_steps, n_envs, self.config.disc_frames, L), dtype=np.float32)
+        self._tails: dict[tuple[int, int], Transitions] = {}  # (step, env) of a termination -> its tail
         self._env_rewards = np.zeros((n_steps, n_envs), dtype=np.float32)
         self._dones = np.zeros((n_steps, n_envs), dtype=bool)
         self._step = 0
         self.round_env_returns, self.round_lengths = [], []
         if self._running_disc_return is None:
             self._running_disc_return = np.zeros(n_envs, dtype=np.float64)
+        if self._history is None:
+            self._history = WindowHistory(n_envs, self.config.disc_frames, self.config.disc_frame_stride)
+            last_obs = np.asarray(self.model._last_obs)
+            for i in range(n_envs):  # [z_{t-1}, z_t] of the running episode (equal right after a reset)
+                self._history.start(i, last_obs[i, L : 2 * L], last_obs[i, :L])
 
     def _on_step(self) -> bool:
         new_obs, dones, infos = self.locals["new_obs"], self.locals["dones"], self.locals["infos"]
-        t = self._step
-        self._next_z[t] = new_obs[:, : self.latent_dim]
+        t, L = self._step, self.latent_dim
         for i, done in enumerate(dones):
+            # the VecEnv has reset env i when done: the true next observation is the terminal one
+            z_next = np.asarray(infos[i]["terminal_observation"])[:L] if done else new_obs[i, :L]
+            self._next_z[t, i] = z_next
+            self._windows[t, i] = self._history.push(i, z_next)
             if done:
-                # the VecEnv has reset env i: the true next observation is the terminal one
-                self._next_z[t, i] = np.asarray(infos[i]["terminal_observation"])[: self.latent_dim]
+                terminated = not infos[i].get("TimeLimit.truncated", False)
+                if terminated and self.config.absorbing and not self.ground_truth:
+                    self._tails[(t, i)] = absorbing_tail(self._history.recent(i), self.config.disc_frames,
+                                                         self.config.disc_frame_stride)
+                self._history.start(i, new_obs[i, :L])  # the next episode's z_0
                 if "episode" in infos[i]:
                     self.round_env_returns.append(float(infos[i]["episode"]["r"]))
                     self.round_lengths.append(int(infos[i]["episode"]["l"]))
@@ -69,33 +97,59 @@ class GaifoRoundCallback(BaseCallback):
         self._step += 1
         return True
 
+    def rollout_transitions(self) -> Transitions:
+        """This rollout's windows, step-major: [n_steps * n_envs, n_frames, L] (no absorbing slots)."""
+        n = self._step
+        z = self._windows[:n].reshape(-1, *self._windows.shape[2:])
+        return Transitions(z, np.zeros(z.shape[:2], dtype=bool))
+
     # -- per rollout: one GAIfO round ---------------------------------------------------------------
     def _on_rollout_end(self) -> None:
+        if self.ground_truth:
+            rewards = self._env_rewards[: self._step]
+            self._log_round(rewards, float(rewards.mean()), ground_truth=True)
+            return
         buffer = self.model.rollout_buffer
         n_steps = self._step
-        z_t = buffer.observations[:n_steps, :, : self.latent_dim].reshape(-1, self.latent_dim)
-        z_t1 = self._next_z[:n_steps].reshape(-1, self.latent_dim)
+        steps = self.rollout_transitions()
+        tails = list(self._tails.items())
+        agent = Transitions.concat([steps, *[tail for _, tail in tails]]) if tails else steps
 
-        self.round_stats = self.disc.update(z_t, z_t1)
-        disc_reward = self.disc.reward(z_t, z_t1).reshape(n_steps, -1)
+        self.round_stats = self.disc.update(agent)
+        disc_reward = self.disc.reward(steps).reshape(n_steps, -1)
+        step_reward_mean = float(disc_reward.mean())  # before the absorbing tails are added
+        self.round_stats["absorbing_value"] = float("nan")
+        values = []
+        for (t, i), tail in tails:  # a termination pays the absorbing tail's discounted reward
+            value = absorbing_value(self.disc.reward(tail), self.config.gamma)
+            disc_reward[t, i] += value
+            values.append(value)
+        if values:
+            self.round_stats["absorbing_value"] = float(np.mean(values))
 
         bootstrap = buffer.rewards[:n_steps] - self._env_rewards[:n_steps]
         buffer.rewards[:n_steps] = disc_reward + bootstrap
         buffer.compute_returns_and_advantage(last_values=self.locals["values"], dones=self.locals["dones"])
+        self._log_round(disc_reward, step_reward_mean)
 
+    def _log_round(self, rewards: np.ndarray, step_reward_mean: float, ground_truth: bool = False) -> None:
+        """Episode returns under the reward PPO trained on this round, then the round's log lines."""
         self.round_disc_returns = []
-        for t in range(n_steps):
-            self._running_disc_return += disc_reward[t]
+        for t in range(len(rewards)):
+            self._running_disc_return += rewards[t]
             for i in np.flatnonzero(self._dones[t]):
                 self.round_disc_returns.append(float(self._running_disc_return[i]))
                 self._running_disc_return[i] = 0.0
 
         log = self.logger.record
-        log("gaifo/disc_loss", self.round_stats.get("loss", float("nan")))
-        log("gaifo/disc_acc_expert", self.round_stats.get("acc_expert", float("nan")))
-        log("gaifo/disc_acc_agent", self.round_stats.get("acc_agent", float("nan")))
-        log("gaifo/disc_grad_penalty", self.round_stats.get("grad_penalty", float("nan")))
-        log("gaifo/reward_mean", float(disc_reward.mean()))
+        if not ground_truth:
+            log("gaifo/disc_loss", self.round_stats.get("loss", float("nan")))
+            log("gaifo/disc_acc_expert", self.round_stats.get("acc_expert", float("nan")))
+            log("gaifo/disc_acc_agent", self.round_stats.get("acc_agent", float("nan")))
+            log("gaifo/disc_grad_penalty", self.round_stats.get("grad_penalty", float("nan")))
+            log("gaifo/absorbing_value", self.round_stats.get("absorbing_value", float("nan")))
+            log("gaifo/terminations", len(self._tails))
+        log("gaifo/reward_mean", step_reward_mean)
         if self.round_disc_returns:
             log("gaifo/disc_return_mean", float(np.mean(self.round_disc_returns)))
         if self.round_env_returns:

@@ -52,8 +52,9 @@ from algorithms.common.checkpoints import (
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
-from algorithms.gaifo.discriminator import DiscriminatorTrainer, consecutive_pairs
+from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.relabel import GaifoRoundCallback
+from algorithms.gaifo.transitions import Transitions, absorbing_tail, episode_windows
 
 
 def _save_pair(model: PPO, disc: DiscriminatorTrainer, stem: Path, extra: dict) -> None:
@@ -94,20 +95,26 @@ class _Bookkeeper(BaseCallback):
                                 else "the env's own reward")}
 
 
-def expert_transitions(demo_latents: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Consecutive-latent pairs of each demonstration, concatenated (never across two videos).
+def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, stride: int = 1,
+                       terminated: Sequence[bool] | None = None) -> Transitions:
+    """The windows D judges as expert, from each demonstration (never across two videos).
 
-    demo_latents: one float [N_k, L] array per demonstration -> (z_t, z_{t+1}) each float32 [sum(N_k-1), L].
+    demo_latents: one float [N_k, L] array per demonstration -> Transitions of sum(N_k - 1) windows
+    [n_frames, L] (plus each terminated demo's absorbing tail: a demo that ended in a crash).
     """
-    pairs = [consecutive_pairs(z) for z in demo_latents]
-    return np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
+    terminated = [False] * len(demo_latents) if terminated is None else list(terminated)
+    parts = []
+    for z, ended in zip(demo_latents, terminated, strict=True):
+        parts.append(episode_windows(z, n_frames, stride))
+        if ended:
+            parts.append(absorbing_tail(np.asarray(z)[-((n_frames - 1) * stride + 1):], n_frames, stride))
+    return Transitions.concat(parts)
 
 
 def train_gaifo_on_envs(
     config: GaifoConfig,
     env_fns: Sequence[Callable[[], gym.Env]],
-    expert_z: np.ndarray,
-    expert_z1: np.ndarray,
+    expert: Transitions,
     latent_dim: int,
     out_dir: str | Path,
     seed: int,
@@ -116,7 +123,9 @@ def train_gaifo_on_envs(
 ) -> tuple[PPO, dict]:
     """The GAIfO loop on ready-made policy-input envs (obs float32 ``[z_t, z_{t-1}, a_{t-1}]``).
 
-    env_fns: ``config.n_envs`` factories (cycled over the training worlds by the caller). Resumes from
+    env_fns: ``config.n_envs`` factories (cycled over the training worlds by the caller). expert: the
+    demonstration's windows (:func:`expert_transitions` with ``config.disc_frames`` and
+    ``config.disc_frame_stride``). Resumes from
     the newest checkpoint in ``out_dir/checkpoints``. Returns the selected PPO model (best on-policy
     return; the final one if no episode ever ended) and the run's meta dict.
     """
@@ -130,7 +139,7 @@ def train_gaifo_on_envs(
     venv = (SubprocVecEnv(monitored) if config.vec_env == "subproc" else DummyVecEnv(monitored))
     venv.seed(seed)
 
-    disc = DiscriminatorTrainer(latent_dim, expert_z, expert_z1, config, seed=seed)
+    disc = DiscriminatorTrainer(latent_dim, expert, config, seed=seed)
     state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0}
     ckpt = latest_checkpoint(out_dir / "checkpoints", name_prefix="gaifo")
     if ckpt is not None:
@@ -181,6 +190,21 @@ def train_gaifo_on_envs(
     return selected, meta
 
 
+def demo_pipeline(demo: Any, policy_px: int) -> dict:
+    """How a demonstration reached D, vs the learner's frames (rendered at ``policy_px``, never coded).
+
+    ``same_as_policy``: recorded at the policy's resolution into a lossless file, so its frames took the
+    learner's path (issue 12: 128 px -> mp4 -> 64 px frames were 7/255 per pixel off and separable).
+    """
+    from envs.demos import LOSSLESS_SUFFIXES
+
+    source = str(demo.meta.get("source", ""))
+    lossless = Path(source).suffix.lower() in LOSSLESS_SUFFIXES
+    recorded_px = demo.meta.get("resolution")
+    return {"source": source, "recorded_px": recorded_px, "lossless": lossless,
+            "same_as_policy": bool(lossless and recorded_px == policy_px)}
+
+
 def train_gaifo(
     config: GaifoConfig,
     train_worlds: Sequence[str],
@@ -208,8 +232,9 @@ def train_gaifo(
     if not demo_paths:
         raise ValueError("train_gaifo: demo_paths is empty; record one with `python -m envs record-demo`")
     started = time.time()
-    demo_latents = [encoder.encode(load_demo(p, resolution=encoder.resolution_px).frames) for p in demo_paths]
-    expert_z, expert_z1 = expert_transitions(demo_latents)
+    demos = [load_demo(p, resolution=encoder.resolution_px) for p in demo_paths]
+    expert = expert_transitions([encoder.encode(d.frames) for d in demos], config.disc_frames,
+                                config.disc_frame_stride, [bool(d.meta.get("collided", False)) for d in demos])
 
     def rig_of(world_id: str) -> Any:
         return rig if rig is not None else get_world(world_id).imitator_rig
@@ -224,10 +249,11 @@ def train_gaifo(
         env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
     else:
         env_fns = [make_switching_env] * config.n_envs
-    model, meta = train_gaifo_on_envs(config, env_fns, expert_z, expert_z1, encoder.latent_dim, out_dir, seed,
+    model, meta = train_gaifo_on_envs(config, env_fns, expert, encoder.latent_dim, out_dir, seed,
                                       progress=progress)
     meta.update(train_worlds=list(train_worlds), demo_paths=[str(p) for p in demo_paths],
-                expert_transitions=int(len(expert_z)), latent_dim=int(encoder.latent_dim),
+                demo_pipeline=[demo_pipeline(d, encoder.resolution_px) for d in demos],
+                expert_transitions=int(len(expert)), latent_dim=int(encoder.latent_dim),
                 wall_time_s=round(time.time() - started, 1), out_dir=str(out_dir))
     (Path(out_dir) / "meta.json").write_text(json.dumps(meta, indent=2, default=str))
     return TrainedPolicy(sb3_policy_fn(model), make_env, meta)

@@ -64,15 +64,16 @@ def run_ppo(args: argparse.Namespace, seed: int) -> float:
 
 def run_gaifo(args: argparse.Namespace, seed: int) -> float:
     """GAIfO (train_gaifo_on_envs: PPO + discriminator rounds + relabelling + logging) steps/s."""
-    from algorithms.gaifo.train import train_gaifo_on_envs
+    from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
 
     cfg = _config(args)
     rng = np.random.default_rng(seed)
-    demo = rng.normal(size=(201, args.latent_dim)).astype(np.float32)
+    demo = expert_transitions([rng.normal(size=(201, args.latent_dim)).astype(np.float32)], cfg.disc_frames,
+                              cfg.disc_frame_stride)
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        model, _ = train_gaifo_on_envs(cfg, [lambda: DummyLatentEnv(args.latent_dim)] * cfg.n_envs, demo[:-1],
-                                       demo[1:], args.latent_dim, out, seed, progress=False)
+        model, _ = train_gaifo_on_envs(cfg, [lambda: DummyLatentEnv(args.latent_dim)] * cfg.n_envs, demo,
+                                       args.latent_dim, out, seed, progress=False)
         elapsed = time.perf_counter() - start
     return cfg.total_steps / elapsed
 

@@ -3,7 +3,7 @@
 State: planar position p (float [2]); action a in [-1, 1]^2 moves p by ``STEP_M * a``. The "latent" is
 z = [p_x, p_y, 0, 0] and the observation is the policy input layout [z_t, z_{t-1}, a_{t-1}] (float32
 [2 * LATENT + 2]). The expert drives along +x at full speed: z_{t+1} - z_t = (STEP_M, 0, 0, 0).
-Episodes end by truncation after ``max_steps`` or by termination when |p_y| > 1. The env (task) reward
+Episodes end by truncation after ``max_steps`` or by termination when |p_y| > ``y_limit`` (1 by default). The env (task) reward
 is 5 + progress along x [m] (the offset keeps it distinguishable from any relabelled reward).
 """
 
@@ -15,7 +15,8 @@ STEP_M = 0.1
 
 
 class LatentLineEnv(gym.Env):
-    def __init__(self, max_steps: int = 30):
+    def __init__(self, max_steps: int = 30, y_limit: float = 1.0):
+        self.y_limit = y_limit
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * LATENT + 2,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.max_steps = max_steps
@@ -39,7 +40,7 @@ class LatentLineEnv(gym.Env):
         self.t += 1
         self.xy.append(self.p.copy())
         obs = np.concatenate([self._z(), z_prev, a.astype(np.float32)])
-        terminated = bool(abs(self.p[1]) > 1.0)
+        terminated = bool(abs(self.p[1]) > self.y_limit)
         truncated = self.t >= self.max_steps
         return obs, 5.0 + float(self.p[0] - z_prev[0]), terminated, truncated, {"pose": np.array([*self.p, 0.0])}
 

@@ -8,56 +8,62 @@ from algorithms.common.config import ConfigError
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import (
     DiscriminatorTrainer,
+    RunningNorm,
     consecutive_pairs,
     reward_from_logits,
 )
+from algorithms.gaifo.transitions import Transitions
 
 LATENT = 8
+
+
+def _windows(z: np.ndarray, step: float) -> Transitions:
+    """Three-frame windows (z - step, z, z + step): float [N, 3, L]."""
+    w = np.stack([z - step, z, z + step], axis=1)
+    return Transitions(w, np.zeros(w.shape[:2], dtype=bool))
 
 
 def _sets(seed: int, n: int = 400):
     """Expert moves +0.5 per step along every latent axis; the agent moves -0.5 (same start states)."""
     rng = np.random.default_rng(seed)
     z = rng.normal(size=(n, LATENT)).astype(np.float32)
-    expert = (z, z + 0.5)
-    agent = (z[::-1].copy(), z[::-1] - 0.5)
-    return expert, agent
+    return _windows(z, 0.5), _windows(z[::-1].copy(), -0.5)
 
 
 @pytest.mark.parametrize("gradient_penalty,spectral_norm", [(0.0, False), (10.0, False), (0.0, True)])
 def test_separable_sets_reach_high_accuracy(gradient_penalty, spectral_norm):
     torch.set_num_threads(1)
-    (ez, ez1), (az, az1) = _sets(0)
+    expert, agent = _sets(0)
     cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), gradient_penalty=gradient_penalty,
                       spectral_norm=spectral_norm, disc_learning_rate=1e-3)
-    trainer = DiscriminatorTrainer(LATENT, ez, ez1, cfg, seed=0)
-    before = trainer.update(az, az1, n_updates=1)
-    trainer.update(az, az1, n_updates=300)
+    trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
+    before = trainer.update(agent, n_updates=1)
+    trainer.update(agent, n_updates=300)
     # held-out transitions drawn from the same two rules
-    (tz, tz1), (uz, uz1) = _sets(1, n=200)
-    acc_expert = float((trainer.logits(tz, tz1) > 0).mean())
-    acc_agent = float((trainer.logits(uz, uz1) < 0).mean())
+    test_expert, test_agent = _sets(1, n=200)
+    acc_expert = float((trainer.logits(test_expert) > 0).mean())
+    acc_agent = float((trainer.logits(test_agent) < 0).mean())
     assert acc_expert > 0.95 and acc_agent > 0.95, (acc_expert, acc_agent)
-    after = trainer.update(az, az1, n_updates=5)
+    after = trainer.update(agent, n_updates=5)
     assert after["loss"] < before["loss"]
     assert after["acc_expert"] > 0.9 and after["acc_agent"] > 0.9
 
 
 def test_reward_higher_for_expert_like_transitions():
     torch.set_num_threads(1)
-    (ez, ez1), (az, az1) = _sets(2)
+    expert, agent = _sets(2)
     for transform in ("softplus", "logit", "log_d"):
         cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64,), reward_transform=transform,
                           disc_learning_rate=1e-3)
-        trainer = DiscriminatorTrainer(LATENT, ez, ez1, cfg, seed=3)
-        trainer.update(az, az1, n_updates=200)
-        (tz, tz1), (uz, uz1) = _sets(4, n=100)
-        r_expert, r_agent = trainer.reward(tz, tz1), trainer.reward(uz, uz1)
+        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=3)
+        trainer.update(agent, n_updates=200)
+        test_expert, test_agent = _sets(4, n=100)
+        r_expert, r_agent = trainer.reward(test_expert), trainer.reward(test_agent)
         assert r_expert.dtype == np.float32 and r_expert.shape == (100,)
         # nearly every expert-like transition out-earns the typical agent transition
         assert (r_expert > np.median(r_agent)).mean() > 0.95, transform
         # an in-between transition (standing still) earns in-between reward
-        r_still = trainer.reward(tz, tz)
+        r_still = trainer.reward(_windows(test_expert.z[:, 1], 0.0))
         assert r_agent.mean() < r_still.mean() < r_expert.mean()
 
 
@@ -72,13 +78,13 @@ def test_reward_transforms_match_their_formulas():
 
 
 def test_same_seed_same_discriminator():
-    (ez, ez1), (az, az1) = _sets(5)
+    expert, agent = _sets(5)
     cfg = GaifoConfig(disc_batch_size=32, disc_net_arch=(32,))
     outs = []
     for _ in range(2):
-        trainer = DiscriminatorTrainer(LATENT, ez, ez1, cfg, seed=7)
-        trainer.update(az, az1, n_updates=10)
-        outs.append(trainer.logits(az[:5], az1[:5]))
+        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=7)
+        trainer.update(agent, n_updates=10)
+        outs.append(trainer.logits(agent[:5]))
     np.testing.assert_array_equal(outs[0], outs[1])
 
 
@@ -88,7 +94,10 @@ def test_bad_inputs_fail_clearly():
     z, z1 = consecutive_pairs(np.arange(12, dtype=np.float32).reshape(3, 4))
     np.testing.assert_array_equal(z1[0], z[1])
     with pytest.raises(ValueError, match="encoder"):
-        DiscriminatorTrainer(LATENT, np.zeros((4, 3)), np.zeros((4, 3)), GaifoConfig(), seed=0)
+        DiscriminatorTrainer(LATENT, Transitions(np.zeros((4, 3, 3)), np.zeros((4, 3))), GaifoConfig(), seed=0)
+    with pytest.raises(ValueError, match="disc_frames"):
+        DiscriminatorTrainer(LATENT, _sets(0)[0], GaifoConfig(), seed=0).logits(Transitions(
+            np.zeros((2, 2, LATENT)), np.zeros((2, 2))))
     with pytest.raises(ConfigError, match="reward_transform"):
         GaifoConfig(reward_transform="exp")
     with pytest.raises(ConfigError, match="batch_size"):
@@ -96,3 +105,34 @@ def test_bad_inputs_fail_clearly():
     cfg = GaifoConfig()
     cfg.override("disc_net_arch", "64,64")
     assert cfg.disc_net_arch == (64, 64)
+
+
+def test_running_norm_matches_numpy_over_batches():
+    rng = np.random.default_rng(0)
+    batches = [rng.normal(3.0, 0.1, size=(n, 4)) for n in (5, 17, 40)]
+    norm = RunningNorm(4, eps=0.0)
+    for b in batches:
+        norm.update(torch.as_tensor(b))
+    data = np.concatenate(batches)
+    np.testing.assert_allclose(norm.mean.numpy(), data.mean(0), rtol=1e-10)
+    np.testing.assert_allclose((norm.m2 / norm.count).numpy(), data.var(0), rtol=1e-8)
+    out = norm(torch.as_tensor(data, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(out.mean(0), 0.0, atol=1e-4)
+    np.testing.assert_allclose(out.std(0), 1.0, atol=1e-4)
+
+
+def test_training_standardises_inputs_and_absorbing_slots_are_flagged_zeros():
+    expert, agent = _sets(6)
+    expert.z[:] = 0.12 * expert.z + 5.0  # raw-latent-like scale: small spread, far from 0
+    agent.z[:] = 0.12 * agent.z + 5.0
+    trainer = DiscriminatorTrainer(LATENT, expert, GaifoConfig(disc_batch_size=64, disc_net_arch=(32,)), seed=0)
+    trainer.update(agent, n_updates=20)
+    both = Transitions.concat([expert, agent])
+    x = trainer.net.features(torch.as_tensor(both.z), torch.as_tensor(both.absorbing)).detach().numpy()
+    latent_part = x[:, : 3 * LATENT]
+    assert abs(latent_part.mean()) < 0.1 and 0.8 < latent_part.std() < 1.2  # not 5.0 and 0.12
+    tail = Transitions(expert.z[:2], np.array([[False, False, True], [True, True, True]]))
+    xt = trainer.net.features(torch.as_tensor(tail.z), torch.as_tensor(tail.absorbing)).detach().numpy()
+    np.testing.assert_array_equal(xt[0, 2 * LATENT : 3 * LATENT], 0.0)
+    np.testing.assert_array_equal(xt[:, 3 * LATENT :], [[0, 0, 1], [1, 1, 1]])
+    assert np.abs(xt[0, :LATENT]).max() > 0  # real slots keep their (standardised) latent

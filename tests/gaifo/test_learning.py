@@ -37,10 +37,10 @@ def _mean_hausdorff(policy_fn) -> float:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_gaifo_imitates_better_than_random(tmp_path, seed):
     torch.set_num_threads(1)
-    expert_z, expert_z1 = expert_transitions([expert_latents(EPISODE_STEPS + 1)])
+    expert = expert_transitions([expert_latents(EPISODE_STEPS + 1)])
     cfg = GaifoConfig(total_steps=30_000, n_envs=4, n_steps=256, batch_size=256, net_arch=(64, 64),
                       disc_net_arch=(64, 64), checkpoint_every_steps=10_000)
-    model, meta = train_gaifo_on_envs(cfg, [lambda: LatentLineEnv(EPISODE_STEPS)] * 4, expert_z, expert_z1,
+    model, meta = train_gaifo_on_envs(cfg, [lambda: LatentLineEnv(EPISODE_STEPS)] * 4, expert,
                                       LATENT, tmp_path, seed=seed, progress=False)
     assert meta["selected"] == "best"
     gaifo_m = _mean_hausdorff(sb3_policy_fn(model))

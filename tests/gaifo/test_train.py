@@ -11,6 +11,7 @@ from stable_baselines3 import PPO
 from algorithms.gaifo import relabel
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, latest_checkpoint, train_gaifo_on_envs
+from algorithms.gaifo.transitions import absorbing_value
 
 
 def _config(**changes) -> GaifoConfig:
@@ -21,8 +22,8 @@ def _config(**changes) -> GaifoConfig:
     return GaifoConfig(**base)
 
 
-def _envs(n: int, max_steps: int = 20):
-    return [lambda: LatentLineEnv(max_steps=max_steps) for _ in range(n)]
+def _envs(n: int, max_steps: int = 20, y_limit: float = 1.0):
+    return [lambda: LatentLineEnv(max_steps=max_steps, y_limit=y_limit) for _ in range(n)]
 
 
 def _reference_gae(rewards, values, episode_starts, last_values, last_dones, gamma, lam):
@@ -56,32 +57,52 @@ class _RecordingPPO(PPO):
         super().train()
 
 
-def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch):
-    torch.set_num_threads(1)
+def _capture_rounds(monkeypatch) -> list:
+    """Patch the trainer's round callback to record, after each round, what it relabelled and why."""
     captured = []
 
     class Capturing(relabel.GaifoRoundCallback):
         def _on_rollout_end(self):
             before = self.model.rollout_buffer.rewards.copy()
             super()._on_rollout_end()
-            z_t = self.model.rollout_buffer.observations[:, :, :LATENT].reshape(-1, LATENT)
-            captured.append({"bootstrap": before - self._env_rewards,
-                             "disc_reward": self.disc.reward(z_t, self._next_z.reshape(-1, LATENT)),
-                             "next_z": self._next_z.copy(), "env_rewards": self._env_rewards.copy()})
+            n = self.model.n_steps
+            step_reward = self.disc.reward(self.rollout_transitions()).reshape(n, -1)
+            tail_value = np.zeros_like(step_reward)
+            for (t, i), tail in self._tails.items():
+                tail_value[t, i] = absorbing_value(self.disc.reward(tail), self.config.gamma)
+            captured.append({"bootstrap": before - self._env_rewards, "step_reward": step_reward,
+                             "tail_value": tail_value, "tails": dict(self._tails),
+                             "windows": self._windows.copy(), "next_z": self._next_z.copy(),
+                             "env_rewards": self._env_rewards.copy(), "dones": self._dones.copy()})
 
     monkeypatch.setattr("algorithms.gaifo.train.GaifoRoundCallback", Capturing)
+    return captured
+
+
+@pytest.mark.parametrize("absorbing", [True, False])
+def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch, absorbing):
+    torch.set_num_threads(1)
+    captured = _capture_rounds(monkeypatch)
     _RecordingPPO.seen = []
-    cfg = _config(total_steps=128)
-    ez, ez1 = expert_transitions([expert_latents()])
-    train_gaifo_on_envs(cfg, _envs(2, max_steps=20), ez, ez1, LATENT, tmp_path, seed=0, progress=False,
-                        ppo_class=_RecordingPPO)
+    cfg = _config(total_steps=128, absorbing=absorbing)
+    expert = expert_transitions([expert_latents()])
+    # |p_y| > 0.35 ends some episodes by termination (crash-like), the others truncate at 20 steps
+    train_gaifo_on_envs(cfg, _envs(2, max_steps=20, y_limit=0.35), expert, LATENT, tmp_path, seed=0,
+                        progress=False, ppo_class=_RecordingPPO)
     assert len(_RecordingPPO.seen) == len(captured) == 1
     seen, cap = _RecordingPPO.seen[0], captured[0]
-    disc_reward = cap["disc_reward"].reshape(cfg.n_steps, cfg.n_envs)
     # truncations happened (20-step episodes in 64-step rollouts) and carry SB3's value bootstrap
     truncated = np.abs(cap["bootstrap"]) > 1e-6
     assert truncated.any()
-    np.testing.assert_allclose(seen["rewards"], disc_reward + cap["bootstrap"], rtol=1e-5, atol=1e-6)
+    terminated = cap["dones"] & ~truncated
+    assert terminated.any()
+    if absorbing:  # every termination, and nothing else, pays the absorbing tail
+        assert set(cap["tails"]) == set(zip(*np.nonzero(terminated), strict=True))
+        assert np.all(cap["tail_value"][terminated] != 0)
+    else:
+        assert not cap["tails"]
+    np.testing.assert_allclose(seen["rewards"], cap["step_reward"] + cap["tail_value"] + cap["bootstrap"],
+                               rtol=1e-5, atol=1e-5)
     assert np.abs(seen["rewards"] - cap["env_rewards"])[~truncated].min() > 1.0  # env reward (>= 4.9) gone
     expected = _reference_gae(seen["rewards"], seen["values"], seen["episode_starts"], seen["last_values"],
                               seen["last_dones"], cfg.gamma, cfg.gae_lambda)
@@ -96,13 +117,32 @@ def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch)
     starts = seen["episode_starts"][1:].astype(bool)
     np.testing.assert_array_equal(cap["next_z"][:-1][~starts], obs_z[1:][~starts])
     assert not np.allclose(cap["next_z"][:-1][starts], obs_z[1:][starts])
+    # each window is the policy's state (z_t, z_{t-1}) plus z_{t+1}: (z_{t-1}, z_t, z_{t+1})
+    w = cap["windows"]
+    np.testing.assert_array_equal(w[:, :, 2], cap["next_z"])
+    np.testing.assert_array_equal(w[:, :, 1], obs_z)
+    np.testing.assert_array_equal(w[:, :, 0], seen["observations"][:, :, LATENT : 2 * LATENT])
+
+
+def test_ground_truth_switch_trains_ppo_on_the_env_reward(tmp_path, monkeypatch):
+    torch.set_num_threads(1)
+    captured = _capture_rounds(monkeypatch)
+    _RecordingPPO.seen = []
+    cfg = _config(total_steps=128, reward_source="ground_truth")
+    model, meta = train_gaifo_on_envs(cfg, _envs(2), expert_transitions([expert_latents()]), LATENT, tmp_path,
+                                      seed=0, progress=False, ppo_class=_RecordingPPO)
+    seen, cap = _RecordingPPO.seen[0], captured[0]
+    np.testing.assert_allclose(seen["rewards"], cap["env_rewards"] + cap["bootstrap"], rtol=1e-6)
+    assert seen["rewards"].min() > 4.0  # the stand-in's task reward (5 + progress), not a D reward
+    header = (tmp_path / "logs" / "progress.csv").read_text().splitlines()[0].split(",")
+    assert "gaifo/disc_loss" not in header and "gaifo/reward_mean" in header
 
 
 def test_run_records_logs_best_selection_and_resumes(tmp_path):
     torch.set_num_threads(1)
-    ez, ez1 = expert_transitions([expert_latents()])
+    expert = expert_transitions([expert_latents()])
     cfg = _config(total_steps=256)
-    model, meta = train_gaifo_on_envs(cfg, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
+    model, meta = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, tmp_path, seed=1, progress=False)
     assert meta["selected"] == "best" and meta["best_by"] == "env_return"
     best = json.loads((tmp_path / "best" / "meta.json").read_text())
     assert best["best_step"] == meta["best_step"] and np.isfinite(best["best_return"])
@@ -118,7 +158,7 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
 
     # resume: a longer budget continues from the newest checkpoint instead of starting over
     cfg2 = _config(total_steps=384)
-    _, meta2 = train_gaifo_on_envs(cfg2, _envs(2), ez, ez1, LATENT, tmp_path, seed=1, progress=False)
+    _, meta2 = train_gaifo_on_envs(cfg2, _envs(2), expert, LATENT, tmp_path, seed=1, progress=False)
     assert meta2["resumed_from"] == str(ckpt.model_path)
     assert meta2["total_steps"] == 384
     # 384 - 128 = two more rounds, appended to the same progress.csv
@@ -129,24 +169,24 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
 
 
 def test_wrong_env_count_and_obs_size_fail_clearly(tmp_path):
-    ez, ez1 = expert_transitions([expert_latents()])
+    expert = expert_transitions([expert_latents()])
     with pytest.raises(ValueError, match="n_envs"):
-        train_gaifo_on_envs(_config(), _envs(3), ez, ez1, LATENT, tmp_path, seed=0, progress=False)
+        train_gaifo_on_envs(_config(), _envs(3), expert, LATENT, tmp_path, seed=0, progress=False)
     big = 3 * LATENT
     with pytest.raises(ValueError, match="LatentHistoryWrapper"):
-        train_gaifo_on_envs(_config(), _envs(2), np.zeros((5, big)), np.zeros((5, big)), big, tmp_path,
+        train_gaifo_on_envs(_config(), _envs(2), expert_transitions([np.zeros((5, big))]), big, tmp_path,
                             seed=0, progress=False)
 
 
 def test_resume_restores_ppo_and_discriminator_exactly(tmp_path):
     torch.set_num_threads(1)
-    ez, ez1 = expert_transitions([expert_latents()])
-    train_gaifo_on_envs(_config(total_steps=384), _envs(2), ez, ez1, LATENT, tmp_path, seed=3, progress=False)
+    expert = expert_transitions([expert_latents()])
+    train_gaifo_on_envs(_config(total_steps=384), _envs(2), expert, LATENT, tmp_path, seed=3, progress=False)
     ckpt = latest_checkpoint(tmp_path / "checkpoints")
     assert ckpt.steps == 256  # rollout starts at 128 and 256 were due; keep_last=2 keeps both
     saved = torch.load(ckpt.extra_path, weights_only=False)["extra"]
     # a budget already reached: load the newest checkpoint, train nothing, write it out as final
-    _, meta = train_gaifo_on_envs(_config(total_steps=256), _envs(2), ez, ez1, LATENT, tmp_path, seed=3,
+    _, meta = train_gaifo_on_envs(_config(total_steps=256), _envs(2), expert, LATENT, tmp_path, seed=3,
                                   progress=False)
     assert meta["resumed_from"] == str(ckpt.model_path) and meta["total_steps"] == 256
     final = torch.load(tmp_path / "final" / "model.disc.pt", weights_only=False)
