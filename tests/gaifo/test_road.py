@@ -27,7 +27,7 @@ def encoder():
 def demos():
     from envs.demos import cached_demo
 
-    return [cached_demo(w, "car", resolution=64, seed=0) for w in WORLDS]
+    return [cached_demo(w, "car", resolution=64, seed=0, lossless=True) for w in WORLDS]  # as the harness gives GAIfO
 
 
 def _config(**changes):
