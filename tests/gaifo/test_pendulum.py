@@ -59,6 +59,7 @@ def _rollouts(policy, n: int, seed: int) -> tuple[list[np.ndarray], list[float]]
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # 150k PPO steps on states: minutes on an idle 2-core machine
 def test_gaifo_reaches_the_expert_on_pendulum_states(tmp_path):
     torch.set_num_threads(1)
     demo_states, expert_returns = _rollouts(swing_up_expert, 30, seed=1000)

@@ -45,6 +45,7 @@ def parked_share(root: Path, rows: pd.DataFrame, max_steps: int) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)  # 40k rendered PPO steps: ~10 min idle, far more when shared
 def test_gaifo_matched_on_latent_beats_random_by_half(tmp_path):
     suite = only_entries(get_suite("mismatch").with_eval_worlds(ROAD_TRAIN), "gaifo:matched,random")
     config = resolve_config("quick", seeds=1)
