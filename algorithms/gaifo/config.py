@@ -75,10 +75,10 @@ class GaifoConfig(Config):
     absorbing: bool = True
     """DAC absorbing states (Kostrikov et al. 2019): a terminated episode (crash, off-road) continues in an
     absorbing state that D judges, so ending an episode pays what D thinks of it, not a fixed 0. Expert
-    demos never terminate, so D learns the absorbing state is the agent's: under ``softplus`` crashing then
-    earns ~0 for ever, no better than the least expert-like transition (instead of a guaranteed 0 beside
-    positive rewards for any surviving step); under ``logit`` it earns a negative logit for ever, so
-    crashing at once stops paying (the 3-13 step episodes of issue 12). False: episodes just end (GAIL)."""
+    demos never terminate, so D learns the absorbing state is the agent's: under ``logit`` a crash then earns
+    a negative logit for ever, so crashing at once no longer escapes negative rewards (the 3-13 step
+    episodes of issue 12); under ``softplus`` it earns softplus(l_A) / (1 - gamma), which pays for crashing
+    unless l_A is very negative (see ``reward_transform``). False: episodes just end (GAIL)."""
     reward_source: str = "discriminator"
     """``discriminator`` (GAIfO) or ``ground_truth`` (the world's task reward; see REWARD_SOURCES)."""
     disc_updates_per_round: int = 10
@@ -92,8 +92,12 @@ class GaifoConfig(Config):
     (0 let D saturate and PPO stall on the stand-in world; 1 learned; 10 learned more slowly.)"""
     spectral_norm: bool = False
     """Apply spectral normalisation to every discriminator linear layer."""
-    reward_transform: str = "softplus"
-    """Reward from the logit: ``softplus`` = -log(1 - D), ``logit`` = log D - log(1 - D), ``log_d`` = log D."""
+    reward_transform: str = "logit"
+    """Reward from the logit: ``softplus`` = -log(1 - D), ``logit`` = log D - log(1 - D), ``log_d`` = log D.
+    ``logit`` with absorbing states, as DAC pairs them: with ``softplus`` the absorbing state's reward
+    softplus(l_A) > 0 is paid for ever, ``/(1 - gamma)`` = 100x, so unless D drives l_A below about -6 a
+    crash out-earns a whole episode (measured on the road, quick settings: mean absorbing value 29-54
+    against per-step rewards of 0.15-0.24; episodes shrank to 11-24 steps)."""
     best_by: str = "env_return"
     """Return that selects the evaluated checkpoint: ``env_return`` (task reward) or ``disc_return`` (see BEST_BY)."""
     max_episode_steps: int | None = None
