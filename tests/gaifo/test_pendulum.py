@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
 
 from algorithms.common.wrappers import _HistoryWrapper
 from algorithms.gaifo.config import GaifoConfig
@@ -71,7 +72,8 @@ def test_gaifo_reaches_the_expert_on_pendulum_states(tmp_path):
     expert = expert_transitions(demo_states, cfg.disc_frames, cfg.disc_frame_stride)
     envs = [lambda: StateHistoryWrapper(gym.make("Pendulum-v1"))] * cfg.n_envs
     model, _ = train_gaifo_on_envs(cfg, envs, expert, STATE_DIM, tmp_path, seed=0, progress=False)
-    mean_return, _ = evaluate_policy(model, StateHistoryWrapper(gym.make("Pendulum-v1")), n_eval_episodes=10)
+    mean_return, _ = evaluate_policy(model, Monitor(StateHistoryWrapper(gym.make("Pendulum-v1"))),
+                                     n_eval_episodes=10)
     expert_mean, random_mean = float(np.mean(expert_returns)), float(np.mean(random_returns))
     print(f"GAIfO {mean_return:.0f}, expert {expert_mean:.0f}, random {random_mean:.0f}")
     assert mean_return > random_mean + 0.75 * (expert_mean - random_mean), (mean_return, expert_mean, random_mean)
