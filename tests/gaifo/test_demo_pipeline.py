@@ -90,3 +90,12 @@ def test_probe_tells_the_old_mp4_path_apart(demos):
     live = _live_frames(poses)
     assert np.abs(frames.astype(int) - live).mean() > 1.0  # measured 7.3/255 on whole episodes
     assert _probe_auc(frames, live) > 0.8
+
+
+def test_unknown_demo_suffix_fails_clearly(tmp_path):
+    from envs.demos import DemoError, record_demo
+
+    with pytest.raises(DemoError, match="no codec"):
+        _write_video(tmp_path / "x.webm", np.zeros((2, 8, 8, 3), np.uint8), fps=10.0)
+    with pytest.raises(DemoError, match=r"\.mkv"):
+        record_demo(WORLD, RIG, tmp_path / "x.avi", resolution=POLICY_PX)
