@@ -5,7 +5,9 @@ episodes of a scripted swing-up expert (energy pumping, then a PD hold; mean ret
 demonstration. This separates the algorithm from the road's representation: issue 12 measured that the
 unchanged loop reached the expert here (-156 / -168 vs expert -155, random -1247) in about 150k steps.
 Margin, fixed before running: the trained policy's mean return over 10 evaluation episodes closes at least
-75% of the gap from the random policy to the expert.
+75% of the gap from the random policy to the expert. Measured with the issue-12 discriminator (three-frame
+windows, RunningNorm, absorbing states) and reward softplus: GAIfO -176, expert -155, random -1193
+(passed, 17 min on a loaded machine); not yet rerun with today's default reward ``logit``.
 """
 
 import gymnasium as gym

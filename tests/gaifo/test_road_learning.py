@@ -6,6 +6,8 @@ policy-resolution demonstrations, 3 evaluation episodes per world), one seed, th
 GAIfO's mean Hausdorff distance over tracks 1-2 is at most half of the random reference's on the same
 spawns (random: about 80.7 m), and GAIfO does not win by standing still: at most a third of its
 evaluation episodes run to the time limit without a collision and with under 20 m of progress. About 10 min on 2 idle cores.
+Status when written: FAILS. The same harness run (results/gaifo-matched-quick) gave seed 0 70.6 m against
+random's 81.8 m on these spawns: no parking any more, but early crashes (see that README).
 """
 
 from pathlib import Path
