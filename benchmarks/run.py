@@ -18,6 +18,7 @@ at the end (exit 1); the other cells are kept.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import sys
 import time
@@ -191,22 +192,30 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
 
     experts = write_experts(suite, config, layout, progress, say)
 
-    demo_paths: dict[str, dict[str, str]] = {}
+    demo_paths: dict[tuple[str, bool], dict[str, str]] = {}  # (condition, at policy px) -> world -> path
     demo_sha256: dict[str, str] = {}  # path -> sha256
-    for condition in dict.fromkeys(c.condition for c in cells if entries[c.algorithm].needs_demo):
-        demo_paths[condition] = {}
+    for key in dict.fromkeys((c.condition, entries[c.algorithm].demo_at_policy_px) for c in cells
+                             if entries[c.algorithm].needs_demo):
+        condition, policy_px = key
+        demo_paths[key] = {}
         for w in suite.train_worlds:
             if w in user_demos:
                 say(f"demonstration {w}: your video {user_demos[w]['path']} ({condition})")
-                demo_paths[condition][w] = user_demos[w]["path"]
+                demo_paths[key][w] = user_demos[w]["path"]
                 demo_sha256[user_demos[w]["path"]] = user_demos[w]["sha256"]
                 continue
             rig = demo_rig(provider, w, condition)
-            say(f"demonstration {w} from rig {rig!r} ({condition})")
-            path = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed,
+            say(f"demonstration {w} from rig {rig!r} ({condition}{', lossless at policy px' if policy_px else ''})")
+            if policy_px:
+                # GAIfO's discriminator compares the demo's motion with the learner's own frames: one frame per
+                # control step, bit-exact (lossless) at the policy's resolution
+                path = str(provider.demo_path(w, rig, config.rae.resolution_px, config.demo.seed, lossless=True,
+                                              run_up_m=config.demo.run_up_m))
+            else:
+                path = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed,
                                               frames_per_step=config.demo.frames_per_step,
                                               run_up_m=config.demo.run_up_m))
-            demo_paths[condition][w] = path
+            demo_paths[key][w] = path
             if path not in demo_sha256:
                 demo_sha256[path] = checked_demo_sha256(path)
 
@@ -229,8 +238,10 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         CellTask(c.id, entries[c.algorithm], CellContext(
             suite=suite.name, profile=profile, algorithm=c.algorithm, condition=c.condition, seed=c.seed,
             config=config, train_worlds=suite.train_worlds, eval_worlds=suite.eval_worlds, splits=splits,
-            imitator_rigs=rigs, demo_paths=demo_paths.get(c.condition, {}), expert_xy=experts,
-            demo_sha256={w: demo_sha256[p] for w, p in demo_paths.get(c.condition, {}).items()},
+            imitator_rigs=rigs, expert_xy=experts,
+            demo_paths=demo_paths.get((c.condition, entries[c.algorithm].demo_at_policy_px), {}),
+            demo_sha256={w: demo_sha256[p]
+                         for w, p in demo_paths.get((c.condition, entries[c.algorithm].demo_at_policy_px), {}).items()},
             encoder_spec=encoder_spec if entries[c.algorithm].needs_encoder else None, progress=progress),
             results_root=str(layout.root), torch_threads=threads)
         for c in cells
@@ -375,6 +386,19 @@ def list_text(suite_name: str | None, profile_name: str, config: ExperimentConfi
     return "\n".join(lines)
 
 
+def only_entries(suite: Suite, spec: str) -> Suite:
+    """``suite`` restricted to the entries ``ALGO[:CONDITION],...`` name (a bare ALGO keeps all its conditions)."""
+    wanted = [tuple(item.strip().split(":", 1)) for item in spec.split(",") if item.strip()]
+    keep = tuple(e for e in suite.entries
+                 if any(w[0] == e.algorithm and (len(w) == 1 or w[1] == e.condition) for w in wanted))
+    unmatched = [":".join(w) for w in wanted
+                 if not any(w[0] == e.algorithm and (len(w) == 1 or w[1] == e.condition) for e in suite.entries)]
+    if unmatched:
+        valid = ", ".join(f"{e.algorithm}:{e.condition}" for e in suite.entries)
+        raise ValueError(f"--only {', '.join(unmatched)}: not an entry of suite {suite.name}; valid: {valid}")
+    return dataclasses.replace(suite, entries=keep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__.split("\n\n")[0])
     p.add_argument("--suite", default=None, help=f"one of {', '.join(SUITES)} (default mismatch)")
@@ -390,6 +414,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demo", dest="demos", action="append", default=[], metavar="WORLD=PATH",
                    help="your own video as the demonstration of training world WORLD for every "
                         "demo-using cell (repeatable; checked, and its sha256 recorded)")
+    p.add_argument("--only", default=None, metavar="ALGO[:CONDITION],...",
+                   help="run only these entries of the suite, e.g. gaifo:matched,random")
     p.add_argument("--list", action="store_true", help="show suites, profiles and the grid; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bars (one line per cell still printed)")
     return p
@@ -406,6 +432,8 @@ def main(argv: list[str] | None = None) -> int:
         suite = get_suite(args.suite or "mismatch")
         if args.worlds:
             suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
+        if args.only:
+            suite = only_entries(suite, args.only)
         workers = args.workers if args.workers is not None else default_workers()
         user_demos = parse_user_demos(args.demos, suite)
         layout = validate_run(suite, profile.name, config, args.results_dir, workers, args.backend, user_demos)

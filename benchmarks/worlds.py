@@ -35,9 +35,9 @@ class WorldProvider(Protocol):
         """The expert's path on ``world_id``: float64 [N, 2] (x_m, y_m); the Hausdorff reference."""
 
     def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1,
-                  run_up_m: float = 0.0) -> Path:
+                  run_up_m: float = 0.0, lossless: bool = False) -> Path:
         """A cached demonstration video of ``world_id`` recorded from ``rig`` (``frames_per_step`` frames
-        per control step)."""
+        per control step; lossless: bit-exact frames)."""
 
 
 def demo_rig(provider: WorldProvider, world_id: str, condition: str) -> str | None:
@@ -81,8 +81,8 @@ class EnvsProvider:
         return np.asarray(expert_trajectory(world_id, seed=seed), dtype=np.float64)
 
     def demo_path(self, world_id: str, rig: str, resolution_px: int, seed: int, frames_per_step: int = 1,
-                  run_up_m: float = 0.0) -> Path:
+                  run_up_m: float = 0.0, lossless: bool = False) -> Path:
         from envs.demos import cached_demo
 
         return Path(cached_demo(world_id, rig, resolution=resolution_px, seed=seed,
-                                frames_per_step=frames_per_step, run_up_m=run_up_m))
+                                frames_per_step=frames_per_step, run_up_m=run_up_m, lossless=lossless))

@@ -34,6 +34,10 @@ MAX_RUN_UP_M = 8.0
 the lane, and highway-env's on-road test allows a car length (5 m) before the lane's start."""
 MAX_FRAMES_PER_STEP = 8
 """Most demonstration frames per control step ``record_demo`` renders (8 = 53 fps on the road's 0.15 s step)."""
+VIDEO_CODECS = {".mp4": FOURCC, ".mkv": "FFV1"}
+"""Container suffix -> OpenCV fourcc. ``.mp4``: MPEG-4 part 2 (lossy, plays anywhere); ``.mkv``: FFV1,
+lossless (frames decode bit-exact), used where a learner compares demo frames with its own renders."""
+LOSSLESS_SUFFIXES = (".mkv",)
 
 
 class DemoError(RuntimeError):
@@ -54,10 +58,14 @@ def sidecar_path(video_path: str | os.PathLike) -> Path:
 
 
 def _write_video(path: Path, frames: np.ndarray, fps: float) -> None:
+    """frames uint8 [N,H,W,3] RGB -> ``path``, codec by suffix (:data:`VIDEO_CODECS`)."""
+    fourcc = VIDEO_CODECS.get(path.suffix.lower())
+    if fourcc is None:
+        raise DemoError(f"{path}: no codec for {path.suffix!r}; use one of {', '.join(VIDEO_CODECS)}")
     height, width = frames.shape[1:3]
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*FOURCC), fps, (width, height))
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, (width, height))
     if not writer.isOpened():
-        raise DemoError(f"{path}: OpenCV cannot open a {FOURCC} video writer here; check the path is writable")
+        raise DemoError(f"{path}: OpenCV cannot open a {fourcc} video writer here; check the path is writable")
     for frame in frames:
         writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
     writer.release()
@@ -135,7 +143,8 @@ def _run_up(env, run_up_m: float) -> float:
 
 def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int = 128, seed: int = 0,
                 frames_per_step: int = 1, run_up_m: float = 0.0) -> Path:
-    """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (mp4) plus its pose sidecar; returns the path.
+    """Record the expert on ``world_id`` from ``rig`` as ``out_path`` (.mp4, or lossless .mkv) plus its pose
+    sidecar; returns the path.
 
     ``frames_per_step``: demonstration frames per control step (the camera films that much faster than the
     imitator acts; the video's fps and the sidecar say so). ``run_up_m``: on road worlds the recording
@@ -143,8 +152,8 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     says what was applied: 0 on worlds without a run-up)."""
     frames_per_step = _check_frames_per_step(frames_per_step)
     out = Path(out_path)
-    if out.suffix.lower() != ".mp4":
-        raise DemoError(f"{out}: demonstrations are written as .mp4; give an output path ending in .mp4")
+    if out.suffix.lower() not in VIDEO_CODECS:
+        raise DemoError(f"{out}: demonstrations are written as {' or '.join(VIDEO_CODECS)}; change the suffix")
     rig_obj = registry.get_rig(world_id, rig)
     env = gymnasium.make(world_id, rig=rig_obj, resolution=resolution)
     try:
@@ -186,21 +195,26 @@ def demo_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
 
 
 def cached_demo(world_id: str, rig, resolution: int = 128, seed: int = 0,
-                cache_dir: str | os.PathLike | None = None, frames_per_step: int = 1, run_up_m: float = 0.0) -> Path:
-    """Path of the expert demo for (world, rig config, resolution, seed, frames per step, run-up, code
-    version), recorded on first use."""
+                cache_dir: str | os.PathLike | None = None, frames_per_step: int = 1, run_up_m: float = 0.0,
+                lossless: bool = False) -> Path:
+    """Path of the expert demo for (world, rig config, resolution, seed, frames per step, run-up, codec, code
+    version), recorded on first use. lossless: FFV1 ``.mkv`` instead of mp4 (bit-exact frames, for GAIfO's
+    discriminator)."""
     rig_obj = registry.get_rig(world_id, rig)
     frames_per_step = _check_frames_per_step(frames_per_step)
+    suffix = ".mkv" if lossless else ".mp4"
     content = {"world": world_id, "rig": rig_obj.to_dict(), "resolution": resolution, "seed": seed,
                "code": code_version()}
     if frames_per_step != 1:  # keeps the control-rate demos' keys as they were
         content["frames_per_step"] = frames_per_step
     if run_up_m:
         content["run_up_m"] = float(run_up_m)
+    if lossless:
+        content["codec"] = VIDEO_CODECS[suffix]
     digest = hashlib.sha1(json.dumps(content, sort_keys=True).encode()).hexdigest()[:16]
     rate = (f"-x{frames_per_step}" if frames_per_step != 1 else "") + (f"-r{run_up_m:g}m" if run_up_m else "")
     path = demo_cache_dir(cache_dir) / (f"{world_id.replace('/', '_')}-{rig_obj.name}-{resolution}px{rate}-s{seed}-"
-                                        f"{digest}.mp4")
+                                        f"{digest}{suffix}")
     problem = _cached_demo_problem(path)
     if problem:
         if problem != "not recorded yet":

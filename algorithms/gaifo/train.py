@@ -13,6 +13,7 @@ return (``best_by=disc_return``) is not comparable across rounds because D keeps
 
 Run folder ``out_dir``: ``config.json``, ``meta.json``, ``selection.json``; ``logs/progress.csv`` (per
 round: ``gaifo/disc_loss``, ``gaifo/disc_acc_expert``, ``gaifo/disc_acc_agent``, ``gaifo/reward_mean``,
+``gaifo/absorbing_value`` (mean discounted tail a termination earned), ``gaifo/terminations``,
 ``gaifo/disc_return_mean``, ``gaifo/env_return_mean``, ``gaifo/ep_len_mean``, ``gaifo/best_return`` + SB3's
 PPO stats), ``logs/episodes.csv``, ``logs/tb/`` (TensorBoard); ``checkpoints/`` (common's resumable
 checkpoints, discriminator in ``.extra.pt``); ``best/`` (the selected policy + D), ``final/``. Re-running
@@ -42,6 +43,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from algorithms.common.checkpoints import (
+    EpisodeStartRecorder,
     EpisodeTermsCallback,
     ResumableCheckpointCallback,
     TqdmCallback,
@@ -54,8 +56,9 @@ from algorithms.common.checkpoints import (
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
-from algorithms.gaifo.discriminator import DiscriminatorTrainer, consecutive_pairs
+from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.relabel import GaifoRoundCallback
+from algorithms.gaifo.transitions import Transitions, absorbing_tail, episode_windows
 
 
 def _save_pair(model: PPO, disc: DiscriminatorTrainer, stem: Path, extra: dict) -> None:
@@ -96,20 +99,26 @@ class _Bookkeeper(BaseCallback):
                                 else "the env's own reward")}
 
 
-def expert_transitions(demo_latents: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Consecutive-latent pairs of each demonstration, concatenated (never across two videos).
+def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, stride: int = 1,
+                       terminated: Sequence[bool] | None = None) -> Transitions:
+    """The windows D judges as expert, from each demonstration (never across two videos).
 
-    demo_latents: one float [N_k, L] array per demonstration -> (z_t, z_{t+1}) each float32 [sum(N_k-1), L].
+    demo_latents: one float [N_k, L] array per demonstration -> Transitions of sum(N_k - 1) windows
+    [n_frames, L] (plus each terminated demo's absorbing tail: a demo that ended in a crash).
     """
-    pairs = [consecutive_pairs(z) for z in demo_latents]
-    return np.concatenate([p[0] for p in pairs]), np.concatenate([p[1] for p in pairs])
+    terminated = [False] * len(demo_latents) if terminated is None else list(terminated)
+    parts = []
+    for z, ended in zip(demo_latents, terminated, strict=True):
+        parts.append(episode_windows(z, n_frames, stride))
+        if ended:
+            parts.append(absorbing_tail(np.asarray(z)[-((n_frames - 1) * stride + 1):], n_frames, stride))
+    return Transitions.concat(parts)
 
 
 def train_gaifo_on_envs(
     config: GaifoConfig,
     env_fns: Sequence[Callable[[], gym.Env]],
-    expert_z: np.ndarray,
-    expert_z1: np.ndarray,
+    expert: Transitions,
     latent_dim: int,
     out_dir: str | Path,
     seed: int,
@@ -118,7 +127,9 @@ def train_gaifo_on_envs(
 ) -> tuple[PPO, dict]:
     """The GAIfO loop on ready-made policy-input envs (obs float32 ``[z_t, z_{t-1}, a_{t-1}]``).
 
-    env_fns: ``config.n_envs`` factories (cycled over the training worlds by the caller). Resumes from
+    env_fns: ``config.n_envs`` factories (cycled over the training worlds by the caller). expert: the
+    demonstration's windows (:func:`expert_transitions` with ``config.disc_frames`` and
+    ``config.disc_frame_stride``). Resumes from
     the newest checkpoint in ``out_dir/checkpoints``. Returns the selected PPO model (best on-policy
     return; the final one if no episode ever ended) and the run's meta dict.
     """
@@ -128,13 +139,15 @@ def train_gaifo_on_envs(
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
     set_random_seed(seed)
-    monitored = [lambda fn=fn: Monitor(fn()) for fn in env_fns]
+    # the recorder lets a resumed run rebuild each env's episode in progress exactly (checkpoints.py)
+    monitored = [lambda fn=fn: EpisodeStartRecorder(Monitor(fn())) for fn in env_fns]
     venv = (SubprocVecEnv(monitored) if config.vec_env == "subproc" else DummyVecEnv(monitored))
     venv.seed(seed)
 
-    disc = DiscriminatorTrainer(latent_dim, expert_z, expert_z1, config, seed=seed)
+    disc = DiscriminatorTrainer(latent_dim, expert, config, seed=seed)
     state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0}
     ckpt = latest_checkpoint(out_dir / "checkpoints", name_prefix="gaifo")
+    running_disc_return = None  # each env's discriminator return so far in its episode in progress
     model = ppo_class(
         "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
         learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
@@ -146,6 +159,7 @@ def train_gaifo_on_envs(
         drop_log_rows_after(out_dir / "logs", ckpt.steps)
         disc.load_state_dict(extra["disc"])
         state.update(extra["bookkeeping"])
+        running_disc_return = extra.get("running_disc_return")
     obs_dim = venv.observation_space.shape[0]
     if obs_dim < 2 * latent_dim:
         raise ValueError(f"policy observation has {obs_dim} values, fewer than 2 * latent_dim ({2 * latent_dim});"
@@ -153,13 +167,21 @@ def train_gaifo_on_envs(
     model.set_logger(configure_logger(out_dir / "logs"))
     keeper = _Bookkeeper(config, disc, out_dir, state)
     rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round)
+    if running_disc_return is not None:
+        rounds._running_disc_return = running_disc_return.numpy().astype(np.float64)
+
+    def extra_state() -> dict[str, Any]:
+        running = rounds._running_disc_return
+        return {"disc": disc.state_dict(), "bookkeeping": dict(state),
+                "running_disc_return": None if running is None else torch.from_numpy(running.copy())}
+
     callbacks: list[BaseCallback] = [
         rounds,  # first: relabels before anything reads the rollout
         keeper,
         # on-policy: saved at rollout start, right after the PPO update, with D as it was for that rollout
         ResumableCheckpointCallback(out_dir / "checkpoints", config.checkpoint_every_steps, name_prefix="gaifo",
                                     save_replay_buffer=False,
-                                    extra_state=lambda: {"disc": disc.state_dict(), "bookkeeping": dict(state)}),
+                                    extra_state=extra_state),
         EpisodeTermsCallback(out_dir / "logs" / "episodes.csv"),  # per-episode env return and length
         TqdmCallback(config.total_steps, desc=f"gaifo seed {seed}", disable=not progress),
     ]
@@ -181,6 +203,21 @@ def train_gaifo_on_envs(
     (out_dir / "selection.json").write_text(json.dumps(
         {k: meta[k] for k in ("best_by", "best_return", "best_step", "selected")}, indent=2))
     return selected, meta
+
+
+def demo_pipeline(demo: Any, policy_px: int) -> dict:
+    """How a demonstration reached D, vs the learner's frames (rendered at ``policy_px``, never coded).
+
+    ``same_as_policy``: recorded at the policy's resolution into a lossless file, so its frames took the
+    learner's path (issue 12: 128 px -> mp4 -> 64 px frames were 7/255 per pixel off and separable).
+    """
+    from envs.demos import LOSSLESS_SUFFIXES
+
+    source = str(demo.meta.get("source", ""))
+    lossless = Path(source).suffix.lower() in LOSSLESS_SUFFIXES
+    recorded_px = demo.meta.get("resolution")
+    return {"source": source, "recorded_px": recorded_px, "lossless": lossless,
+            "same_as_policy": bool(lossless and recorded_px == policy_px)}
 
 
 def train_gaifo(
@@ -210,8 +247,9 @@ def train_gaifo(
     if not demo_paths:
         raise ValueError("train_gaifo: demo_paths is empty; record one with `python -m envs record-demo`")
     started = time.time()
-    demo_latents = [encoder.encode(load_demo(p, resolution=encoder.resolution_px).frames) for p in demo_paths]
-    expert_z, expert_z1 = expert_transitions(demo_latents)
+    demos = [load_demo(p, resolution=encoder.resolution_px) for p in demo_paths]
+    expert = expert_transitions([encoder.encode(d.frames) for d in demos], config.disc_frames,
+                                config.disc_frame_stride, [bool(d.meta.get("collided", False)) for d in demos])
 
     def rig_of(world_id: str) -> Any:
         return rig if rig is not None else get_world(world_id).imitator_rig
@@ -226,10 +264,11 @@ def train_gaifo(
         env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
     else:
         env_fns = [make_switching_env] * config.n_envs
-    model, meta = train_gaifo_on_envs(config, env_fns, expert_z, expert_z1, encoder.latent_dim, out_dir, seed,
+    model, meta = train_gaifo_on_envs(config, env_fns, expert, encoder.latent_dim, out_dir, seed,
                                       progress=progress)
     meta.update(train_worlds=list(train_worlds), demo_paths=[str(p) for p in demo_paths],
-                expert_transitions=int(len(expert_z)), latent_dim=int(encoder.latent_dim),
+                demo_pipeline=[demo_pipeline(d, encoder.resolution_px) for d in demos],
+                expert_transitions=int(len(expert)), latent_dim=int(encoder.latent_dim),
                 wall_time_s=round(time.time() - started, 1), out_dir=str(out_dir))
     (Path(out_dir) / "meta.json").write_text(json.dumps(meta, indent=2, default=str))
     return TrainedPolicy(sb3_policy_fn(model), make_env, meta)
@@ -242,7 +281,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     featureless demo) exits 2 with one line on stderr, before the RAE or anything else is trained.
     """
     from algorithms.common.rae import RAEConfig, load_or_train_rae
-    from core.config import ConfigError
+    from core.config import ConfigError, parse_overrides, split_prefixed
     from envs.demos import DemoError, check_demo, load_demo
     from envs.registry import get_rig, get_world
 
@@ -259,15 +298,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     try:
-        config, rae_config = GaifoConfig(), RAEConfig.cpu() if args.rae_cpu else RAEConfig()
-        for item in args.set:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. --set total_steps=20000")
-            if key.startswith("rae."):
-                rae_config.override(key[4:], value)
-            else:
-                config.override(key, value)
+        gaifo_overrides, rae_overrides = split_prefixed(parse_overrides(args.set, "total_steps=20000"), "rae")
+        config = GaifoConfig().apply(gaifo_overrides)
+        rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae_overrides)
         for world in args.worlds:
             get_world(world)
             if args.rig is not None:
