@@ -25,9 +25,9 @@ def _gaifo_config(**changes) -> GaifoConfig:
 
 def test_gaifo_best_model_and_discriminator_files(tmp_path, marker):
     torch.set_num_threads(1)
-    ez, ez1 = expert_transitions([expert_latents()])
+    expert = expert_transitions([expert_latents()])
     envs = [lambda: LatentLineEnv(max_steps=20) for _ in range(2)]
-    _, meta = train_gaifo_on_envs(_gaifo_config(), envs, ez, ez1, LATENT, tmp_path, seed=1, progress=False)
+    _, meta = train_gaifo_on_envs(_gaifo_config(), envs, expert, LATENT, tmp_path, seed=1, progress=False)
     assert meta["selected"] == "best"
     for stem in ("best", "final"):  # the discriminator files are plain tensors: readable without unpickling
         assert "net" in read_plain(tmp_path / stem / "model.disc.pt")["disc"]
@@ -36,6 +36,6 @@ def test_gaifo_best_model_and_discriminator_files(tmp_path, marker):
     plant_zip(best, marker)
     live(marker, lambda: PPO.load(best, device="cpu"))
     with pytest.raises(CheckpointError) as err:
-        train_gaifo_on_envs(_gaifo_config(), envs, ez, ez1, LATENT, tmp_path, seed=1, progress=False)
+        train_gaifo_on_envs(_gaifo_config(), envs, expert, LATENT, tmp_path, seed=1, progress=False)
     assert_refused(err, best)
     assert not marker.exists()

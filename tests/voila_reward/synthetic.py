@@ -34,3 +34,10 @@ def sliding_frames(strip: np.ndarray, n_frames: int, step_px: int, size_px: int 
         crop = strip[:, x : x + height]
         frames.append(cv2.resize(crop, (size_px, size_px), interpolation=cv2.INTER_AREA))
     return np.stack(frames)
+
+
+def sift_config(**overrides):
+    """A SIFT reward config at the synthetic frames' 96 px (fast, deterministic)."""
+    from algorithms.voila.reward import VoilaRewardConfig
+
+    return VoilaRewardConfig(detector="sift", resolution_px=96, **overrides)

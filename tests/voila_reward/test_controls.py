@@ -7,23 +7,9 @@ from algorithms.common.reward_api import RewardFunction
 from algorithms.voila import controls
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.controls import SurvivalReward, permutation_seed, shuffled_frames
-from algorithms.voila.reward import VoilaReward, VoilaRewardConfig
+from algorithms.voila.reward import VoilaReward
 
-from .synthetic import sliding_frames, textured_strip
-
-
-@pytest.fixture(scope="module")
-def demo_frames():
-    return sliding_frames(textured_strip(seed=7), 15, step_px=16, size_px=96)
-
-
-@pytest.fixture(scope="module")
-def unrelated_frame():
-    return sliding_frames(textured_strip(seed=1234), 1, step_px=1, size_px=96, start_px=500)[0]
-
-
-def sift_config(**overrides):
-    return VoilaRewardConfig(detector="sift", resolution_px=96, **overrides)
+from .synthetic import sift_config
 
 
 # -- voila-shuffled -----------------------------------------------------------------------------------

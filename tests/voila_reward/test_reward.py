@@ -7,23 +7,9 @@ from algorithms.voila.retrieval import NoKeypointsError
 from algorithms.voila.reward import VoilaReward, VoilaRewardConfig, resize_frame
 from core.config import ConfigError
 
-from .synthetic import sliding_frames, textured_strip
+from .synthetic import sift_config
 
 STRAIGHT = np.array([0.0, 0.5], np.float32)
-
-
-@pytest.fixture(scope="module")
-def demo_frames():
-    return sliding_frames(textured_strip(seed=7), 15, step_px=16, size_px=96)
-
-
-@pytest.fixture(scope="module")
-def unrelated_frame():
-    return sliding_frames(textured_strip(seed=1234), 1, step_px=1, size_px=96, start_px=500)[0]
-
-
-def sift_config(**overrides):
-    return VoilaRewardConfig(detector="sift", resolution_px=96, **overrides)
 
 
 def test_is_a_reward_function(demo_frames):

@@ -11,7 +11,6 @@ import torch
 from stable_baselines3.common.save_util import load_from_zip_file
 
 from algorithms.common.evaluation import evaluate_policy_on_world
-from algorithms.common.rae import RAEConfig, collect_frames, load_or_train_rae
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.train import train_voila
 
@@ -20,10 +19,8 @@ WORLDS = ["voila/Road-01-v0", "voila/Road-02-v0"]
 
 
 @pytest.fixture(scope="module")
-def encoder():
-    config = RAEConfig.cpu(resolution_px=32, latent_dim=8, n_frames=32, train_steps=5, batch_size=16, device="cpu")
-    frames = collect_frames(WORLDS[:1], "car", 32, 32, seed=0, rollout_max_steps=16)
-    return load_or_train_rae(WORLDS[:1], "car", config, seed=0, frames=frames, progress=False)
+def encoder(tiny_road_encoder):
+    return tiny_road_encoder
 
 
 @pytest.fixture(scope="module")
