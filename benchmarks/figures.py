@@ -169,10 +169,17 @@ def trajectory_overlay(expert_xy: np.ndarray, paths: Mapping[str, Sequence[np.nd
     return fig
 
 
-def learning_curves(curves: pd.DataFrame, ylabel: str = "training return") -> Figure:
+CURVE_LABELS = {
+    "returns/env_return": "env return: world's progress reward\n(never seen by the learner)",
+    "returns/imitation_return": "imitation return\n(the reward the learner optimises)",
+}
+
+
+def learning_curves(curves: pd.DataFrame, ylabel: str | None = None) -> Figure:
     """Mean over seeds (line) and range (band) of ``value`` against ``step`` per (algorithm, condition).
 
-    curves: tidy rows ``algorithm, condition, seed, step, value``.
+    curves: tidy rows ``algorithm, condition, seed, step, value`` and optionally ``metric`` (the logged
+    column the values came from, which labels each panel's y axis unless ``ylabel`` is given).
     """
     groups = list(curves.groupby(["algorithm", "condition"], sort=True))
     if not groups:
@@ -186,14 +193,18 @@ def learning_curves(curves: pd.DataFrame, ylabel: str = "training return") -> Fi
         ax.fill_between(grid, ys.min(axis=0), ys.max(axis=0), color=_color(algorithm), alpha=0.2)
         ax.set_title(f"{algorithm} ({condition}), {len(ys)} seed(s)")
         ax.set_xlabel("environment steps")
-        ax.set_ylabel(ylabel)
+        metric = str(group["metric"].iloc[0]) if "metric" in group.columns else "training return"
+        ax.set_ylabel(ylabel or CURVE_LABELS.get(metric, f"{metric} (older run: its meaning differs by learner)"))
     fig.tight_layout()
     return fig
 
 
 # -- reading saved results ---------------------------------------------------------------------------
 STEP_COLUMNS = ("time/total_timesteps", "total_timesteps", "timesteps", "step")
-VALUE_COLUMNS = ("rollout/ep_rew_mean", "train/ep_rew_mean", "ep_rew_mean", "eval/mean_reward", "return")
+VALUE_COLUMNS = ("returns/env_return", "rollout/ep_rew_mean", "train/ep_rew_mean", "ep_rew_mean", "eval/mean_reward",
+                 "return")
+"""The first present is drawn: ``returns/env_return`` (every learner logs it, same meaning for all); the
+others only for runs made before it existed."""
 
 
 def load_learning_curves(layout: Layout) -> pd.DataFrame:
@@ -216,9 +227,9 @@ def load_learning_curves(layout: Layout) -> pd.DataFrame:
             log = log[[step, value]].dropna()
             rows.append(pd.DataFrame({"algorithm": meta["algorithm"], "condition": meta["condition"],
                                       "seed": meta["seed"], "step": log[step].to_numpy(float),
-                                      "value": log[value].to_numpy(float)}))
+                                      "value": log[value].to_numpy(float), "metric": value}))
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
-        columns=["algorithm", "condition", "seed", "step", "value"])
+        columns=["algorithm", "condition", "seed", "step", "value", "metric"])
 
 
 def _save(fig: Figure, path: Path) -> Path:

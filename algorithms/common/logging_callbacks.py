@@ -52,11 +52,17 @@ def configure_logger(out_dir: str | os.PathLike, tensorboard: bool = True) -> Lo
 class EpisodeTermsCallback(BaseCallback):
     """Per-episode rows in ``csv_path`` + ``episode/*`` records in the SB3 logger.
 
+    When an imitation reward replaced the env's (``info["env_reward"]``, ImitationRewardWrapper), each
+    episode is also logged as ``returns/imitation_return`` (what the learner optimises) and
+    ``returns/env_return`` (the world's progress reward, never seen by the learner): the names every
+    learner logs, so curves of VOILA, its controls and GAIfO mean the same thing. (GAIfO relabels its
+    rewards after the rollout, so its round callback logs both itself.)
+
     world_names: optional per-env-index callable/list giving the world of that env's current episode
     (e.g. from a world-switching env); otherwise ``info["world_id"]`` when present.
     """
 
-    BASE = ("step", "env", "world_id", "return", "length", "collided")
+    BASE = ("step", "env", "world_id", "return", "env_return", "length", "collided")
 
     def __init__(self, csv_path: str | os.PathLike, verbose: int = 0):
         super().__init__(verbose)
@@ -70,7 +76,8 @@ class EpisodeTermsCallback(BaseCallback):
 
     @staticmethod
     def _fresh() -> dict[str, Any]:
-        return {"return": 0.0, "length": 0, "collided": False, "terms": {}, "last": {}, "world_id": ""}
+        return {"return": 0.0, "env_return": 0.0, "replaced": False, "length": 0, "collided": False, "terms": {},
+                "last": {}, "world_id": ""}
 
     def _open(self, term_keys: list[str]) -> None:
         self.csv_path.parent.mkdir(parents=True, exist_ok=True)
@@ -92,6 +99,8 @@ class EpisodeTermsCallback(BaseCallback):
         for i, info in enumerate(infos):
             acc = self._acc[i]
             acc["return"] += float(rewards[i])
+            acc["env_return"] += float(info.get("env_reward", rewards[i]))
+            acc["replaced"] |= "env_reward" in info
             acc["length"] += 1
             acc["collided"] |= bool(info.get("collision", False))
             acc["world_id"] = info.get("world_id", acc["world_id"])
@@ -109,6 +118,7 @@ class EpisodeTermsCallback(BaseCallback):
             "env": env_index,
             "world_id": acc["world_id"],
             "return": acc["return"],
+            "env_return": acc["env_return"],
             "length": acc["length"],
             "collided": int(acc["collided"]),
         }
@@ -121,6 +131,9 @@ class EpisodeTermsCallback(BaseCallback):
         self._file.flush()
         for key in ("return", "length", "collided"):
             self.logger.record_mean(f"episode/{key}", float(row[key]))
+        if acc["replaced"]:
+            self.logger.record_mean("returns/imitation_return", acc["return"])
+            self.logger.record_mean("returns/env_return", acc["env_return"])
         for key in acc["terms"]:
             self.logger.record_mean(f"episode/{key}_mean", row[f"{key}_mean"])
 

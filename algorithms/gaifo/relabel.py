@@ -152,8 +152,10 @@ class GaifoRoundCallback(BaseCallback):
         log("gaifo/reward_mean", step_reward_mean)
         if self.round_disc_returns:
             log("gaifo/disc_return_mean", float(np.mean(self.round_disc_returns)))
+            log("returns/imitation_return", float(np.mean(self.round_disc_returns)))  # the name every learner logs
         if self.round_env_returns:
             log("gaifo/env_return_mean", float(np.mean(self.round_env_returns)))
+            log("returns/env_return", float(np.mean(self.round_env_returns)))
             log("gaifo/ep_len_mean", float(np.mean(self.round_lengths)))
         if self.on_round is not None:
             self.on_round(self)

@@ -122,3 +122,6 @@ def test_figure_functions_return_figures():
     fig = learning_curves(curves)
     mean_line = fig.axes[0].get_lines()[0]
     assert mean_line.get_ydata()[-1] == pytest.approx(2.0)  # mean of the two seeds' last values
+    assert fig.axes[0].get_ylabel().startswith("training return (older run")  # no metric column: an old run
+    fig = learning_curves(curves.assign(metric="returns/env_return"))
+    assert fig.axes[0].get_ylabel().startswith("env return")  # the one curve whose meaning all learners share

@@ -215,3 +215,21 @@ def test_drop_log_rows_after_keeps_rows_up_to_the_checkpoint(tmp_path):
     assert (tmp_path / "progress.csv").read_text().splitlines() == ["time/total_timesteps,loss", "10,1.0", "20,0.5"]
     assert (tmp_path / "episodes.csv").read_text().splitlines() == ["step,return", "12,1.5", "20,2.0"]
     drop_log_rows_after(tmp_path / "missing", 5)  # no logs yet: nothing to do
+
+
+def test_episode_log_names_env_and_imitation_returns(tmp_path):
+    """Issue 14: every learner logs ``returns/env_return`` (the world's reward, unseen by the learner) and
+    ``returns/imitation_return`` (what it optimises). Here they differ: the stand-in's env reward is
+    -|y| per step, the imitation reward a frame's green level."""
+    import pandas as pd
+
+    model = SAC("MlpPolicy", make_env(), learning_starts=10, batch_size=8, buffer_size=500, seed=0, device="cpu",
+                policy_kwargs={"net_arch": [16, 16]})
+    model.set_logger(configure_logger(tmp_path / "log", tensorboard=False))
+    model.learn(150, callback=[EpisodeTermsCallback(tmp_path / "log" / "episodes.csv")], log_interval=2)
+    episodes = pd.read_csv(tmp_path / "log" / "episodes.csv")
+    assert (episodes["env_return"] <= 0).all() and (episodes["return"] > 0).all()  # -|y| sums vs green levels
+    progress = pd.read_csv(tmp_path / "log" / "progress.csv")
+    logged = progress.dropna(subset=["returns/env_return"])
+    assert len(logged) >= 2
+    assert (logged["returns/env_return"] <= 0).all() and (logged["returns/imitation_return"] > 0).all()
