@@ -132,15 +132,15 @@ def evaluate_reference(trained: ReferencePolicy, ctx: CellContext, world_id: str
 
     max_steps = ctx.config.eval.max_steps or None
     episodes = []
-    for seed in seeds:
-        # frames are not scored: render at the policy resolution, the cheapest one the suite uses
-        env = gymnasium.make(world_id, rig=ctx.imitator_rigs[world_id], resolution=ctx.config.rae.resolution_px)
-        try:
+    # frames are not scored: render at the policy resolution, the cheapest one the suite uses
+    env = gymnasium.make(world_id, rig=ctx.imitator_rigs[world_id], resolution=ctx.config.rae.resolution_px)
+    try:
+        for seed in seeds:  # one env per world: every reset(seed) rebuilds the episode from scratch
             ep = run_reference(env, trained.kind, seed=seed, max_steps=max_steps)
-        finally:
-            env.close()
-        xy = np.asarray(ep.poses, dtype=np.float64)[:, :2]
-        episodes.append(EvalEpisode(xy, bool(ep.collided), int(len(ep.actions))))
+            xy = np.asarray(ep.poses, dtype=np.float64)[:, :2]
+            episodes.append(EvalEpisode(xy, bool(ep.collided), int(len(ep.actions))))
+    finally:
+        env.close()
     return episodes
 
 

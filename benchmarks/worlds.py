@@ -22,8 +22,6 @@ class WorldProvider(Protocol):
     def check(self, world_id: str) -> None:
         """Raise ``KeyError``/``ValueError`` with a one-line message if ``world_id`` is unknown."""
 
-    def valid_ids(self) -> list[str]: ...
-
     def split(self, world_id: str) -> str:
         """``train``, ``heldout`` or ``deploy``."""
 
@@ -62,9 +60,6 @@ class EnvsProvider:
 
     def check(self, world_id: str) -> None:
         self._registry().get_world(world_id)
-
-    def valid_ids(self) -> list[str]:
-        return list(self._registry().WORLDS)
 
     def split(self, world_id: str) -> str:
         return self._registry().get_world(world_id).split

@@ -14,7 +14,8 @@ import math
 import cv2
 import gymnasium
 import numpy as np
-from tqdm import tqdm
+
+from envs.rollout import image_of, rollout
 
 KINDS = ("expert", "suboptimal", "random")
 ZIGZAG_AMPLITUDE_M = 0.8
@@ -48,41 +49,23 @@ class RandomPolicy:
         return np.tanh(self.w2 @ np.tanh(self.w1 @ thumb + self.b1)).astype(np.float32)
 
 
-def _image(obs) -> np.ndarray:
-    return obs["image"] if isinstance(obs, dict) else obs
-
-
-def run_reference(env: gymnasium.Env, kind: str, seed: int, max_steps: int | None = None,
-                  progress: bool = False) -> Episode:
-    """Drive one episode of ``env`` with the reference ``kind`` from ``reset(seed=seed)``.
+def run_reference(env: gymnasium.Env, kind: str, seed: int, max_steps: int | None = None) -> Episode:
+    """Drive one episode of ``env`` with the reference ``kind`` from ``reset(seed=seed)`` (envs.rollout).
 
     ``max_steps`` caps the episode (default: until terminated/truncated, which the env's time limit bounds).
     """
     if kind not in KINDS:
         raise ValueError(f"unknown reference kind {kind!r}; use one of {', '.join(KINDS)}")
     base = env.unwrapped
-    obs, info = env.reset(seed=seed)
     policy = RandomPolicy(seed) if kind == "random" else None
-    frames, poses, actions = [_image(obs)], [info["pose"]], []
-    collided = False
-    limit = max_steps if max_steps is not None else 10_000
-    bar = tqdm(total=limit if max_steps else None, desc=f"{kind} {base.world_id}", disable=not progress, leave=False)
-    for _ in range(limit):
+
+    def act(obs, info) -> np.ndarray:
         if kind == "expert":
-            action = base.expert_action(0.0)
-        elif kind == "suboptimal":
+            return base.expert_action(0.0)
+        if kind == "suboptimal":
             phase = 2 * math.pi * info["progress_m"] / ZIGZAG_WAVELENGTH_M
-            action = base.expert_action(ZIGZAG_AMPLITUDE_M * math.sin(phase))
-        else:
-            action = policy(frames[-1])
-        obs, _, terminated, truncated, info = env.step(action)
-        frames.append(_image(obs))
-        poses.append(info["pose"])
-        actions.append(np.asarray(action, np.float32))
-        collided = collided or bool(info["collision"])
-        bar.update(1)
-        if terminated or truncated:
-            break
-    bar.close()
-    return Episode(frames=np.stack(frames), poses=np.stack(poses).astype(np.float64),
-                   actions=np.asarray(actions, np.float32).reshape(-1, 2), collided=collided)
+            return base.expert_action(ZIGZAG_AMPLITUDE_M * math.sin(phase))
+        return policy(image_of(obs))
+
+    run = rollout(env, act, seed, max_steps=max_steps, keep_frames=True)
+    return Episode(frames=run.frames, poses=run.poses, actions=run.actions, collided=run.collided)

@@ -15,6 +15,8 @@ import gymnasium
 import numpy as np
 from tqdm.auto import tqdm
 
+from envs.rollout import rollout
+
 
 @dataclasses.dataclass
 class Trajectory:
@@ -33,12 +35,6 @@ class Trajectory:
     return_: float
     offroad: bool = False
     truncated: bool = False
-
-
-def _pose_xy(info: dict, world_id: str) -> np.ndarray:
-    if "pose" not in info:
-        raise KeyError(f"{world_id}: info has no 'pose'; evaluation needs envs that report info['pose']")
-    return np.asarray(info["pose"], dtype=np.float64)[:2]
 
 
 def evaluate_policy_on_world(
@@ -71,26 +67,10 @@ def evaluate_policy_on_world(
     trajectories: list[Trajectory] = []
     try:
         for episode in tqdm(range(n_episodes), desc=f"eval {world_id}", disable=not progress, leave=False):
-            obs, info = env.reset(seed=seed + episode)
-            if on_reset is not None:
-                on_reset(env.unwrapped)
-            xy = [_pose_xy(info, world_id)]
-            collided, offroad = bool(info.get("collision", False)), bool(info.get("offroad", False))
-            total, steps, truncated = 0.0, 0, False
-            while True:
-                obs, reward, terminated, truncated, info = env.step(policy_fn(obs))
-                steps += 1
-                total += float(reward)
-                xy.append(_pose_xy(info, world_id))
-                collided |= bool(info.get("collision", False))
-                offroad |= bool(info.get("offroad", False))
-                if max_steps is not None and steps >= max_steps:
-                    truncated = True
-                if terminated or truncated:
-                    break
-            trajectories.append(
-                Trajectory(world_id, episode, np.stack(xy), collided, steps, total, offroad, bool(truncated))
-            )
+            run = rollout(env, lambda obs, info: policy_fn(obs), seed + episode, max_steps=max_steps,
+                          on_reset=on_reset)
+            trajectories.append(Trajectory(world_id, episode, run.poses[:, :2].copy(), run.collided, run.length_steps,
+                                           sum(run.rewards.tolist(), 0.0), run.offroad, run.truncated))  # in step order
     finally:
         env.close()
     return trajectories

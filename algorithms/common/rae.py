@@ -211,6 +211,7 @@ def collect_frames(
     import gymnasium
 
     import envs  # noqa: F401  (registers the gymnasium ids)
+    from envs.rollout import rollout
 
     if not world_ids:
         raise ValueError("collect_frames: world_ids is empty; pass the training worlds, e.g. ['voila/Road-01-v0']")
@@ -222,15 +223,11 @@ def collect_frames(
     episode = 0
     while len(frames) < n_frames:
         env = made[world_ids[episode % len(world_ids)]]
-        obs, _ = env.reset(seed=seed + episode)
-        for _ in range(rollout_max_steps):
-            frames.append(np.asarray(obs["image"] if isinstance(obs, dict) else obs, dtype=np.uint8))
-            bar.update(1)
-            if len(frames) >= n_frames:
-                break
-            obs, _, terminated, truncated, _ = env.step(env.action_space.sample())
-            if terminated or truncated:
-                break
+        run = rollout(env, lambda obs, info, env=env: env.action_space.sample(), seed + episode,
+                      max_steps=min(rollout_max_steps, n_frames - len(frames)), keep_frames=True)
+        taken = run.frames[:-1] if run.length_steps else run.frames  # the views an action was taken from
+        frames.extend(np.asarray(f, dtype=np.uint8) for f in taken)
+        bar.update(len(taken))
         episode += 1
     bar.close()
     for env in made.values():

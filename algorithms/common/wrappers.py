@@ -19,6 +19,7 @@ import gymnasium
 import numpy as np
 
 from algorithms.common.reward_api import RewardFunction, RewardOutput
+from envs.rollout import image_of
 
 __all__ = [
     "RewardFunction",
@@ -28,15 +29,6 @@ __all__ = [
     "LidarHistoryWrapper",
     "image_of",
 ]
-
-
-def image_of(obs: Any) -> np.ndarray:
-    """The camera image in an observation: the obs itself, or ``obs["image"]`` for Dict observations."""
-    if isinstance(obs, dict):
-        if "image" not in obs:
-            raise KeyError(f"observation dict has no 'image' key (keys: {sorted(obs)}); make the env with an image")
-        return obs["image"]
-    return obs
 
 
 def _reward_frame(obs: Any, info: dict) -> np.ndarray:

@@ -159,9 +159,3 @@ class GaifoRoundCallback(BaseCallback):
             log("gaifo/ep_len_mean", float(np.mean(self.round_lengths)))
         if self.on_round is not None:
             self.on_round(self)
-
-    def state_dict(self) -> dict:
-        return {"disc": self.disc.state_dict()}
-
-    def load_state_dict(self, state: dict) -> None:
-        self.disc.load_state_dict(state["disc"])

@@ -8,7 +8,6 @@ The same list is what collision geometry and tests read, so the picture and the 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import pybullet
 
@@ -97,9 +96,3 @@ def close_client(client_id: int) -> None:
         pybullet.disconnect(physicsClientId=client_id)
     except pybullet.error:  # already closed
         pass
-
-
-def yaw_rotate(dx: float, dy: float, yaw_rad: float) -> tuple[float, float]:
-    """Rotate a vector by ``yaw_rad`` about z."""
-    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
-    return c * dx - s * dy, s * dx + c * dy

@@ -31,9 +31,6 @@ class StandInProvider:
         if world_id not in WORLDS:
             raise KeyError(f"unknown world {world_id!r}; valid ids: {', '.join(WORLDS)}")
 
-    def valid_ids(self) -> list[str]:
-        return list(WORLDS)
-
     def split(self, world_id: str) -> str:
         return WORLDS[world_id]
 
