@@ -27,6 +27,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from benchmarks.store import Layout, StoreError, read_json  # noqa: E402
+from benchmarks.suites import Cell  # noqa: E402
 from benchmarks.tables import collect_summary, hausdorff_table, short_world, write_tables  # noqa: E402
 from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
@@ -243,16 +244,22 @@ def expert_key(world_id: str) -> str:
     return world_id.replace("/", "__")
 
 
-def _load_experts(path: Path) -> dict[str, np.ndarray]:
-    """Every array of ``experts.npz``; a truncated or corrupt file is a :class:`StoreError` naming it."""
+def _load_arrays(path: Path, fix: str) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` (never unpickled); a truncated or corrupt file is a one-line
+    :class:`StoreError` naming it and ``fix``."""
     import zipfile
 
     try:
         with np.load(path, allow_pickle=False) as data:
             return {key: data[key] for key in data.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-        raise StoreError(f"{path} is truncated or corrupt; rerun python -m benchmarks.run with the same options "
-                         "(it rewrites it) or delete it to draw no trajectory figures") from None
+        raise StoreError(f"{path} is truncated or corrupt (or holds pickled objects); {fix}") from None
+
+
+def _load_experts(path: Path) -> dict[str, np.ndarray]:
+    """Every array of ``experts.npz``; a truncated or corrupt file is a :class:`StoreError` naming it."""
+    return _load_arrays(path, "rerun python -m benchmarks.run with the same options (it rewrites it) or "
+                              "delete it to draw no trajectory figures")
 
 
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
@@ -288,13 +295,14 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     if experts_npz.is_file() and not from_summary:
         experts = _load_experts(experts_npz)
         first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
-        trajectories = {c: np.load(layout.cell(c) / "trajectories.npz") for c in layout.finished_cells()}
+        trajectories = {c: _load_arrays(layout.cell(c) / "trajectories.npz", f"rerun cell {c} (move its folder "
+                                        "out of runs/)") for c in layout.finished_cells()}
         for world, group in first.groupby("world", sort=False):
             if expert_key(world) not in experts:
                 continue
             paths: dict[str, list[np.ndarray]] = {}
             for row in group.itertuples(index=False):
-                cell = f"{row.algorithm}__{row.condition}__seed{row.seed}"
+                cell = Cell(row.algorithm, row.condition, int(row.seed)).id  # the one place cell ids are made
                 if cell in trajectories and row.trajectory_key in trajectories[cell]:
                     label = f"{row.algorithm} ({row.condition})"
                     paths.setdefault(label, []).append(trajectories[cell][row.trajectory_key])
