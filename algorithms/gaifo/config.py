@@ -13,6 +13,15 @@ from core.config import Config, require
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
 REWARD_SOURCES = ("discriminator", "ground_truth")
+ABSORBING_MODES = ("dac", "fixed_length")
+"""How a termination's absorbing state is paid and shown to D (only with ``absorbing=True``):
+
+- ``dac``: DAC's infinite tail: one copy of each tail window joins D's agent data; the crash step earns
+  the tail's discounted reward for ever (``r_A / (1 - gamma)`` after the mixed windows).
+- ``fixed_length``: every episode lasts the time limit T (issue 12's fixed-length option): a crash after
+  t steps continues in the absorbing state for the remaining T - t steps. D trains on all T - t tail
+  windows (repeated, so D sees absorbing windows in the share a fixed-length episode has), and the crash
+  step earns the tail's discounted reward over those T - t steps only."""
 """What PPO is trained on: ``discriminator`` (GAIfO) or ``ground_truth``, the world's own task reward
 (road: progress [m] per step), like imitation's ``debug_use_ground_truth``: the same trainer, envs, latent
 and checkpoint selection, no discriminator. It tells "PPO cannot learn on this latent" apart from "the
@@ -79,6 +88,8 @@ class GaifoConfig(Config):
     a negative logit for ever, so crashing at once no longer escapes negative rewards (the 3-13 step
     episodes of issue 12); under ``softplus`` it earns softplus(l_A) / (1 - gamma), which pays for crashing
     unless l_A is very negative (see ``reward_transform``). False: episodes just end (GAIL)."""
+    absorbing_mode: str = "dac"
+    """``dac`` (infinite tail, one window each) or ``fixed_length`` (T - t tail windows; see ABSORBING_MODES)."""
     reward_source: str = "discriminator"
     """``discriminator`` (GAIfO) or ``ground_truth`` (the world's task reward; see REWARD_SOURCES)."""
     disc_updates_per_round: int = 10
@@ -130,8 +141,10 @@ class GaifoConfig(Config):
         require(self.disc_frame_stride >= 1, f"gaifo.disc_frame_stride must be >= 1, got {self.disc_frame_stride}")
         require(self.reward_source in REWARD_SOURCES,
                 f"gaifo.reward_source {self.reward_source!r} unknown; use one of {REWARD_SOURCES}")
-        require(not self.absorbing or self.gamma < 1.0,
+        require(not self.absorbing or self.absorbing_mode == "fixed_length" or self.gamma < 1.0,
                 "gaifo.absorbing needs gamma < 1 (the absorbing tail is infinite); set gamma=0.99 or absorbing=false")
+        require(self.absorbing_mode in ABSORBING_MODES,
+                f"gaifo.absorbing_mode {self.absorbing_mode!r} unknown; use one of {ABSORBING_MODES}")
         require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")
         rollout = self.n_envs * self.n_steps
         require(rollout % self.batch_size == 0,

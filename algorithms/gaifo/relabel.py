@@ -18,7 +18,9 @@ from its observation (exact for stride 1).
 
 Absorbing states (``config.absorbing``, DAC): at a *termination* (not a truncation) the terminal step's
 reward also gets the discounted value of the absorbing tail, and the tail's windows join the agent data D
-trains on. Ground truth (``config.reward_source="ground_truth"``): no D update, no relabelling; PPO keeps
+trains on. ``absorbing_mode="dac"``: the infinite tail, one copy of each window; ``"fixed_length"``: the
+episode is padded to its time limit T, so a crash after t steps (Monitor's episode length) adds T - t
+windows and pays the discounted sum over those T - t steps. Ground truth (``config.reward_source="ground_truth"``): no D update, no relabelling; PPO keeps
 the env's reward (SB3 already computed its advantages).
 """
 
@@ -28,7 +30,14 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
-from algorithms.gaifo.transitions import Transitions, WindowHistory, absorbing_tail, absorbing_value
+from algorithms.gaifo.transitions import (
+    Transitions,
+    WindowHistory,
+    absorbing_tail,
+    absorbing_value,
+    fixed_length_tail,
+    fixed_length_value,
+)
 
 
 class GaifoRoundCallback(BaseCallback):
@@ -39,10 +48,17 @@ class GaifoRoundCallback(BaseCallback):
     each round (the trainer uses it to keep the best checkpoint).
     """
 
-    def __init__(self, disc: DiscriminatorTrainer, latent_dim: int, on_round=None, verbose: int = 0):
+    def __init__(self, disc: DiscriminatorTrainer, latent_dim: int, on_round=None, verbose: int = 0,
+                 time_limits: list[int] | None = None):
+        """time_limits: each env's episode time limit T [steps]; required for ``absorbing_mode="fixed_length"``."""
         super().__init__(verbose)
         self.disc = disc
         self.config = disc.config
+        self.fixed_length = self.config.absorbing and self.config.absorbing_mode == "fixed_length"
+        if self.fixed_length and time_limits is None:
+            raise ValueError("gaifo.absorbing_mode=fixed_length needs each env's time limit; pass time_limits "
+                             "(or set gaifo.max_episode_steps)")
+        self.time_limits = None if time_limits is None else [int(t) for t in time_limits]
         self.latent_dim = int(latent_dim)
         self.on_round = on_round
         self.round_stats: dict[str, float] = {}
@@ -85,8 +101,15 @@ class GaifoRoundCallback(BaseCallback):
             if done:
                 terminated = not infos[i].get("TimeLimit.truncated", False)
                 if terminated and self.config.absorbing and not self.ground_truth:
-                    self._tails[(t, i)] = absorbing_tail(self._history.recent(i), self.config.disc_frames,
-                                                         self.config.disc_frame_stride)
+                    frames, stride = self.config.disc_frames, self.config.disc_frame_stride
+                    if self.fixed_length:
+                        if "episode" not in infos[i]:
+                            raise ValueError("gaifo.absorbing_mode=fixed_length needs Monitor's episode "
+                                             "length in info['episode']; wrap each env in Monitor")
+                        remaining = self.time_limits[i] - int(infos[i]["episode"]["l"])
+                        self._tails[(t, i)] = fixed_length_tail(self._history.recent(i), remaining, frames, stride)
+                    else:
+                        self._tails[(t, i)] = absorbing_tail(self._history.recent(i), frames, stride)
                 self._history.start(i, new_obs[i, :L])  # the next episode's z_0
                 if "episode" in infos[i]:
                     self.round_env_returns.append(float(infos[i]["episode"]["r"]))
@@ -116,12 +139,16 @@ class GaifoRoundCallback(BaseCallback):
         agent = Transitions.concat([steps, *[tail for _, tail in tails]]) if tails else steps
 
         self.round_stats = self.disc.update(agent)
+        self.round_stats["absorbing_windows"] = float(len(agent) - len(steps))
         disc_reward = self.disc.reward(steps).reshape(n_steps, -1)
         step_reward_mean = float(disc_reward.mean())  # before the absorbing tails are added
         self.round_stats["absorbing_value"] = float("nan")
         values = []
         for (t, i), tail in tails:  # a termination pays the absorbing tail's discounted reward
-            value = absorbing_value(self.disc.reward(tail), self.config.gamma)
+            if self.fixed_length:
+                value = fixed_length_value(self.disc.reward(tail), self.config.gamma) if len(tail) else 0.0
+            else:
+                value = absorbing_value(self.disc.reward(tail), self.config.gamma)
             disc_reward[t, i] += value
             values.append(value)
         if values:
@@ -149,6 +176,7 @@ class GaifoRoundCallback(BaseCallback):
             log("gaifo/disc_grad_penalty", self.round_stats.get("grad_penalty", float("nan")))
             log("gaifo/absorbing_value", self.round_stats.get("absorbing_value", float("nan")))
             log("gaifo/terminations", len(self._tails))
+            log("gaifo/absorbing_windows", self.round_stats.get("absorbing_windows", 0.0))
         log("gaifo/reward_mean", step_reward_mean)
         if self.round_disc_returns:
             log("gaifo/disc_return_mean", float(np.mean(self.round_disc_returns)))

@@ -115,6 +115,20 @@ def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, st
     return Transitions.concat(parts)
 
 
+def _time_limits(config: GaifoConfig, venv: Any) -> list[int] | None:
+    """Each env's time limit T [steps] for ``absorbing_mode="fixed_length"`` (else None): gymnasium's
+    TimeLimit ``_max_episode_steps`` (``gaifo.max_episode_steps`` when set, since it becomes that limit)."""
+    if not (config.absorbing and config.absorbing_mode == "fixed_length"):
+        return None
+    if config.max_episode_steps is not None:
+        return [config.max_episode_steps] * venv.num_envs
+    try:
+        return [int(t) for t in venv.get_attr("_max_episode_steps")]
+    except (AttributeError, TypeError) as err:
+        raise ValueError("gaifo.absorbing_mode=fixed_length: the envs have no TimeLimit to read T from; "
+                         "set gaifo.max_episode_steps") from err
+
+
 def train_gaifo_on_envs(
     config: GaifoConfig,
     env_fns: Sequence[Callable[[], gym.Env]],
@@ -166,7 +180,7 @@ def train_gaifo_on_envs(
                          " wrap the env in LatentHistoryWrapper with the same encoder as the demonstration")
     model.set_logger(configure_logger(out_dir / "logs"))
     keeper = _Bookkeeper(config, disc, out_dir, state)
-    rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round)
+    rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round, time_limits=_time_limits(config, venv))
     if running_disc_return is not None:
         rounds._running_disc_return = running_disc_return.numpy().astype(np.float64)
 

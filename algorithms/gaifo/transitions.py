@@ -114,6 +114,29 @@ def absorbing_value(tail_rewards: np.ndarray, gamma: float) -> float:
     return float(head + gamma ** (m + 1) * r[m] / (1.0 - gamma))
 
 
+def fixed_length_tail(recent: np.ndarray, remaining_steps: int, n_frames: int = 3, stride: int = 1) -> Transitions:
+    """The absorbing windows of a crash padded to the time limit: ``remaining_steps`` = T - t windows.
+
+    recent as in :func:`absorbing_tail`. Window j (1..T-t) ends j steps into state A: the first
+    ``(n_frames - 1) * stride`` mix real and absorbing slots, the rest are A -> A (repeated). A crash on
+    the time limit's last step (T - t = 0) has no tail.
+    """
+    if remaining_steps < 0:
+        raise ValueError(f"remaining_steps must be >= 0 (time limit minus crash step), got {remaining_steps}; "
+                         "check gaifo.max_episode_steps against the world's time limit")
+    tail = absorbing_tail(recent, n_frames, stride)
+    return tail[np.minimum(np.arange(remaining_steps), len(tail) - 1)]
+
+
+def fixed_length_value(tail_rewards: np.ndarray, gamma: float) -> float:
+    """Discounted reward of a fixed-length tail, seen from the crash step: ``sum_{j=1..n} gamma^j r_j``.
+
+    tail_rewards float [n] (rewards of :func:`fixed_length_tail`'s n = T - t windows); gamma in (0, 1].
+    """
+    r = np.asarray(tail_rewards, dtype=np.float64)
+    return float(np.sum(gamma ** np.arange(1, len(r) + 1) * r))
+
+
 class WindowHistory:
     """Per-env recent latents of the current episode, to build the window of each new transition.
 

@@ -11,7 +11,7 @@ from stable_baselines3 import PPO
 from algorithms.gaifo import relabel
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, latest_checkpoint, train_gaifo_on_envs
-from algorithms.gaifo.transitions import absorbing_value
+from algorithms.gaifo.transitions import absorbing_value, fixed_length_value
 
 
 def _config(**changes) -> GaifoConfig:
@@ -69,7 +69,9 @@ def _capture_rounds(monkeypatch) -> list:
             step_reward = self.disc.reward(self.rollout_transitions()).reshape(n, -1)
             tail_value = np.zeros_like(step_reward)
             for (t, i), tail in self._tails.items():
-                tail_value[t, i] = absorbing_value(self.disc.reward(tail), self.config.gamma)
+                rewards = self.disc.reward(tail)
+                tail_value[t, i] = (fixed_length_value(rewards, self.config.gamma) if self.fixed_length
+                                    else absorbing_value(rewards, self.config.gamma))
             captured.append({"bootstrap": before - self._env_rewards, "step_reward": step_reward,
                              "tail_value": tail_value, "tails": dict(self._tails),
                              "windows": self._windows.copy(), "next_z": self._next_z.copy(),
@@ -79,12 +81,12 @@ def _capture_rounds(monkeypatch) -> list:
     return captured
 
 
-@pytest.mark.parametrize("absorbing", [True, False])
-def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch, absorbing):
+@pytest.mark.parametrize(("absorbing", "mode"), [(True, "dac"), (True, "fixed_length"), (False, "dac")])
+def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch, absorbing, mode):
     torch.set_num_threads(1)
     captured = _capture_rounds(monkeypatch)
     _RecordingPPO.seen = []
-    cfg = _config(total_steps=128, absorbing=absorbing)
+    cfg = _config(total_steps=128, absorbing=absorbing, absorbing_mode=mode, max_episode_steps=20)
     expert = expert_transitions([expert_latents()])
     # |p_y| > 0.35 ends some episodes by termination (crash-like), the others truncate at 20 steps
     train_gaifo_on_envs(cfg, _envs(2, max_steps=20, y_limit=0.35), expert, LATENT, tmp_path, seed=0,
@@ -99,6 +101,9 @@ def test_relabelled_rewards_drive_the_advantages_ppo_uses(tmp_path, monkeypatch,
     if absorbing:  # every termination, and nothing else, pays the absorbing tail
         assert set(cap["tails"]) == set(zip(*np.nonzero(terminated), strict=True))
         assert np.all(cap["tail_value"][terminated] != 0)
+        for (t, i), tail in cap["tails"].items():  # fixed_length: T - t windows; dac: m + 1 = 3
+            start = max(s for s in range(t + 1) if s == 0 or seen["episode_starts"][s, i])
+            assert len(tail) == (20 - (t - start + 1) if mode == "fixed_length" else 3)
     else:
         assert not cap["tails"]
     np.testing.assert_allclose(seen["rewards"], cap["step_reward"] + cap["tail_value"] + cap["bootstrap"],
