@@ -3,12 +3,15 @@
 import numpy as np
 import pytest
 
+from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.transitions import (
     Transitions,
     WindowHistory,
     absorbing_tail,
     absorbing_value,
     episode_windows,
+    fixed_length_tail,
+    fixed_length_value,
 )
 
 
@@ -60,6 +63,43 @@ def test_absorbing_value_is_the_discounted_infinite_tail():
     assert absorbing_value(rewards, gamma) == pytest.approx(brute, rel=1e-9)
     with pytest.raises(ValueError, match="gamma"):
         absorbing_value(rewards, 1.0)
+
+
+def test_fixed_length_tail_pads_a_crash_to_the_time_limit():
+    time_limit, crash_step = 10, 4  # crashed after 4 of 10 steps: 6 steps left in the absorbing state
+    recent = _latents(5)[-3:]  # frames 2, 3, 4; frame 4 is terminal
+    tail = fixed_length_tail(recent, time_limit - crash_step, n_frames=3, stride=1)
+    assert len(tail) == time_limit - crash_step == 6
+    # the two mixed windows of the DAC tail, then A -> A for the remaining 4 steps
+    dac = absorbing_tail(recent, n_frames=3, stride=1)
+    np.testing.assert_array_equal(tail.absorbing[:2], dac.absorbing[:2])
+    np.testing.assert_array_equal(tail.z[:2], dac.z[:2])
+    assert tail.absorbing[2:].all()
+    assert len(fixed_length_tail(recent, 1)) == 1 and not fixed_length_tail(recent, 1).absorbing[0, :2].any()
+    assert len(fixed_length_tail(recent, 0)) == 0  # crashed on the last step: nothing left to pay
+    with pytest.raises(ValueError, match="remaining_steps"):
+        fixed_length_tail(recent, -1)
+
+
+def test_fixed_length_value_is_the_discounted_sum_over_the_remaining_steps():
+    gamma = 0.9
+    rewards = np.array([1.0, -2.0, 0.5, 0.5, 0.5])  # two mixed windows, then A -> A for 3 steps
+    hand = 0.9 * 1.0 + 0.81 * -2.0 + 0.729 * 0.5 + 0.6561 * 0.5 + 0.59049 * 0.5
+    assert fixed_length_value(rewards, gamma) == pytest.approx(hand, rel=1e-12)
+    assert fixed_length_value(rewards, 1.0) == pytest.approx(0.5, rel=1e-12)  # finite: gamma 1 is fine
+    assert fixed_length_value(np.zeros(0), gamma) == 0.0
+    # the issue-12 numbers: logit -1.5 per absorbing step, crash at step 18 of 200 at gamma 0.99
+    fixed = fixed_length_value(np.full(200 - 18, -1.5), 0.99)
+    assert fixed == pytest.approx(-1.5 * 0.99 * (1 - 0.99**182) / 0.01, rel=1e-9)
+    assert absorbing_value(np.full(3, -1.5), 0.99) < fixed < 0  # a finite tail costs less than DAC's
+
+
+def test_absorbing_mode_is_validated_and_fixed_length_allows_gamma_one():
+    with pytest.raises(ValueError, match="absorbing_mode"):
+        GaifoConfig().apply({"absorbing_mode": "forever"})
+    assert GaifoConfig().apply({"absorbing_mode": "fixed_length", "gamma": "1.0"}).gamma == 1.0
+    with pytest.raises(ValueError, match="gamma"):
+        GaifoConfig().apply({"absorbing_mode": "dac", "gamma": "1.0"})
 
 
 def test_bad_shapes_fail_clearly():
