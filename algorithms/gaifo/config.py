@@ -88,8 +88,10 @@ class GaifoConfig(Config):
     a negative logit for ever, so crashing at once no longer escapes negative rewards (the 3-13 step
     episodes of issue 12); under ``softplus`` it earns softplus(l_A) / (1 - gamma), which pays for crashing
     unless l_A is very negative (see ``reward_transform``). False: episodes just end (GAIL)."""
-    absorbing_mode: str = "dac"
-    """``dac`` (infinite tail, one window each) or ``fixed_length`` (T - t tail windows; see ABSORBING_MODES)."""
+    absorbing_mode: str = "fixed_length"
+    """``fixed_length`` (T - t tail windows) or ``dac`` (infinite tail, one window each); see ABSORBING_MODES.
+    fixed_length is the default: matched, quick budget, 3 seeds it gave 46.7 m (55.4 / 63.3 / 21.4) against
+    dac's 74.6 m (70.6 / 74.4 / 78.7), crashes 11% vs 83% (results/gaifo-matched-quick/fixed-length/)."""
     reward_source: str = "discriminator"
     """``discriminator`` (GAIfO) or ``ground_truth`` (the world's task reward; see REWARD_SOURCES)."""
     disc_updates_per_round: int = 10

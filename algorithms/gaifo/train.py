@@ -115,13 +115,15 @@ def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, st
     return Transitions.concat(parts)
 
 
-def _time_limits(config: GaifoConfig, venv: Any) -> list[int] | None:
+def _time_limits(config: GaifoConfig, venv: Any, given: Sequence[int] | None = None) -> list[int] | None:
     """Each env's time limit T [steps] for ``absorbing_mode="fixed_length"`` (else None): gymnasium's
     TimeLimit ``_max_episode_steps`` (``gaifo.max_episode_steps`` when set, since it becomes that limit)."""
     if not (config.absorbing and config.absorbing_mode == "fixed_length"):
         return None
     if config.max_episode_steps is not None:
         return [config.max_episode_steps] * venv.num_envs
+    if given is not None:
+        return [int(t) for t in given]
     try:
         return [int(t) for t in venv.get_attr("_max_episode_steps")]
     except (AttributeError, TypeError) as err:
@@ -138,12 +140,14 @@ def train_gaifo_on_envs(
     seed: int,
     progress: bool = True,
     ppo_class: type[PPO] = PPO,
+    time_limits: Sequence[int] | None = None,
 ) -> tuple[PPO, dict]:
     """The GAIfO loop on ready-made policy-input envs (obs float32 ``[z_t, z_{t-1}, a_{t-1}]``).
 
     env_fns: ``config.n_envs`` factories (cycled over the training worlds by the caller). expert: the
     demonstration's windows (:func:`expert_transitions` with ``config.disc_frames`` and
-    ``config.disc_frame_stride``). Resumes from
+    ``config.disc_frame_stride``). time_limits: each env's time limit T [steps] for
+    ``absorbing_mode="fixed_length"`` (default: ``gaifo.max_episode_steps`` or each env's TimeLimit). Resumes from
     the newest checkpoint in ``out_dir/checkpoints``. Returns the selected PPO model (best on-policy
     return; the final one if no episode ever ended) and the run's meta dict.
     """
@@ -180,7 +184,7 @@ def train_gaifo_on_envs(
                          " wrap the env in LatentHistoryWrapper with the same encoder as the demonstration")
     model.set_logger(configure_logger(out_dir / "logs"))
     keeper = _Bookkeeper(config, disc, out_dir, state)
-    rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round, time_limits=_time_limits(config, venv))
+    rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round, time_limits=_time_limits(config, venv, time_limits))
     if running_disc_return is not None:
         rounds._running_disc_return = running_disc_return.numpy().astype(np.float64)
 
@@ -278,8 +282,14 @@ def train_gaifo(
         env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
     else:
         env_fns = [make_switching_env] * config.n_envs
+    limits = {get_world(w).max_episode_steps for w in train_worlds}
+    if len(limits) > 1 and config.n_envs % len(train_worlds) != 0 and config.max_episode_steps is None:
+        raise ValueError(f"train_gaifo: worlds {list(train_worlds)} have different time limits {sorted(limits)}; "
+                         "set gaifo.max_episode_steps or make n_envs a multiple of the number of worlds")
+    time_limits = [config.max_episode_steps or get_world(train_worlds[i % len(train_worlds)]).max_episode_steps
+                   for i in range(config.n_envs)]
     model, meta = train_gaifo_on_envs(config, env_fns, expert, encoder.latent_dim, out_dir, seed,
-                                      progress=progress)
+                                      progress=progress, time_limits=time_limits)
     meta.update(train_worlds=list(train_worlds), demo_paths=[str(p) for p in demo_paths],
                 demo_pipeline=[demo_pipeline(d, encoder.resolution_px) for d in demos],
                 expert_transitions=int(len(expert)), latent_dim=int(encoder.latent_dim),

@@ -20,6 +20,7 @@ class LatentLineEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2 * LATENT + 2,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.max_steps = max_steps
+        self._max_episode_steps = max_steps  # where GAIfO reads T, as on gymnasium's TimeLimit (fixed_length)
 
     def _z(self) -> np.ndarray:
         return np.array([self.p[0], self.p[1], 0.0, 0.0], dtype=np.float32)
