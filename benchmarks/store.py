@@ -22,7 +22,6 @@ host) or whose heartbeat stopped (other hosts) is stale and may be taken over.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import shutil
@@ -38,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from core.atomic import atomic_write_text, write_json  # noqa: F401  (re-exported for the store's users)
+from core.cache import file_sha256  # noqa: F401  (re-exported for the store's users)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("torch", "stable-baselines3", "gymnasium", "highway-env", "pybullet", "opencv-python-headless",
@@ -145,14 +145,6 @@ def read_json(path: Path, fix: str = "restore it or delete it and rerun") -> Any
 
 
 # -- manifests: a committed cell proves its files are the ones it wrote ------------------------------
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _cell_files(folder: Path) -> list[Path]:
     return sorted(p for p in folder.rglob("*") if p.is_file() and p.name != MANIFEST)
 

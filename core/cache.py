@@ -23,3 +23,12 @@ def content_key(payload: Any, *blobs: bytes, length: int = 16) -> str:
     for blob in blobs:
         digest.update(blob)
     return digest.hexdigest()[:length]
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex sha256 of a file's bytes, read in 1 MiB blocks (videos and weights are never held whole)."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

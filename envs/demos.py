@@ -21,6 +21,7 @@ import gymnasium
 import numpy as np
 
 from core.atomic import atomic_path, atomic_write_text
+from core.cache import file_sha256
 from envs import registry
 from envs.experts import run_reference
 
@@ -230,14 +231,6 @@ VIDEO_SHA256_KEY = "video_sha256"
 """Sidecar key of the video's sha256: a cached demo is trusted only while its bytes still match it."""
 
 
-def video_sha256(path: str | os.PathLike) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def _cached_demo_problem(path: Path) -> str:
     """Why the cached demo at ``path`` cannot be used as it is ("" if it can)."""
     side = sidecar_path(path)
@@ -251,7 +244,7 @@ def _cached_demo_problem(path: Path) -> str:
         return "its sidecar is not valid JSON"
     if want is None:
         return "its sidecar has no video hash (recorded before demos were verified)"
-    if video_sha256(path) != want:
+    if file_sha256(path) != want:
         return "the video does not match the sha256 in its sidecar (truncated or overwritten)"
     return ""
 
@@ -260,7 +253,7 @@ def _stamp_video_sha256(path: Path) -> None:
     """Add the video's sha256 to its sidecar (atomic rewrite)."""
     side = sidecar_path(path)
     meta = json.loads(side.read_text())
-    meta[VIDEO_SHA256_KEY] = video_sha256(path)
+    meta[VIDEO_SHA256_KEY] = file_sha256(path)
     atomic_write_text(side, json.dumps(meta))
 
 
@@ -314,7 +307,7 @@ def check_demo_file(path: str | os.PathLike) -> str:
     """Load ``path`` at ``KEYPOINT_CHECK_PX`` (:func:`load_demo`: centre crop, as learners see it; a
     full-HD clip is never held at full size), :func:`check_demo` it, and return its sha256."""
     check_demo(load_demo(path, resolution=KEYPOINT_CHECK_PX), path)
-    return video_sha256(path)
+    return file_sha256(path)
 
 
 def _square(frame: np.ndarray, resolution: int | None) -> np.ndarray:

@@ -132,9 +132,9 @@ def test_committed_results_without_runs_redraw_from_their_summary(tmp_path):
 # -- --demo WORLD=PATH ---------------------------------------------------------------------------------
 def test_user_demo_replaces_the_training_worlds_demo_and_is_recorded(standin, tmp_path, capsys):
     video = harness_standin.write_noise_video(tmp_path / "my clip.mp4", seed=7)
-    from envs.demos import video_sha256
+    from core.cache import file_sha256
 
-    sha = video_sha256(video)
+    sha = file_sha256(video)
     assert main(_cli(tmp_path / "r", "--demo", f"standin/Line-A={video}")) == 0
     root = tmp_path / "r" / "standin" / "smoke"
     assert json.loads((root / "experiment.json").read_text())["user_demos"] == {
@@ -199,12 +199,12 @@ def test_recorded_demo_that_fails_the_check_stops_the_run_before_training(standi
 def test_cell_refuses_a_demo_that_changed_after_the_driver_checked_it(standin, tmp_path):
     from benchmarks.cells import CellContext, SharedArtifactError
     from benchmarks.profiles import resolve_config
-    from envs.demos import video_sha256
+    from core.cache import file_sha256
 
     video = harness_standin.write_noise_video(tmp_path / "d.mp4", seed=1)
     ctx = CellContext("s", "smoke", "line", "matched", 0, resolve_config("smoke"), ("standin/Line-A",),
                       ("standin/Line-A",), {}, {}, {"standin/Line-A": str(video)}, {},
-                      demo_sha256={"standin/Line-A": video_sha256(video)})
+                      demo_sha256={"standin/Line-A": file_sha256(video)})
     assert ctx.demo_path_list() == [video]
     harness_standin.write_noise_video(video, seed=2)
     with pytest.raises(SharedArtifactError, match="changed since the run started"):

@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
+from core.cache import file_sha256
 from envs import demos
 from envs.__main__ import main as cli
 
@@ -95,7 +96,7 @@ def test_cli_strip_writes_both_rigs(tmp_path):
 def test_cached_demo_records_its_video_hash_and_rerecords_a_damaged_one(tmp_path, caplog):
     path = demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
     good = path.read_bytes()
-    assert json.loads(demos.sidecar_path(path).read_text())["video_sha256"] == demos.video_sha256(path)
+    assert json.loads(demos.sidecar_path(path).read_text())["video_sha256"] == file_sha256(path)
     path.write_bytes(good[: len(good) // 2])  # truncated (a killed copy, a full disk)
     with caplog.at_level("WARNING", logger="envs.demos"):
         again = demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
@@ -117,11 +118,11 @@ def test_cached_demo_with_a_bad_sidecar_is_rerecorded(tmp_path, caplog, damage, 
     with caplog.at_level("WARNING", logger="envs.demos"):
         demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
     assert any(message in r.getMessage() for r in caplog.records)
-    assert json.loads(demos.sidecar_path(path).read_text())["video_sha256"] == demos.video_sha256(path)
+    assert json.loads(demos.sidecar_path(path).read_text())["video_sha256"] == file_sha256(path)
 
 
 def test_check_demo_accepts_a_recorded_demo_and_a_noisy_clip(recorded):
-    assert demos.check_demo_file(recorded) == demos.video_sha256(recorded)
+    assert demos.check_demo_file(recorded) == file_sha256(recorded)
     noise = np.random.default_rng(0).integers(0, 255, (6, 32, 32, 3), dtype=np.uint8)
     demos.check_demo(demos.Demo(noise, None, {}), "noise.mp4")
 

@@ -16,11 +16,6 @@ WORLDS = ["voila/Road-01-v0", "voila/Road-02-v0"]
 
 
 @pytest.fixture(scope="module")
-def encoder(tiny_road_encoder):
-    return tiny_road_encoder
-
-
-@pytest.fixture(scope="module")
 def demos():
     from envs.demos import cached_demo
 
@@ -36,9 +31,9 @@ def _config(**changes):
 
 
 @pytest.mark.parametrize("n_envs", [2, 1])  # 2 envs: one per world; 1 env: world switching per episode
-def test_train_on_road_then_evaluate(encoder, demos, tmp_path, n_envs):
+def test_train_on_road_then_evaluate(tiny_road_encoder, demos, tmp_path, n_envs):
     out = tmp_path / "run"
-    trained = train_gaifo(_config(n_envs=n_envs, batch_size=24 if n_envs == 2 else 12), WORLDS, demos, encoder,
+    trained = train_gaifo(_config(n_envs=n_envs, batch_size=24 if n_envs == 2 else 12), WORLDS, demos, tiny_road_encoder,
                           out, seed=0, progress=False)
     meta = trained.meta
     assert meta["total_steps"] == 96 and meta["latent_dim"] == 8
@@ -55,10 +50,10 @@ def test_train_on_road_then_evaluate(encoder, demos, tmp_path, n_envs):
     assert trajs[0].xy.shape == (trajs[0].length_steps + 1, 2) and np.isfinite(trajs[0].xy).all()
 
 
-def test_bad_arguments_fail_clearly(encoder, demos, tmp_path):
+def test_bad_arguments_fail_clearly(tiny_road_encoder, demos, tmp_path):
     with pytest.raises(ValueError, match="train_worlds is empty"):
-        train_gaifo(_config(), [], demos, encoder, tmp_path, seed=0, progress=False)
+        train_gaifo(_config(), [], demos, tiny_road_encoder, tmp_path, seed=0, progress=False)
     with pytest.raises(ValueError, match="record-demo"):
-        train_gaifo(_config(), WORLDS, [], encoder, tmp_path, seed=0, progress=False)
+        train_gaifo(_config(), WORLDS, [], tiny_road_encoder, tmp_path, seed=0, progress=False)
     with pytest.raises(ConfigError, match="max_episode_steps"):
         _config(max_episode_steps=0)

@@ -19,11 +19,6 @@ WORLDS = ["voila/Road-01-v0", "voila/Road-02-v0"]
 
 
 @pytest.fixture(scope="module")
-def encoder(tiny_road_encoder):
-    return tiny_road_encoder
-
-
-@pytest.fixture(scope="module")
 def demos():
     from envs.demos import cached_demo
 
@@ -41,8 +36,8 @@ def _episodes(run_dir):
     return (run_dir / "logs" / "episodes.csv").read_text().splitlines()
 
 
-def test_resume_after_first_checkpoint_is_byte_identical(encoder, demos, tmp_path):
-    full = train_voila(_config(), WORLDS, demos, encoder, tmp_path / "full", seed=0, progress=False)
+def test_resume_after_first_checkpoint_is_byte_identical(tiny_road_encoder, demos, tmp_path):
+    full = train_voila(_config(), WORLDS, demos, tiny_road_encoder, tmp_path / "full", seed=0, progress=False)
     ckpts = sorted((tmp_path / "full" / "checkpoints").glob("*_steps.zip"), key=lambda p: int(p.name.split("_")[1]))
     first = ckpts[0]
     first_step = int(first.name.split("_")[1])
@@ -57,7 +52,7 @@ def test_resume_after_first_checkpoint_is_byte_identical(encoder, demos, tmp_pat
     (stopped / "logs").mkdir()
     for name in ("episodes.csv", "progress.csv"):
         shutil.copy(tmp_path / "full" / "logs" / name, stopped / "logs" / name)
-    resumed = train_voila(_config(), WORLDS, demos, encoder, stopped, seed=0, progress=False)
+    resumed = train_voila(_config(), WORLDS, demos, tiny_road_encoder, stopped, seed=0, progress=False)
     assert resumed.meta["resumed_from_step"] == first_step and resumed.meta["total_steps"] == 36
 
     # the training episodes: same steps, worlds, returns, F/V terms, to the last digit, none doubled
@@ -79,7 +74,7 @@ def test_resume_after_first_checkpoint_is_byte_identical(encoder, demos, tmp_pat
         assert torch.equal(value["exp_avg_sq"], b["critic.optimizer"]["state"][key]["exp_avg_sq"])
 
     # a finished run reloads its final model (tensors only) and trains nothing
-    again = train_voila(_config(), WORLDS, demos, encoder, stopped, seed=0, progress=False)
+    again = train_voila(_config(), WORLDS, demos, tiny_road_encoder, stopped, seed=0, progress=False)
     assert again.meta["resumed_from_step"] == 36 and again.meta["total_steps"] == 36
 
     runs = [evaluate_policy_on_world(t.policy_fn, WORLDS[1], "car", n_episodes=1, seed=3, make_env=t.make_eval_env,
