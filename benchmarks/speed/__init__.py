@@ -1,6 +1,7 @@
 """Speed benchmarks: each prints a table and, on its last line, the ratio to a baseline run in the same process.
 
     python -m benchmarks.speed envs     # env step vs bare pybullet render (issues 2, 3)
+    python -m benchmarks.speed render   # road render: shadows, draw calls, texture sizes, tiles (issue 16)
     python -m benchmarks.speed reward   # VOILA reward vs bare keypoint detection (issue 4)
     python -m benchmarks.speed train    # VOILA training throughput vs plain SB3 SAC (issue 4)
     python -m benchmarks.speed gaifo    # GAIfO throughput vs plain SB3 PPO (issue 5)
@@ -9,4 +10,4 @@
 Each name is a module ``benchmarks.speed.<name>`` with ``main(argv: list[str]) -> int``.
 """
 
-BENCHMARKS = ("envs", "reward", "train", "gaifo", "harness")
+BENCHMARKS = ("envs", "render", "reward", "train", "gaifo", "harness")

@@ -12,6 +12,7 @@ import numpy as np
 
 from envs.base import EgoCameraEnv
 from envs.road import scene, tracks, world
+from envs.scene import boxmesh
 from envs.scene.builder import Prim
 from envs.scene.camera import Lighting
 
@@ -43,12 +44,10 @@ class RoadEnv(EgoCameraEnv):
         return scene.build_prims(self.track), scene.lighting(self.track)
 
     def _build_bodies(self, client_id: int, prims) -> list[int]:
-        """Textured boxes as meshes showing the whole image per face: pybullet's own cube shows one 1/16
-        cell of it magnified 4x, so asphalt looked like repeating blocks and house fronts like flat
-        colour (unrelated frames then matched as well as the true one)."""
-        from envs.hallway import meshes
-
-        return meshes.build_scene(client_id, prims)
+        """Boxes as meshes showing the whole image per face (pybullet's own cube shows one 1/16 cell of it
+        magnified 4x, so asphalt looked like repeating blocks and house fronts like flat colour), their
+        faces cut into tiles of at most ``scene.TILE_EDGE_M`` (same picture, faster render)."""
+        return boxmesh.build_scene(client_id, prims, max_edge_m=scene.TILE_EDGE_M)
 
     def _sim_reset(self, rng: np.random.Generator) -> np.ndarray:
         x = self.track.start_x_m + float(rng.uniform(-1.0, 1.0))

@@ -2,8 +2,9 @@
 
 Street furniture sits at heights both rigs see (parked cars, fences and signs at 0.5-2.5 m, house fronts and
 tree crowns up to about 7 m) so a low car camera and a high truck camera share keypoints. Every textured
-surface has its own seeded texture, so nothing repeats along the street. About 110-150 bodies per track,
-which keeps an 84 px frame at a couple of hundred fps with shadows.
+surface has its own seeded texture, so nothing repeats along the street. About 110-180 bodies per track;
+what the render costs (shadows, bodies, texture sizes, tiles) is measured by ``python -m benchmarks.speed
+render``: an 84 px frame at about 300 fps on an idle core, without shadows.
 """
 
 from __future__ import annotations
@@ -18,6 +19,10 @@ from envs.scene.textures import TextureSpec
 ROAD_SEGMENT_M = 8.0
 """Length of one road-surface segment (each has its own asphalt texture) [m]."""
 CURB_HEIGHT_M = 0.15
+TILE_EDGE_M = 12.0
+"""Box faces are cut into tiles no longer than this [m] (``envs.scene.boxmesh``): the same picture, and
+1.15-1.25x faster at 84-128 px than whole faces (long lawns, curbs and lane lines waste TinyRenderer's
+bounding-box raster); 8-16 m measure alike, shorter tiles cost more vertex work than they save."""
 
 
 def _tex(spec: TrackSpec, kind: str, counter: list[int], size_px: int = 256) -> TextureSpec:
@@ -46,8 +51,12 @@ def _split(a: float, b: float, max_len_m: float) -> list[tuple[float, float]]:
 
 
 def lighting(spec: TrackSpec) -> Lighting:
+    """The track's sun, without shadows: TinyRenderer's shadow pass made the render 3.2x slower, and its
+    shadow map looks from the sun at the world origin through the camera's frustum, so on a 100 m street
+    it casts no shadow of the houses or cars, only a dimming (diffuse x0.8) over 60% of the pixels, mean
+    change 1.6% of the range (``python -m benchmarks.speed render``)."""
     return Lighting(direction=spec.sun_direction, ambient=spec.ambient, diffuse=spec.diffuse, specular=0.05,
-                    shadows=True)
+                    shadows=False)
 
 
 def build_prims(spec: TrackSpec) -> list[Prim]:

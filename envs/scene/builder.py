@@ -8,6 +8,8 @@ The same list is what collision geometry and tests read, so the picture and the 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
+from pathlib import Path
 
 import pybullet
 
@@ -62,8 +64,11 @@ def _visual_and_collision(client_id: int, prim: Prim) -> tuple[int, int]:
     return vis, col
 
 
-def build(client_id: int, prims: list[Prim]) -> list[int]:
-    """Create every primitive as a static body in ``client_id``; returns body ids in the same order."""
+def build(client_id: int, prims: list[Prim], texture_path: Callable[[textures.TextureSpec], Path] = textures.texture_file
+          ) -> list[int]:
+    """Create every primitive as a static body in ``client_id``; returns body ids in the same order.
+
+    ``texture_path`` maps a texture to its PNG (default: render it into the texture cache)."""
     texture_ids: dict[textures.TextureSpec, int] = {}
     bodies = []
     for prim in prims:
@@ -78,7 +83,7 @@ def build(client_id: int, prims: list[Prim]) -> list[int]:
         )
         if prim.texture is not None:
             if prim.texture not in texture_ids:
-                path = textures.texture_file(prim.texture)
+                path = texture_path(prim.texture)
                 texture_ids[prim.texture] = pybullet.loadTexture(str(path), physicsClientId=client_id)
             pybullet.changeVisualShape(body, -1, textureUniqueId=texture_ids[prim.texture],
                                        rgbaColor=(1, 1, 1, 1), physicsClientId=client_id)

@@ -78,7 +78,9 @@ class Lighting(Config):
     specular: float = 0.05
     """Specular coefficient (0..1)."""
     shadows: bool = True
-    """Cast shadows (costs about 1.7x render time)."""
+    """Cast shadows: TinyRenderer's shadow map looks from ``direction`` at the world origin through the
+    camera's frustum, so only scenes a few metres around the origin get real shadows; it costs about 3.2x
+    the render time on the road (``python -m benchmarks.speed render``)."""
 
 
 def view_matrix(x_m: float, y_m: float, yaw_rad: float, rig: Rig, time_s: float = 0.0, motion_seed: int = 0,
