@@ -70,6 +70,11 @@ class RoadWorld:
             self.road.vehicles.append(_sized(parked, car.length_m, car.width_m))
         for x, y in s.obstacles_xy_m:
             self.road.objects.append(_sized(Obstacle(self.road, [x, y]), 0.7, 0.7))
+        # parked cars and obstacles never move: their centres and half diagonals, for one vectorised
+        # version of highway-env's own distance pre-check (a Python call per car was 0.2 ms a step)
+        self._static = list(self.road.vehicles) + list(self.road.objects)
+        self._static_xy = np.array([o.position for o in self._static], np.float64).reshape(-1, 2)
+        self._static_half_diagonal = np.array([o.diagonal / 2 for o in self._static], np.float64)
         self.ego: EgoCar | None = None
 
     def spawn(self, x_m: float, lateral_m: float, heading_rad: float, speed_mps: float) -> EgoCar:
@@ -84,10 +89,12 @@ class RoadWorld:
         ego.act({"steering": MAX_STEERING_RAD * steering, "acceleration": accel})
         ego.step(dt_s)
         ego.speed = float(np.clip(ego.speed, EgoCar.MIN_SPEED, EgoCar.MAX_SPEED))
-        for other in self.road.vehicles:  # parked cars never move, so only the ego's pairs matter
-            ego.handle_collisions(other, dt_s)
-        for other in self.road.objects:
-            ego.handle_collisions(other, dt_s)
+        # parked cars never move, so only the ego's pairs matter, and only those that pass highway-env's
+        # pre-check (centres closer than the half diagonals plus the step's travel): the same verdicts
+        reach = ego.diagonal / 2 + self._static_half_diagonal + ego.speed * dt_s
+        near = np.linalg.norm(self._static_xy - ego.position, axis=1) <= reach
+        for index in np.flatnonzero(near):
+            ego.handle_collisions(self._static[index], dt_s)
 
     # -- queries ------------------------------------------------------------------------------
     def on_road(self, xy_m) -> bool:

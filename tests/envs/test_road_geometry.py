@@ -4,7 +4,7 @@ import pytest
 
 from envs.experts import run_reference
 from envs.road.tracks import make_track
-from envs.road.world import RoadWorld
+from envs.road.world import DRAG_PER_S, RoadWorld
 
 
 def test_lane_centre_has_zero_lateral_offset_and_is_on_road():
@@ -39,6 +39,32 @@ def test_collision_with_parked_car_terminates(road_env):
         if terminated:
             break
     assert terminated and info["collision"] and not truncated
+
+
+def test_collision_pre_filter_gives_highway_env_s_own_verdicts():
+    """Checking only the parked cars near the ego crashes exactly where checking every car does."""
+    spec = make_track(1)
+    rng = np.random.default_rng(0)
+    verdicts = []
+    for _ in range(300):
+        car = spec.parked_cars[int(rng.integers(len(spec.parked_cars)))]
+        x = car.x_m + rng.uniform(-6.0, 6.0)
+        y = car.side * (spec.lane_width_m + spec.parking_width_m / 2) + rng.uniform(-3.0, 3.0)
+        heading, speed = rng.uniform(-np.pi, np.pi), rng.uniform(0.0, 10.0)
+        filtered, brute = RoadWorld(spec), RoadWorld(spec)
+        filtered.spawn(x, 0.0, heading, speed).position[:] = [x, y]
+        filtered.step(0.0, 0.0, 0.15)
+        ego = brute.spawn(x, 0.0, heading, speed)
+        ego.position[:] = [x, y]
+        ego.act({"steering": 0.0, "acceleration": -DRAG_PER_S * speed})  # RoadWorld.step at zero controls
+        ego.step(0.15)
+        ego.speed = float(np.clip(ego.speed, 0.0, ego.MAX_SPEED))
+        for other in brute.road.vehicles + brute.road.objects:
+            ego.handle_collisions(other, 0.15)
+        verdicts.append((filtered.collided(), bool(ego.crashed)))
+    verdicts = np.array(verdicts)
+    np.testing.assert_array_equal(verdicts[:, 0], verdicts[:, 1])
+    assert 0.1 < verdicts[:, 0].mean() < 0.9  # the poses test both outcomes
 
 
 def test_leaving_the_road_terminates(road_env):
