@@ -33,6 +33,10 @@ class EgoCar(Vehicle):
     MAX_SPEED = 12.0
     MIN_SPEED = 0.0
 
+    def on_state_update(self) -> None:
+        """Skip highway-env's closest-lane search after every step (all lanes, 0.15 ms): it only updates
+        ``lane`` / ``lane_index``, which nothing here reads (:class:`RoadWorld` asks the lanes itself)."""
+
 
 def _sized(obj, length_m: float, width_m: float):
     obj.LENGTH, obj.WIDTH = length_m, width_m
