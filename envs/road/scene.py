@@ -21,8 +21,8 @@ ROAD_SEGMENT_M = 8.0
 CURB_HEIGHT_M = 0.15
 TILE_EDGE_M = 12.0
 """Box faces are cut into tiles no longer than this [m] (``envs.scene.boxmesh``): the same picture, and
-1.15-1.25x faster at 84-128 px than whole faces (long lawns, curbs and lane lines waste TinyRenderer's
-bounding-box raster); 8-16 m measure alike, shorter tiles cost more vertex work than they save."""
+1.11 / 1.28 / 1.26x faster at 64 / 84 / 128 px than whole faces (long lawns, curbs and lane lines waste
+TinyRenderer's bounding-box raster); 8-16 m measure alike, 2-4 m tiles cost more vertex work than they save."""
 
 
 def _tex(spec: TrackSpec, kind: str, counter: list[int], size_px: int = 256) -> TextureSpec:
@@ -51,10 +51,10 @@ def _split(a: float, b: float, max_len_m: float) -> list[tuple[float, float]]:
 
 
 def lighting(spec: TrackSpec) -> Lighting:
-    """The track's sun, without shadows: TinyRenderer's shadow pass made the render 3.2x slower, and its
-    shadow map looks from the sun at the world origin through the camera's frustum, so on a 100 m street
-    it casts no shadow of the houses or cars, only a dimming (diffuse x0.8) over 60% of the pixels, mean
-    change 1.6% of the range (``python -m benchmarks.speed render``)."""
+    """The track's sun, without shadows: TinyRenderer's shadow pass made the render 2.7-2.9x slower, and
+    its shadow map looks from the sun at the world origin through the camera's frustum, so on a 100 m
+    street it casts no shadow of the houses or cars, only a dimming (diffuse x0.8) of 62% of the pixels,
+    mean change 1.6% of the range (``python -m benchmarks.speed render``)."""
     return Lighting(direction=spec.sun_direction, ambient=spec.ambient, diffuse=spec.diffuse, specular=0.05,
                     shadows=False)
 

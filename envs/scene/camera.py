@@ -79,7 +79,7 @@ class Lighting(Config):
     """Specular coefficient (0..1)."""
     shadows: bool = True
     """Cast shadows: TinyRenderer's shadow map looks from ``direction`` at the world origin through the
-    camera's frustum, so only scenes a few metres around the origin get real shadows; it costs about 3.2x
+    camera's frustum, so only scenes a few metres around the origin get real shadows; it cost 2.7-2.9x
     the render time on the road (``python -m benchmarks.speed render``)."""
 
 
