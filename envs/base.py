@@ -24,6 +24,7 @@ import abc
 from collections.abc import Mapping
 from typing import Any
 
+import cv2
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -31,6 +32,13 @@ from gymnasium import spaces
 from envs import registry
 from envs.scene import builder, camera
 from envs.scene.camera import Lighting, Rig
+
+
+def area_resample(frame: np.ndarray, resolution_px: int) -> np.ndarray:
+    """uint8 [S, S, 3] -> uint8 [R, R, 3] (R <= S) by area averaging (cv2.INTER_AREA; no aliasing)."""
+    if frame.shape[0] == resolution_px:
+        return frame
+    return cv2.resize(frame, (resolution_px, resolution_px), interpolation=cv2.INTER_AREA)
 
 
 class EgoCameraEnv(gymnasium.Env, abc.ABC):
@@ -45,7 +53,7 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
 
     def __init__(self, world_id: str, rig: str | Rig | Mapping[str, Any] | None = None, resolution: int = 64,
                  reward_resolution: int | None = None, lidar: bool = False, render_mode: str | None = None,
-                 shadows: bool | None = None):
+                 shadows: bool | None = None, render_resolution: int | None = None):
         self.world_id = world_id
         self.world = registry.get_world(world_id)
         # no rig given: the world's imitator rig (road "car", hallway "robot")
@@ -54,10 +62,15 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
             raise ValueError(f"resolution={resolution!r}: use an int number of pixels in 8..1024 (e.g. 64, 84, 128)")
         if reward_resolution is not None and (not isinstance(reward_resolution, int) or not 8 <= reward_resolution <= 1024):
             raise ValueError(f"reward_resolution={reward_resolution!r}: use None or an int in 8..1024")
+        if render_resolution is not None and (not isinstance(render_resolution, int)
+                                              or not max(resolution, reward_resolution or 0) <= render_resolution <= 1024):
+            raise ValueError(f"render_resolution={render_resolution!r}: use None (each frame rendered at its own size) "
+                             f"or an int from max(resolution, reward_resolution) to 1024")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r}: use None or 'rgb_array'")
         self.resolution = resolution
         self.reward_resolution = reward_resolution
+        self.render_resolution = render_resolution
         self.lidar = bool(lidar)
         self.render_mode = render_mode
         self._shadows = shadows
@@ -162,13 +175,24 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
                                   motion_seed=self.motion_seed)
         return camera.render(self.client_id, view, rig_obj, resolution_px or self.resolution, self.lighting)
 
+    def camera_frames(self, pose_xyyaw) -> tuple[np.ndarray, np.ndarray | None]:
+        """(observation image uint8 [R, R, 3], reward frame uint8 [Rr, Rr, 3] or None) at a pose, as
+        ``step`` makes them: each rendered at its own resolution, or, with ``render_resolution`` set,
+        one render at that size area-resampled (cv2.INTER_AREA) to each."""
+        wants_reward = self.reward_resolution is not None and self.reward_resolution != self.resolution
+        if self.render_resolution is None:
+            image = self.render_pose(pose_xyyaw)
+            return image, self.render_pose(pose_xyyaw, self.reward_resolution) if wants_reward else None
+        frame = self.render_pose(pose_xyyaw, self.render_resolution)
+        return area_resample(frame, self.resolution), area_resample(frame, self.reward_resolution) if wants_reward else None
+
     def _observe(self) -> tuple[Any, dict[str, Any]]:
         pose = self._sim_pose()
-        image = self.render_pose(pose)
+        image, reward_frame = self.camera_frames(pose)
         self._last_image = image
         extra: dict[str, Any] = {}
-        if self.reward_resolution is not None and self.reward_resolution != self.resolution:
-            extra["reward_frame"] = self.render_pose(pose, self.reward_resolution)
+        if reward_frame is not None:
+            extra["reward_frame"] = reward_frame
         if self.lidar:
             from envs.scene import lidar as lidar_module
 

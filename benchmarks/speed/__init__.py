@@ -9,4 +9,4 @@
 Each name is a module ``benchmarks.speed.<name>`` with ``main(argv: list[str]) -> int``.
 """
 
-BENCHMARKS = ("envs", "reward", "train", "gaifo", "harness")
+BENCHMARKS = ("envs", "reward", "train", "gaifo", "harness", "resample")

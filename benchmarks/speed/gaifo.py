@@ -1,15 +1,28 @@
-"""``python -m benchmarks.speed gaifo``: GAIfO training throughput vs plain SB3 PPO, same run.
+"""``python -m benchmarks.speed gaifo``: GAIfO training throughput vs plain SB3 PPO, in one run.
 
-Both learners train on the same dummy env (random latent-sized observations ``[z_t, z_{t-1}, a_{t-1}]``,
-no rendering, so learner cost is all there is: the worst case for the ratio) with identical PPO settings.
-GAIfO adds per rollout: ``disc_updates_per_round`` discriminator steps, one reward pass over the rollout,
-a GAE recomputation, CSV/TensorBoard logging and best-checkpoint saving. Target: GAIfO / PPO steps/s
->= 0.77 (at most 30% overhead). Each learner runs ``--repeats`` times, interleaved; medians are reported.
+Two comparisons, each with identical PPO settings (GaifoConfig defaults, ``--n-envs`` x ``--n-steps``):
+
+- **same env** (the fair one, issue 16): plain PPO on the env's own progress reward against GAIfO, both on
+  the *same* world, camera and frozen encoder (``make_policy_env``, as ``train_gaifo`` builds it), so
+  simulation, rendering and encoding are in both; what is left is GAIfO's discriminator rounds,
+  reward relabelling, GAE recomputation, checkpoints and logging.
+- **dummy env**: random latent-sized observations ``[z_t, z_{t-1}, a_{t-1}]`` and no rendering, so learner
+  cost is all there is (the worst case for the ratio).
+
+Ratios are baseline (PPO) steps/s over GAIfO steps/s: 1.0 = no overhead. Target: <= 1.30 (at most 30%
+more time per step). Each learner runs ``--repeats`` times, interleaved with PPO; medians are reported.
+``--json`` prints one JSON object (``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``,
+``target_ratio``, ``loadavg_1min``) instead of the table.
+
+    python -m benchmarks.speed gaifo [--env both|same|dummy] [--steps 8192] [--same-env-steps 2048] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import json
+import os
 import tempfile
 import time
 
@@ -17,7 +30,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-TARGET_OVERHEAD = 0.30
+TARGET_RATIO = 1.30
 
 
 class DummyLatentEnv(gym.Env):
@@ -40,67 +53,126 @@ class DummyLatentEnv(gym.Env):
         return obs, 0.0, False, self.t >= self.episode_steps, {}
 
 
-def _config(args: argparse.Namespace):
+def _config(args: argparse.Namespace, steps: int):
     from algorithms.gaifo.config import GaifoConfig
 
-    return GaifoConfig(total_steps=args.steps, n_envs=args.n_envs, n_steps=args.n_steps,
-                       checkpoint_every_steps=10 * args.steps)
+    return GaifoConfig(total_steps=steps, n_envs=args.n_envs, n_steps=args.n_steps,
+                       checkpoint_every_steps=10 * steps)
 
 
-def run_ppo(args: argparse.Namespace, seed: int) -> float:
-    """Plain SB3 PPO steps/s with GAIfO's PPO settings."""
+def run_ppo(cfg, env_fns, seed: int) -> float:
+    """Plain SB3 PPO steps/s with GAIfO's PPO settings on ``env_fns`` (the env's own reward)."""
     from stable_baselines3 import PPO
+    from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    cfg = _config(args)
-    venv = DummyVecEnv([lambda: DummyLatentEnv(args.latent_dim) for _ in range(cfg.n_envs)])
+    # Monitor as GAIfO has it, so the env stack differs only by what GAIfO adds
+    venv = DummyVecEnv([lambda fn=fn: Monitor(fn()) for fn in env_fns])
     model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
                 learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
-                policy_kwargs={"net_arch": list(cfg.net_arch)}, seed=seed, device="cpu")
+                ent_coef=cfg.ent_coef, policy_kwargs={"net_arch": list(cfg.net_arch)}, seed=seed, device="cpu")
     start = time.perf_counter()
     model.learn(cfg.total_steps)
-    return model.num_timesteps / (time.perf_counter() - start)
+    elapsed = time.perf_counter() - start
+    venv.close()
+    return model.num_timesteps / elapsed
 
 
-def run_gaifo(args: argparse.Namespace, seed: int) -> float:
+def run_gaifo(cfg, env_fns, expert, latent_dim: int, seed: int) -> float:
     """GAIfO (train_gaifo_on_envs: PPO + discriminator rounds + relabelling + logging) steps/s."""
-    from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
+    from algorithms.gaifo.train import train_gaifo_on_envs
 
-    cfg = _config(args)
-    rng = np.random.default_rng(seed)
-    demo = expert_transitions([rng.normal(size=(201, args.latent_dim)).astype(np.float32)], cfg.disc_frames,
-                              cfg.disc_frame_stride)
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        model, _ = train_gaifo_on_envs(cfg, [lambda: DummyLatentEnv(args.latent_dim)] * cfg.n_envs, demo,
-                                       args.latent_dim, out, seed, progress=False)
+        model, _ = train_gaifo_on_envs(cfg, env_fns, expert, latent_dim, out, seed, progress=False)
         elapsed = time.perf_counter() - start
-    return cfg.total_steps / elapsed
+    return model.num_timesteps / elapsed
+
+
+def _dummy_setup(args: argparse.Namespace):
+    """(env_fns, expert, latent_dim) for the dummy env: random latents, a random 'demonstration'."""
+    from algorithms.gaifo.train import expert_transitions
+
+    cfg = _config(args, args.steps)
+    demo = np.random.default_rng(0).normal(size=(201, args.latent_dim)).astype(np.float32)
+    expert = expert_transitions([demo], cfg.disc_frames, cfg.disc_frame_stride)
+    return [lambda: DummyLatentEnv(args.latent_dim)] * cfg.n_envs, expert, args.latent_dim
+
+
+def _same_env_setup(args: argparse.Namespace):
+    """(env_fns, expert, latent_dim) as train_gaifo builds them: the world's policy env and the lossless
+    policy-px demonstration encoded by the same frozen encoder."""
+    import envs  # noqa: F401
+    from algorithms.common.policy import make_policy_env
+    from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from algorithms.gaifo.train import expert_transitions
+    from envs.demos import cached_demo, load_demo
+    from envs.registry import get_world
+
+    cfg = _config(args, args.same_env_steps)
+    rig = get_world(args.world).imitator_rig
+    rae_config = RAEConfig.cpu(n_frames=256, train_steps=50, batch_size=32)  # as the train benchmark
+    encoder = load_or_train_rae([args.world], rig, rae_config, seed=0, progress=False)
+    demo = load_demo(cached_demo(args.world, rig, resolution=encoder.resolution_px, lossless=True),
+                     resolution=encoder.resolution_px)
+    expert = expert_transitions([encoder.encode(demo.frames)], cfg.disc_frames, cfg.disc_frame_stride)
+    make = functools.partial(make_policy_env, args.world, rig, encoder,
+                             max_episode_steps=cfg.max_episode_steps)
+    return [make] * cfg.n_envs, expert, encoder.latent_dim
+
+
+def _measure(args: argparse.Namespace, steps: int, setup) -> tuple[float, float]:
+    """Median (PPO, GAIfO) steps/s over ``args.repeats`` interleaved runs."""
+    cfg = _config(args, steps)
+    env_fns, expert, latent_dim = setup(args)
+    ppo, gaifo = [], []
+    for r in range(args.repeats):
+        ppo.append(run_ppo(cfg, env_fns, seed=r))
+        gaifo.append(run_gaifo(cfg, env_fns, expert, latent_dim, seed=r))
+    return float(np.median(ppo)), float(np.median(gaifo))
 
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.speed gaifo", description=__doc__.split("\n")[0])
-    parser.add_argument("--latent-dim", type=int, default=50, help="RAE latent size (50: cpu profile; 512: paper)")
-    parser.add_argument("--steps", type=int, default=8192, help="env steps per measured run")
+    parser.add_argument("--env", choices=("both", "same", "dummy"), default="both", help="which comparisons")
+    parser.add_argument("--world", default="voila/Road-01-v0", help="the same-env comparison's world")
+    parser.add_argument("--latent-dim", type=int, default=50, help="dummy env's latent size (50: cpu profile)")
+    parser.add_argument("--steps", type=int, default=8192, help="env steps per dummy-env run")
+    parser.add_argument("--same-env-steps", type=int, default=2048, help="env steps per same-env run")
     parser.add_argument("--n-envs", type=int, default=4)
     parser.add_argument("--n-steps", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1 keeps timings stable)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = parser.parse_args(argv)
+    for name, steps in (("--steps", args.steps), ("--same-env-steps", args.same_env_steps)):
+        if steps < args.n_envs * args.n_steps:
+            parser.error(f"{name}={steps} is less than one rollout ({args.n_envs} x {args.n_steps}); raise it "
+                         "or lower --n-steps")
     torch.set_num_threads(args.threads)
 
-    ppo, gaifo = [], []
-    for r in range(args.repeats):
-        ppo.append(run_ppo(args, seed=r))
-        gaifo.append(run_gaifo(args, seed=r))
-    ppo_sps, gaifo_sps = float(np.median(ppo)), float(np.median(gaifo))
-    obs = 2 * args.latent_dim + 2
-    print(f"| learner | obs dim | n_envs x n_steps | env steps | steps/s (median of {args.repeats}) |")
+    results: dict[str, tuple[float, float]] = {}
+    if args.env in ("both", "same"):
+        results["same_env"] = _measure(args, args.same_env_steps, _same_env_setup)
+    if args.env in ("both", "dummy"):
+        results["dummy_env"] = _measure(args, args.steps, _dummy_setup)
+    ratios = {name: ppo / gaifo for name, (ppo, gaifo) in results.items()}
+    if args.json:
+        out = {"world": args.world, "n_envs": args.n_envs, "n_steps": args.n_steps, "repeats": args.repeats,
+               "steps_per_s": {f"{learner}_{name}": sps for name, pair in results.items()
+                               for learner, sps in zip(("ppo", "gaifo"), pair, strict=True)},
+               **{f"ratio_vs_{name}": ratio for name, ratio in ratios.items()},
+               "target_ratio": TARGET_RATIO, "loadavg_1min": os.getloadavg()[0]}
+        print(json.dumps(out))
+        return 0
+    what = {"same_env": f"{args.world}, same camera + encoder, {args.same_env_steps} steps",
+            "dummy_env": f"dummy env, {2 * args.latent_dim + 2}-d obs, {args.steps} steps"}
+    print(f"| env | n_envs x n_steps | SB3 PPO steps/s | GAIfO steps/s (median of {args.repeats}) | PPO / GAIfO |")
     print("| --- | --- | --- | --- | --- |")
-    print(f"| SB3 PPO (baseline) | {obs} | {args.n_envs} x {args.n_steps} | {args.steps} | {ppo_sps:.0f} |")
-    print(f"| GAIfO (PPO + D + relabel) | {obs} | {args.n_envs} x {args.n_steps} | {args.steps} | {gaifo_sps:.0f} |")
-    ratio = gaifo_sps / ppo_sps
-    verdict = "meets" if 1.0 - ratio <= TARGET_OVERHEAD else "MISSES"
-    print(f"ratio gaifo/ppo throughput: {ratio:.3f} (overhead {100 * (1 - ratio):.0f}%, {verdict} target "
-          f"<= {100 * TARGET_OVERHEAD:.0f}%)")
+    for name, (ppo, gaifo) in results.items():
+        print(f"| {what[name]} | {args.n_envs} x {args.n_steps} | {ppo:.0f} | {gaifo:.0f} | {ratios[name]:.2f}x |")
+    for name, ratio in ratios.items():
+        verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
+        print(f"ratio plain PPO ({name.replace('_', ' ')}) / GAIfO steps/s: {ratio:.2f}x ({verdict} target "
+              f"<= {TARGET_RATIO:.2f}x)")
     return 0

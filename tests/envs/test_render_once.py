@@ -1,0 +1,66 @@
+"""``render_resolution``: one camera render per step, every frame an area resample of it (issue 16)."""
+
+import gymnasium
+import numpy as np
+import pytest
+
+import envs  # noqa: F401
+from envs.base import area_resample
+from envs.scene import camera
+
+WORLD = "voila/Road-01-v0"
+
+
+def _counting_renders(monkeypatch) -> list[int]:
+    """Patch the one pybullet render call; returns the list of resolutions rendered, in order."""
+    calls: list[int] = []
+    real = camera.render
+
+    def counted(client_id, view, rig, resolution_px, lighting, **kwargs):
+        calls.append(int(resolution_px))
+        return real(client_id, view, rig, resolution_px, lighting, **kwargs)
+
+    monkeypatch.setattr(camera, "render", counted)
+    return calls
+
+
+@pytest.mark.parametrize("render_resolution, expected", [(None, [32, 64]), (64, [64])])
+def test_renders_per_step(monkeypatch, render_resolution, expected):
+    env = gymnasium.make(WORLD, rig="car", resolution=32, reward_resolution=64, render_resolution=render_resolution)
+    try:
+        env.reset(seed=0)
+        calls = _counting_renders(monkeypatch)
+        env.step(np.zeros(2, np.float32))
+        assert calls == expected
+    finally:
+        env.close()
+
+
+def test_one_render_frames_are_resamples_of_the_reward_camera():
+    env = gymnasium.make(WORLD, rig="car", resolution=32, reward_resolution=64, render_resolution=64)
+    try:
+        env.reset(seed=0)
+        obs, _, _, _, info = env.step(np.array([0.3, 0.5], np.float32))
+        native_reward = env.unwrapped.render_pose(info["pose"], 64)
+        # the reward camera is the render itself; the policy frame its area resample, not a 32 px render
+        np.testing.assert_array_equal(info["reward_frame"], native_reward)
+        np.testing.assert_array_equal(obs, area_resample(native_reward, 32))
+        assert not np.array_equal(obs, env.unwrapped.render_pose(info["pose"], 32))
+    finally:
+        env.close()
+
+
+def test_default_renders_each_frame_at_its_own_size():
+    env = gymnasium.make(WORLD, rig="car", resolution=32, reward_resolution=64)
+    try:
+        obs, info = env.reset(seed=0)
+        np.testing.assert_array_equal(obs, env.unwrapped.render_pose(info["pose"], 32))
+        np.testing.assert_array_equal(info["reward_frame"], env.unwrapped.render_pose(info["pose"], 64))
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("bad", [16, 48, 2000, 64.0])
+def test_render_resolution_below_a_frame_or_not_an_int_is_refused(bad):
+    with pytest.raises(ValueError, match="render_resolution"):
+        gymnasium.make(WORLD, rig="car", resolution=32, reward_resolution=64, render_resolution=bad)
