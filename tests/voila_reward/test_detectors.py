@@ -98,3 +98,14 @@ def test_a_detector_is_added_in_one_class():
         assert det.count_matches(f, f) == 1
     finally:
         DETECTORS.pop("test-corner-count")
+
+
+@pytest.mark.parametrize("params", [{}, {"mnn_ratio": 0.9}, {"min_cossim": 0.5}])
+def test_xfeat_count_matches_is_the_number_of_match_rows(frames, params):
+    """The count-only path (the reward's hot loop) accepts exactly the rows match() returns."""
+    det = make_detector("xfeat", **params)
+    own, unrelated = frames
+    feats = [det.detect(f) for f in (*own, unrelated)]
+    counts = [(det.count_matches(q, t), len(det.match(q, t))) for q in feats for t in feats]
+    assert all(fast == slow for fast, slow in counts)
+    assert len({fast for fast, _ in counts}) > 2  # pairs of different overlap, not all-or-nothing

@@ -84,21 +84,32 @@ class XFeatDetector(Detector):
             features.append(Features(xy.reshape(-1, 2), descriptors.reshape(-1, 64)))
         return features
 
+    def _accepted(self, query: Features, train: Features):
+        """(keep bool [Q], best_train int [Q]) as torch tensors: which query keypoints :meth:`match` accepts."""
+        torch = self._torch
+        similarity = torch.from_numpy(query.descriptors) @ torch.from_numpy(train.descriptors).T  # [Q, T]
+        best_sim, best_train = similarity.max(dim=1)
+        best_query_of_train = similarity.argmax(dim=0)
+        keep = (best_query_of_train[best_train] == torch.arange(len(query))) & (best_sim > self.min_cossim)
+        if self.mnn_ratio < 1.0 and len(train) >= 2:
+            top2 = similarity.topk(2, dim=1).values  # [Q, 2], most similar first
+            distance = torch.sqrt(torch.clamp(2.0 - 2.0 * top2, min=0.0))
+            keep &= distance[:, 0] < self.mnn_ratio * distance[:, 1]
+        return keep, best_train
+
     def match(self, query: Features, train: Features) -> np.ndarray:
         """Mutual nearest neighbours by cosine similarity, kept when similarity > ``min_cossim`` and the
         nearest train descriptor is closer than ``mnn_ratio`` x the second nearest (L2 on the unit
         descriptors) -> int [M, 2] (query, train) rows."""
         if len(query) == 0 or len(train) == 0:
             return np.zeros((0, 2), np.int64)
-        torch = self._torch
-        similarity = torch.from_numpy(query.descriptors) @ torch.from_numpy(train.descriptors).T  # [Q, T]
-        best_sim, best_train = similarity.max(dim=1)
-        best_query_of_train = similarity.argmax(dim=0)
-        query_idx = torch.arange(len(query))
-        keep = (best_query_of_train[best_train] == query_idx) & (best_sim > self.min_cossim)
-        if self.mnn_ratio < 1.0 and len(train) >= 2:
-            top2 = similarity.topk(2, dim=1).values  # [Q, 2], most similar first
-            distance = torch.sqrt(torch.clamp(2.0 - 2.0 * top2, min=0.0))
-            keep &= distance[:, 0] < self.mnn_ratio * distance[:, 1]
-        rows = torch.stack([query_idx[keep], best_train[keep]], dim=1)
+        keep, best_train = self._accepted(query, train)
+        rows = self._torch.stack([self._torch.arange(len(query))[keep], best_train[keep]], dim=1)
         return rows.cpu().numpy().astype(np.int64)
+
+    def count_matches(self, query: Features, train: Features) -> int:
+        """len(match(query, train)) without building the rows (the reward only counts; called ~4x a step
+        and once per demo frame at every reset)."""
+        if len(query) == 0 or len(train) == 0:
+            return 0
+        return int(self._accepted(query, train)[0].sum())
