@@ -31,6 +31,7 @@ import numpy as np
 import torch
 
 TARGET_RATIO = 1.30
+DUMMY_EPISODE_STEPS = 200
 
 
 class DummyLatentEnv(gym.Env):
@@ -78,30 +79,34 @@ def run_ppo(cfg, env_fns, seed: int) -> float:
     return model.num_timesteps / elapsed
 
 
-def run_gaifo(cfg, env_fns, expert, latent_dim: int, seed: int) -> float:
-    """GAIfO (train_gaifo_on_envs: PPO + discriminator rounds + relabelling + logging) steps/s."""
+def run_gaifo(cfg, env_fns, expert, latent_dim: int, time_limit: int, seed: int) -> float:
+    """GAIfO (train_gaifo_on_envs: PPO + discriminator rounds + relabelling + logging) steps/s.
+
+    time_limit: each env's episode limit T [steps] (the fixed-length absorbing states need it)."""
     from algorithms.gaifo.train import train_gaifo_on_envs
 
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
-        model, _ = train_gaifo_on_envs(cfg, env_fns, expert, latent_dim, out, seed, progress=False)
+        model, _ = train_gaifo_on_envs(cfg, env_fns, expert, latent_dim, out, seed, progress=False,
+                                       time_limits=[time_limit] * len(env_fns))
         elapsed = time.perf_counter() - start
     return model.num_timesteps / elapsed
 
 
 def _dummy_setup(args: argparse.Namespace):
-    """(env_fns, expert, latent_dim) for the dummy env: random latents, a random 'demonstration'."""
+    """(env_fns, expert, latent_dim, time_limit) for the dummy env: random latents, a random 'demonstration'."""
     from algorithms.gaifo.train import expert_transitions
 
     cfg = _config(args, args.steps)
     demo = np.random.default_rng(0).normal(size=(201, args.latent_dim)).astype(np.float32)
     expert = expert_transitions([demo], cfg.disc_frames, cfg.disc_frame_stride)
-    return [lambda: DummyLatentEnv(args.latent_dim)] * cfg.n_envs, expert, args.latent_dim
+    env_fns = [lambda: DummyLatentEnv(args.latent_dim, DUMMY_EPISODE_STEPS)] * cfg.n_envs
+    return env_fns, expert, args.latent_dim, DUMMY_EPISODE_STEPS
 
 
 def _same_env_setup(args: argparse.Namespace):
-    """(env_fns, expert, latent_dim) as train_gaifo builds them: the world's policy env and the lossless
-    policy-px demonstration encoded by the same frozen encoder."""
+    """(env_fns, expert, latent_dim, time_limit) as train_gaifo builds them: the world's policy env and
+    the lossless policy-px demonstration encoded by the same frozen encoder."""
     import envs  # noqa: F401
     from algorithms.common.policy import make_policy_env
     from algorithms.common.rae import RAEConfig, load_or_train_rae
@@ -118,17 +123,17 @@ def _same_env_setup(args: argparse.Namespace):
     expert = expert_transitions([encoder.encode(demo.frames)], cfg.disc_frames, cfg.disc_frame_stride)
     make = functools.partial(make_policy_env, args.world, rig, encoder,
                              max_episode_steps=cfg.max_episode_steps)
-    return [make] * cfg.n_envs, expert, encoder.latent_dim
+    return [make] * cfg.n_envs, expert, encoder.latent_dim, cfg.max_episode_steps or get_world(args.world).max_episode_steps
 
 
 def _measure(args: argparse.Namespace, steps: int, setup) -> tuple[float, float]:
     """Median (PPO, GAIfO) steps/s over ``args.repeats`` interleaved runs."""
     cfg = _config(args, steps)
-    env_fns, expert, latent_dim = setup(args)
+    env_fns, expert, latent_dim, time_limit = setup(args)
     ppo, gaifo = [], []
     for r in range(args.repeats):
         ppo.append(run_ppo(cfg, env_fns, seed=r))
-        gaifo.append(run_gaifo(cfg, env_fns, expert, latent_dim, seed=r))
+        gaifo.append(run_gaifo(cfg, env_fns, expert, latent_dim, time_limit, seed=r))
     return float(np.median(ppo)), float(np.median(gaifo))
 
 

@@ -11,8 +11,10 @@ Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x
   ``learning_starts`` random warm-up plus ``--steps`` learning steps). Target: <= 1.25x.
 - **dummy env**: plain SAC on random observations of the same size (SAC's own cost, nothing else).
 
-Prints the per-step cost breakdown (sim + render, reward, encode, SAC gradient step, the rest =
-wrappers, logging, checkpoints) for budget sizing, then, last, the ratios. ``--json`` prints one JSON
+Prints the per-step cost breakdown (sim + render, reward, encode, SAC gradient step, episode resets =
+the env's reset and the reward's search over the whole demonstration, spread over the run's steps, and
+the rest = SAC acting and storing, wrappers, logging, checkpoints) for budget sizing, then, last, the
+ratios. ``--json`` prints one JSON
 object instead (keys ``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``, ``per_step_ms``,
 ``loadavg_1min``), so a script can check the figure.
 """
@@ -145,13 +147,16 @@ def main(argv: list[str]) -> int:
         frames.append(obs)
         reward_frames.append(info.get("reward_frame", obs))
     env_ms = 1000 * (time.perf_counter() - t0) / n_env
-    env.close()
     reward = VoilaReward.from_demo_file(demo, config.reward)
     reward.reset(reward_frames[0])
     action = np.zeros(2, np.float32)
     pairs = list(zip(reward_frames[:-1], reward_frames[1:], strict=True))
     reward_ms = _mean_ms(lambda p: reward.step(p[0], action, p[1], False), pairs)
     encode_ms = _mean_ms(encoder.encode_one, frames)
+    # an episode start: the env's reset (both cameras) and the reward's search over the whole demonstration
+    env_reset_ms = _mean_ms(lambda seed: env.reset(seed=seed), range(5))
+    reward_reset_ms = _mean_ms(reward.reset, reward_frames[:5])
+    env.close()
     _stage("component costs measured", t_start, quiet)
 
     # -- plain SAC on a dummy env with the same input size ----------------------------------------
@@ -184,13 +189,17 @@ def main(argv: list[str]) -> int:
         t0 = time.perf_counter()
         trained = train_voila(config, [args.world], [demo], encoder, out, seed=0, progress=False, rig="car")
         total_s = time.perf_counter() - t0
+        with open(os.path.join(out, "logs", "episodes.csv")) as f:
+            n_episodes = max(0, sum(1 for _ in f) - 1)  # rows after the header: episodes that ended
     _stage("VOILA trainer run done", t_start, quiet)
     # the trainer's own steps/s includes the random-action warm-up; estimate the learning phase from the
     # warm-up cost (no gradient steps) measured by the component timings
     warm_s = args.learning_starts * (env_ms + reward_ms + encode_ms) / 1000
     voila_sps = args.steps / max(1e-9, total_s - warm_s)
     step_ms = 1000 / voila_sps
-    rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms)
+    # episode starts, spread over the run's steps (random-action episodes are short: resets are frequent)
+    reset_ms = (n_episodes + 1) / config.total_steps * (env_reset_ms + reward_reset_ms)
+    rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms + reset_ms)
 
     same_env_sps = config.total_steps / same_env_total_s
     voila_whole_sps = config.total_steps / total_s
@@ -204,7 +213,9 @@ def main(argv: list[str]) -> int:
                             "sac_same_env_zero_reward": same_env_sps, "sac_dummy_env": sac_sps},
             "ratio_vs_same_env": ratio_same, "ratio_vs_dummy_env": ratio_dummy, "target_ratio_vs_same_env": 1.25,
             "per_step_ms": {"sim_render": env_ms, "reward": reward_ms, "encode": encode_ms,
-                            "sac_gradient": grad_ms, "rest": rest_ms},
+                            "sac_gradient": grad_ms, "episode_resets": reset_ms, "rest": rest_ms},
+            "per_reset_ms": {"env": env_reset_ms, "reward_full_search": reward_reset_ms},
+            "voila_episodes": n_episodes + 1,
             "loadavg_1min": os.getloadavg()[0],
         }))
         return 0
@@ -214,6 +225,7 @@ def main(argv: list[str]) -> int:
         (f"reward ({config.reward.detector}, {config.reward.resolution_px}px)", reward_ms),
         (f"encode ({rae_config.arch} {rae_config.resolution_px}px)", encode_ms),
         ("SAC gradient step", grad_ms),
+        (f"episode resets ({n_episodes + 1} in {config.total_steps} steps)", reset_ms),
         ("rest (wrappers, logging, SAC act/store)", rest_ms),
         ("VOILA trainer step, total", step_ms),
         ("plain SAC step on dummy env", 1000 / sac_sps),
