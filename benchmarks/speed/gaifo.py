@@ -12,7 +12,8 @@ Two comparisons, each with identical PPO settings (GaifoConfig defaults, ``--n-e
 Ratios are baseline (PPO) steps/s over GAIfO steps/s: 1.0 = no overhead. Target: <= 1.30 (at most 30%
 more time per step). Each learner runs ``--repeats`` times, interleaved with PPO; medians are reported.
 ``--json`` prints one JSON object (``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``,
-``target_ratio``, ``loadavg_1min``) instead of the table.
+``target_ratio``, ``loadavg_1min``, and the same by this process's CPU time: ``cpu_steps_per_s``,
+``ratio_vs_*_cpu``, which other jobs on a shared machine disturb far less) instead of the table.
 
     python -m benchmarks.speed gaifo [--env both|same|dummy] [--steps 8192] [--same-env-steps 2048] [--json]
 """
@@ -61,8 +62,8 @@ def _config(args: argparse.Namespace, steps: int):
                        checkpoint_every_steps=10 * steps)
 
 
-def run_ppo(cfg, env_fns, seed: int) -> float:
-    """Plain SB3 PPO steps/s with GAIfO's PPO settings on ``env_fns`` (the env's own reward)."""
+def run_ppo(cfg, env_fns, seed: int) -> tuple[float, float]:
+    """Plain SB3 PPO (wall, CPU-time) steps/s with GAIfO's PPO settings on ``env_fns`` (the env's own reward)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -72,25 +73,25 @@ def run_ppo(cfg, env_fns, seed: int) -> float:
     model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
                 learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
                 ent_coef=cfg.ent_coef, policy_kwargs={"net_arch": list(cfg.net_arch)}, seed=seed, device="cpu")
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     model.learn(cfg.total_steps)
-    elapsed = time.perf_counter() - start
+    elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
     venv.close()
-    return model.num_timesteps / elapsed
+    return model.num_timesteps / elapsed, model.num_timesteps / cpu
 
 
-def run_gaifo(cfg, env_fns, expert, latent_dim: int, time_limit: int, seed: int) -> float:
-    """GAIfO (train_gaifo_on_envs: PPO + discriminator rounds + relabelling + logging) steps/s.
+def run_gaifo(cfg, env_fns, expert, latent_dim: int, time_limit: int, seed: int) -> tuple[float, float]:
+    """GAIfO (train_gaifo_on_envs: PPO + discriminator rounds + relabelling + logging) (wall, CPU) steps/s.
 
     time_limit: each env's episode limit T [steps] (the fixed-length absorbing states need it)."""
     from algorithms.gaifo.train import train_gaifo_on_envs
 
     with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         model, _ = train_gaifo_on_envs(cfg, env_fns, expert, latent_dim, out, seed, progress=False,
                                        time_limits=[time_limit] * len(env_fns))
-        elapsed = time.perf_counter() - start
-    return model.num_timesteps / elapsed
+        elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
+    return model.num_timesteps / elapsed, model.num_timesteps / cpu
 
 
 def _dummy_setup(args: argparse.Namespace):
@@ -126,15 +127,17 @@ def _same_env_setup(args: argparse.Namespace):
     return [make] * cfg.n_envs, expert, encoder.latent_dim, cfg.max_episode_steps or get_world(args.world).max_episode_steps
 
 
-def _measure(args: argparse.Namespace, steps: int, setup) -> tuple[float, float]:
-    """Median (PPO, GAIfO) steps/s over ``args.repeats`` interleaved runs."""
+def _measure(args: argparse.Namespace, steps: int, setup) -> tuple[float, float, float, float]:
+    """Median (PPO, GAIfO) wall steps/s, then the same by CPU time, over ``args.repeats`` interleaved runs."""
     cfg = _config(args, steps)
     env_fns, expert, latent_dim, time_limit = setup(args)
     ppo, gaifo = [], []
     for r in range(args.repeats):
         ppo.append(run_ppo(cfg, env_fns, seed=r))
         gaifo.append(run_gaifo(cfg, env_fns, expert, latent_dim, time_limit, seed=r))
-    return float(np.median(ppo)), float(np.median(gaifo))
+    ppo, gaifo = np.asarray(ppo), np.asarray(gaifo)
+    return (float(np.median(ppo[:, 0])), float(np.median(gaifo[:, 0])), float(np.median(ppo[:, 1])),
+            float(np.median(gaifo[:, 1])))
 
 
 def main(argv: list[str]) -> int:
@@ -156,17 +159,21 @@ def main(argv: list[str]) -> int:
                          "or lower --n-steps")
     torch.set_num_threads(args.threads)
 
-    results: dict[str, tuple[float, float]] = {}
+    results: dict[str, tuple[float, float, float, float]] = {}
     if args.env in ("both", "same"):
         results["same_env"] = _measure(args, args.same_env_steps, _same_env_setup)
     if args.env in ("both", "dummy"):
         results["dummy_env"] = _measure(args, args.steps, _dummy_setup)
-    ratios = {name: ppo / gaifo for name, (ppo, gaifo) in results.items()}
+    ratios = {name: r[0] / r[1] for name, r in results.items()}
+    cpu_ratios = {name: r[2] / r[3] for name, r in results.items()}
     if args.json:
         out = {"world": args.world, "n_envs": args.n_envs, "n_steps": args.n_steps, "repeats": args.repeats,
-               "steps_per_s": {f"{learner}_{name}": sps for name, pair in results.items()
-                               for learner, sps in zip(("ppo", "gaifo"), pair, strict=True)},
+               "steps_per_s": {f"{learner}_{name}": r[i] for name, r in results.items()
+                               for i, learner in enumerate(("ppo", "gaifo"))},
+               "cpu_steps_per_s": {f"{learner}_{name}": r[2 + i] for name, r in results.items()
+                                   for i, learner in enumerate(("ppo", "gaifo"))},
                **{f"ratio_vs_{name}": ratio for name, ratio in ratios.items()},
+               **{f"ratio_vs_{name}_cpu": ratio for name, ratio in cpu_ratios.items()},
                "target_ratio": TARGET_RATIO, "loadavg_1min": os.getloadavg()[0]}
         print(json.dumps(out))
         return 0
@@ -174,10 +181,10 @@ def main(argv: list[str]) -> int:
             "dummy_env": f"dummy env, {2 * args.latent_dim + 2}-d obs, {args.steps} steps"}
     print(f"| env | n_envs x n_steps | SB3 PPO steps/s | GAIfO steps/s (median of {args.repeats}) | PPO / GAIfO |")
     print("| --- | --- | --- | --- | --- |")
-    for name, (ppo, gaifo) in results.items():
+    for name, (ppo, gaifo, _, _) in results.items():
         print(f"| {what[name]} | {args.n_envs} x {args.n_steps} | {ppo:.0f} | {gaifo:.0f} | {ratios[name]:.2f}x |")
     for name, ratio in ratios.items():
         verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
         print(f"ratio plain PPO ({name.replace('_', ' ')}) / GAIfO steps/s: {ratio:.2f}x ({verdict} target "
-              f"<= {TARGET_RATIO:.2f}x)")
+              f"<= {TARGET_RATIO:.2f}x; by CPU time {cpu_ratios[name]:.2f}x)")
     return 0

@@ -11,12 +11,13 @@ Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x
   ``learning_starts`` random warm-up plus ``--steps`` learning steps). Target: <= 1.25x.
 - **dummy env**: plain SAC on random observations of the same size (SAC's own cost, nothing else).
 
-Prints the per-step cost breakdown (sim + render, reward, encode, SAC gradient step, episode resets =
-the env's reset and the reward's search over the whole demonstration, spread over the run's steps, and
-the rest = SAC acting and storing, wrappers, logging, checkpoints) for budget sizing, then, last, the
-ratios. ``--json`` prints one JSON
-object instead (keys ``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``, ``per_step_ms``,
-``loadavg_1min``), so a script can check the figure.
+Prints the per-step cost breakdown in CPU ms of this process (equal to wall ms on an idle core; on a
+shared machine it leaves out the waiting for a core): sim + render, reward, encode, SAC gradient step,
+episode resets (the env's reset and the reward's search over the whole demonstration, spread over the
+run's steps) and the rest (SAC acting and storing, wrappers, logging, checkpoints), for budget sizing;
+then, last, the ratios. ``--json`` prints one JSON object instead (keys ``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``, ``per_step_ms``,
+``loadavg_1min``, and ``cpu_steps_per_s`` / ``ratio_vs_same_env_cpu`` from this process's CPU time, which
+a machine shared with other jobs disturbs far less than wall time), so a script can check the figure.
 """
 
 from __future__ import annotations
@@ -60,15 +61,19 @@ class _StepClock:
             def __init__(self):
                 super().__init__()
                 self.t0 = None
+                self.c0 = 0.0
                 self.n0 = 0
 
             def _on_step(self) -> bool:
                 if self.t0 is None and self.num_timesteps >= learning_starts:
-                    self.t0, self.n0 = time.perf_counter(), self.num_timesteps
+                    self.t0, self.c0, self.n0 = time.perf_counter(), time.process_time(), self.num_timesteps
                 return True
 
             def steps_per_s(self) -> float:
                 return (self.num_timesteps - self.n0) / (time.perf_counter() - self.t0)
+
+            def cpu_steps_per_s(self) -> float:
+                return (self.num_timesteps - self.n0) / (time.process_time() - self.c0)
 
         return Clock()
 
@@ -91,10 +96,11 @@ def _stage(name: str, t_start: float, quiet: bool = False) -> None:
 
 
 def _mean_ms(fn, items) -> float:
-    t0 = time.perf_counter()
+    """Mean CPU ms of this process per call (the breakdown is CPU time: see the module docstring)."""
+    t0 = time.process_time()
     for item in items:
         fn(item)
-    return 1000 * (time.perf_counter() - t0) / max(1, len(items))
+    return 1000 * (time.process_time() - t0) / max(1, len(items))
 
 
 def main(argv: list[str]) -> int:
@@ -138,7 +144,7 @@ def main(argv: list[str]) -> int:
     rng = np.random.default_rng(0)
     obs, info = env.reset(seed=0)
     frames, reward_frames = [obs], [info.get("reward_frame", obs)]
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     n_env = 100
     for _ in range(n_env):
         obs, _, terminated, truncated, info = env.step(rng.uniform(-0.2, 0.2, 2).astype(np.float32))
@@ -146,7 +152,7 @@ def main(argv: list[str]) -> int:
             obs, info = env.reset()
         frames.append(obs)
         reward_frames.append(info.get("reward_frame", obs))
-    env_ms = 1000 * (time.perf_counter() - t0) / n_env
+    env_ms = 1000 * (time.process_time() - t0) / n_env
     reward = VoilaReward.from_demo_file(demo, config.reward)
     reward.reset(reward_frames[0])
     action = np.zeros(2, np.float32)
@@ -166,10 +172,10 @@ def main(argv: list[str]) -> int:
     dummy = SAC("MlpPolicy", DummyLatentEnv(obs_dim), **sac_kwargs)
     clock = _StepClock(config.learning_starts)
     dummy.learn(config.total_steps, callback=clock)
-    sac_sps = clock.steps_per_s()
-    t0 = time.perf_counter()
+    sac_sps, sac_cpu_sps = clock.steps_per_s(), clock.cpu_steps_per_s()
+    t0 = time.process_time()
     dummy.train(gradient_steps=20, batch_size=config.batch_size)
-    grad_ms = 1000 * (time.perf_counter() - t0) / 20
+    grad_ms = 1000 * (time.process_time() - t0) / 20
     _stage("plain SAC run done", t_start, quiet)
 
     # -- plain SAC on the same env (world, camera, encoder), zero reward ----------------------------
@@ -178,17 +184,17 @@ def main(argv: list[str]) -> int:
     same_env = make_policy_env(args.world, "car", encoder=encoder, reward_fn=ZeroReward(),
                                max_episode_steps=config.max_episode_steps)
     same = SAC("MlpPolicy", same_env, **sac_kwargs)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     same.learn(config.total_steps)
-    same_env_total_s = time.perf_counter() - t0
+    same_env_total_s, same_env_cpu_s = time.perf_counter() - t0, time.process_time() - c0
     same_env.close()
     _stage("plain SAC on the same env done", t_start, quiet)
 
     # -- the real VOILA trainer -------------------------------------------------------------------
     with tempfile.TemporaryDirectory() as out:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         trained = train_voila(config, [args.world], [demo], encoder, out, seed=0, progress=False, rig="car")
-        total_s = time.perf_counter() - t0
+        total_s, total_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         with open(os.path.join(out, "logs", "episodes.csv")) as f:
             n_episodes = max(0, sum(1 for _ in f) - 1)  # rows after the header: episodes that ended
     _stage("VOILA trainer run done", t_start, quiet)
@@ -196,7 +202,7 @@ def main(argv: list[str]) -> int:
     # warm-up cost (no gradient steps) measured by the component timings
     warm_s = args.learning_starts * (env_ms + reward_ms + encode_ms) / 1000
     voila_sps = args.steps / max(1e-9, total_s - warm_s)
-    step_ms = 1000 / voila_sps
+    step_ms = 1000 * (total_cpu_s - args.learning_starts * (env_ms + reward_ms + encode_ms) / 1000) / args.steps
     # episode starts, spread over the run's steps (random-action episodes are short: resets are frequent)
     reset_ms = (n_episodes + 1) / config.total_steps * (env_reset_ms + reward_reset_ms)
     rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms + reset_ms)
@@ -205,13 +211,20 @@ def main(argv: list[str]) -> int:
     voila_whole_sps = config.total_steps / total_s
     ratio_same = same_env_sps / voila_whole_sps
     ratio_dummy = sac_sps / voila_sps
+    # CPU time of this process (one torch thread, no subprocesses): on a machine shared with other jobs
+    # it counts the work done, not the waiting for a core, so the ratio does not drift with the load
+    ratio_same_cpu = (config.total_steps / same_env_cpu_s) / (config.total_steps / total_cpu_s)
     if args.json:
         print(json.dumps({
             "world": args.world, "steps": config.total_steps, "learning_starts": config.learning_starts,
             "torch_threads": torch.get_num_threads(),
             "steps_per_s": {"voila_trainer": voila_whole_sps, "voila_trainer_learning_phase": voila_sps,
                             "sac_same_env_zero_reward": same_env_sps, "sac_dummy_env": sac_sps},
-            "ratio_vs_same_env": ratio_same, "ratio_vs_dummy_env": ratio_dummy, "target_ratio_vs_same_env": 1.25,
+            "cpu_steps_per_s": {"voila_trainer": config.total_steps / total_cpu_s,
+                                "sac_same_env_zero_reward": config.total_steps / same_env_cpu_s,
+                                "sac_dummy_env": sac_cpu_sps},
+            "ratio_vs_same_env": ratio_same, "ratio_vs_same_env_cpu": ratio_same_cpu,
+            "ratio_vs_dummy_env": ratio_dummy, "target_ratio_vs_same_env": 1.25,
             "per_step_ms": {"sim_render": env_ms, "reward": reward_ms, "encode": encode_ms,
                             "sac_gradient": grad_ms, "episode_resets": reset_ms, "rest": rest_ms},
             "per_reset_ms": {"env": env_reset_ms, "reward_full_search": reward_reset_ms},
@@ -227,8 +240,8 @@ def main(argv: list[str]) -> int:
         ("SAC gradient step", grad_ms),
         (f"episode resets ({n_episodes + 1} in {config.total_steps} steps)", reset_ms),
         ("rest (wrappers, logging, SAC act/store)", rest_ms),
-        ("VOILA trainer step, total", step_ms),
-        ("plain SAC step on dummy env", 1000 / sac_sps),
+        ("VOILA trainer step, total (learning phase)", step_ms),
+        ("plain SAC step on dummy env", 1000 / sac_cpu_sps),
     ]
     print(f"\n{'per env step':<44}{'ms':>8}")
     for name, ms in rows:
@@ -238,9 +251,10 @@ def main(argv: list[str]) -> int:
     print(f"{'plain SAC, same env, zero reward (whole run)':<44}{same_env_sps:>8.1f}")
     print(f"{'VOILA trainer (whole run)':<44}{voila_whole_sps:>8.1f}")
     print(f"{'VOILA trainer (learning phase, ' + args.world + ')':<44}{voila_sps:>8.1f}")
-    overhead = (step_ms - 1000 / sac_sps - env_ms - reward_ms - encode_ms) / (1000 / sac_sps)
+    overhead = (step_ms - 1000 / sac_cpu_sps - env_ms - reward_ms - encode_ms) / (1000 / sac_cpu_sps)
     print(f"harness overhead beyond env+reward+encode: {100 * overhead:.0f}% of a plain SAC step")
     print(f"meta steps_per_s (whole run incl. warm-up): {trained.meta['steps_per_s']:.1f}")
     print(f"ratio plain SAC (dummy env) / VOILA trainer steps/s: {ratio_dummy:.2f}x")
-    print(f"ratio plain SAC (same env) / VOILA trainer steps/s: {ratio_same:.2f}x (target <= 1.25x)")
+    print(f"ratio plain SAC (same env) / VOILA trainer steps/s: {ratio_same:.2f}x (target <= 1.25x; "
+          f"by CPU time {ratio_same_cpu:.2f}x)")
     return 0

@@ -13,6 +13,8 @@ def test_gaifo_json_has_the_ratio_and_both_steps_per_s(capsys):
     ppo, learner = out["steps_per_s"]["ppo_dummy_env"], out["steps_per_s"]["gaifo_dummy_env"]
     assert ppo > 0 and learner > 0
     assert out["ratio_vs_dummy_env"] == ppo / learner
+    cpu = out["cpu_steps_per_s"]
+    assert out["ratio_vs_dummy_env_cpu"] == cpu["ppo_dummy_env"] / cpu["gaifo_dummy_env"]
     assert "ratio_vs_same_env" not in out  # only what was measured
 
 
