@@ -98,6 +98,10 @@ class GaifoConfig(Config):
     """Discriminator gradient steps after each rollout (rollout-vs-demo minibatches)."""
     disc_learning_rate: float = 3e-4
     """Discriminator Adam learning rate."""
+    disc_label_smoothing: float = 0.0
+    """Label smoothing eps of D's BCE targets: expert 1 - eps, agent eps (0 = hard labels). With eps > 0 the
+    BCE optimum is a logit of +-log((1 - eps) / eps), so D cannot saturate (issue 12: at 97% accuracy the
+    reward was flat and gave the crawling policy no gradient toward the expert's pace)."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
     gradient_penalty: float = 1.0
@@ -128,6 +132,8 @@ class GaifoConfig(Config):
                 "gaifo.learning_rate and gaifo.disc_learning_rate must be > 0")
         require(0.0 < self.gamma <= 1.0, f"gaifo.gamma must be in (0, 1], got {self.gamma}")
         require(0.0 <= self.gae_lambda <= 1.0, f"gaifo.gae_lambda must be in [0, 1], got {self.gae_lambda}")
+        require(0.0 <= self.disc_label_smoothing < 0.5,
+                f"gaifo.disc_label_smoothing must be in [0, 0.5), got {self.disc_label_smoothing}")
         require(self.gradient_penalty >= 0, f"gaifo.gradient_penalty must be >= 0, got {self.gradient_penalty}")
         require(len(self.net_arch) > 0 and all(h > 0 for h in self.net_arch),
                 f"gaifo.net_arch must be positive layer sizes, got {self.net_arch}")

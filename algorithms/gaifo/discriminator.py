@@ -13,7 +13,7 @@ gradient penalty ``(||grad_x logit(x)|| - 1)^2`` (Gulrajani et al. 2017) acts on
 input, on random interpolates of expert and agent windows.
 
 Label convention: ``EXPERT_LABEL = 1`` (expert_is_one), ``AGENT_LABEL = 0``; loss: binary cross-entropy on
-balanced expert/agent minibatches. The imitator's reward is a transform of the logit
+balanced expert/agent minibatches, optionally with smoothed targets (``disc_label_smoothing``). The imitator's reward is a transform of the logit
 (:func:`reward_from_logits`).
 """
 
@@ -160,9 +160,12 @@ class DiscriminatorTrainer:
               ) -> tuple[torch.Tensor, dict[str, float]]:
         ex, ax = self.net.features(ez, ea), self.net.features(az, aa)
         expert_logits, agent_logits = self.net.head(ex), self.net.head(ax)
+        eps = self.config.disc_label_smoothing  # targets pulled toward 0.5 by eps: D cannot saturate
+        expert_target = EXPERT_LABEL + eps * (AGENT_LABEL - EXPERT_LABEL)
+        agent_target = AGENT_LABEL + eps * (EXPERT_LABEL - AGENT_LABEL)
         bce = F.binary_cross_entropy_with_logits(
-            expert_logits, torch.full_like(expert_logits, EXPERT_LABEL)
-        ) + F.binary_cross_entropy_with_logits(agent_logits, torch.full_like(agent_logits, AGENT_LABEL))
+            expert_logits, torch.full_like(expert_logits, expert_target)
+        ) + F.binary_cross_entropy_with_logits(agent_logits, torch.full_like(agent_logits, agent_target))
         loss = bce
         penalty = torch.zeros(())
         if self.config.gradient_penalty > 0:

@@ -136,3 +136,25 @@ def test_training_standardises_inputs_and_absorbing_slots_are_flagged_zeros():
     np.testing.assert_array_equal(xt[0, 2 * LATENT : 3 * LATENT], 0.0)
     np.testing.assert_array_equal(xt[:, 3 * LATENT :], [[0, 0, 1], [1, 1, 1]])
     assert np.abs(xt[0, :LATENT]).max() > 0  # real slots keep their (standardised) latent
+
+
+def test_label_smoothing_bounds_the_logits_of_separable_sets():
+    """Hard labels let D's logits grow far past the smoothed BCE optimum log((1 - eps) / eps) = 2.2 (eps 0.1);
+    smoothed labels keep the held-out logits near it (so the reward cannot saturate), still correctly signed."""
+    torch.set_num_threads(1)
+    expert, agent = _sets(0)
+    test_expert, test_agent = _sets(1, n=200)
+    spread = {}
+    for eps in (0.0, 0.1):
+        cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), gradient_penalty=0.0,
+                          disc_learning_rate=1e-3, disc_label_smoothing=eps)
+        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
+        trainer.update(agent, n_updates=300)
+        le, la = trainer.logits(test_expert), trainer.logits(test_agent)
+        assert (le > 0).mean() > 0.95 and (la < 0).mean() > 0.95, (eps, le.mean(), la.mean())
+        spread[eps] = float(np.median(le) - np.median(la))
+    optimum = 2 * np.log(0.9 / 0.1)
+    assert abs(spread[0.1] - optimum) < 0.25 * optimum, spread
+    assert spread[0.0] > 2 * optimum, spread
+    with pytest.raises(ConfigError, match="disc_label_smoothing"):
+        GaifoConfig(disc_label_smoothing=0.5).validate()
