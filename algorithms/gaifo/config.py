@@ -91,7 +91,8 @@ class GaifoConfig(Config):
     absorbing_mode: str = "fixed_length"
     """``fixed_length`` (T - t tail windows) or ``dac`` (infinite tail, one window each); see ABSORBING_MODES.
     fixed_length is the default: matched, quick budget, 3 seeds it gave 46.7 m (55.4 / 63.3 / 21.4) against
-    dac's 74.6 m (70.6 / 74.4 / 78.7), crashes 11% vs 83% (results/gaifo-matched-quick/fixed-length/)."""
+    dac's 74.6 m (70.6 / 74.4 / 78.7), crashes 11% vs 83% (results/gaifo-matched-quick/fixed-length/); rerun
+    on a retrained quick RAE: 36.3 m (23.2 / 53.5 / 32.1; results/gaifo-matched-quick/default-rerun/)."""
     reward_source: str = "discriminator"
     """``discriminator`` (GAIfO) or ``ground_truth`` (the world's task reward; see REWARD_SOURCES)."""
     disc_updates_per_round: int = 10
@@ -101,7 +102,8 @@ class GaifoConfig(Config):
     disc_label_smoothing: float = 0.0
     """Label smoothing eps of D's BCE targets: expert 1 - eps, agent eps (0 = hard labels). With eps > 0 the
     BCE optimum is a logit of +-log((1 - eps) / eps), so D cannot saturate (issue 12: at 97% accuracy the
-    reward was flat and gave the crawling policy no gradient toward the expert's pace)."""
+    reward was flat and gave the crawling policy no gradient toward the expert's pace). Measured, seed 0: 0.2
+    gave 69.3 m vs the default's 23.2 m (the policy parked; results/gaifo-matched-quick/screens-seed0/)."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
     gradient_penalty: float = 1.0
