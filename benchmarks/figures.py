@@ -9,6 +9,8 @@ Error bars are 95% bootstrap intervals over seeds (:mod:`benchmarks.metrics`), n
   condition, training worlds marked (Karnan et al. 2022, Fig. 4a/4b: VOILA vs GAIfO with/without mismatch).
 - :func:`trajectory_overlay`: top-down paths, expert black, VOILA green, VOILA-lidar red (Fig. 1).
 - :func:`learning_curves`: training return against environment steps per algorithm (from the cells' CSV logs).
+- :func:`budget_curves`: Hausdorff against the training budget (``python -m benchmarks.budget``).
+- :func:`height_sweep`: Hausdorff and reward diagnostics against the camera-height gap (``benchmarks.heights``).
 """
 
 from __future__ import annotations
@@ -196,6 +198,91 @@ def learning_curves(curves: pd.DataFrame, ylabel: str | None = None) -> Figure:
         ax.set_xlabel("environment steps")
         metric = str(group["metric"].iloc[0]) if "metric" in group.columns else "training return"
         ax.set_ylabel(ylabel or CURVE_LABELS.get(metric, f"{metric} (older run: its meaning differs by learner)"))
+    fig.tight_layout()
+    return fig
+
+
+def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figure:
+    """Hausdorff distance against the training budget (log x), one panel per domain (issue 15, part 1).
+
+    table: rows ``domain, algorithm, condition, budget_steps, mean_m, ci_low_m, ci_high_m`` (mean over seeds
+    and the domain's training worlds, 95% bootstrap interval over seeds: :func:`benchmarks.budget.curve_table`).
+    ``budget_steps`` is in SAC steps (GAIfO trains ten times as many PPO steps at each); rows at budget 0
+    (untrained references) are drawn as horizontal dashes. flatten_steps: marked with a vertical line.
+    """
+    rows = table.dropna(subset=["mean_m"])
+    if rows.empty:
+        raise ValueError("budget_curves: no rows with a mean")
+    domains = list(dict.fromkeys(rows["domain"]))
+    fig, axes = plt.subplots(1, len(domains), figsize=(5.5 * len(domains), 4.0), squeeze=False)
+    for ax, domain in zip(axes[0], domains, strict=True):
+        sel = rows[rows["domain"] == domain]
+        trained = sel[sel["budget_steps"] > 0]
+        for (algorithm, condition), group in trained.groupby(["algorithm", "condition"], sort=True):
+            group = group.sort_values("budget_steps")
+            x = group["budget_steps"].to_numpy(float)
+            label = f"{algorithm} ({condition})" + (" [x10 PPO steps]" if algorithm == "gaifo" else "")
+            ax.plot(x, group["mean_m"], marker="o", color=_color(algorithm),
+                    linestyle=CONDITION_STYLE.get(condition, "-"), label=label)
+            ax.fill_between(x, group["ci_low_m"].to_numpy(float), group["ci_high_m"].to_numpy(float),
+                            color=_color(algorithm), alpha=0.15)
+        for ref in sel[sel["budget_steps"] == 0].itertuples(index=False):
+            ax.axhline(ref.mean_m, color=REFERENCE_STYLES.get(ref.algorithm, ("tab:gray", "--"))[0],
+                       linestyle=REFERENCE_STYLES.get(ref.algorithm, ("tab:gray", "--"))[1], lw=1.0,
+                       label=f"{ref.algorithm} (untrained)")
+        if flatten_steps and domain == "road":
+            ax.axvline(flatten_steps, color="0.4", lw=0.8, linestyle="-.", label=f"VOILA flat at {flatten_steps}")
+        if len(trained):
+            ax.set_xscale("log")
+        ax.set(xlabel="training budget [SAC steps]", ylabel="Hausdorff to expert, training worlds [m]",
+               title=f"{domain}: mean over seeds, band = 95% interval over seeds")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
+    """The camera-height sweep (issue 15, part 3): against the demonstrator's height gap [m] above the
+    imitator's camera, (left) Hausdorff distance on the held-out tracks per learner with 95% intervals over
+    seeds, the ``survival`` control as a band (its interval) and ``random`` as a dash; (right) the reward's
+    tracking and retrieval accuracy and its alive margin (F on path minus F unrelated), mean over the
+    training worlds.
+
+    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (survival/random: one row, any
+    gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
+    """
+    if scores.empty:
+        raise ValueError("height_sweep: no scores")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.0, 4.0))
+    gaps = np.sort(np.unique(np.concatenate([scores["height_gap_m"].dropna().to_numpy(float),
+                                             diagnostics["height_gap_m"].to_numpy(float)])))
+    span = (gaps.min() - 0.2, gaps.max() + 0.2) if len(gaps) else (0.0, 1.0)
+    for algorithm in ("voila", "gaifo"):
+        sel = scores[scores["algorithm"] == algorithm].sort_values("height_gap_m")
+        if sel.empty:
+            continue
+        mean = sel["mean_m"].to_numpy(float)
+        yerr = np.nan_to_num(np.vstack([mean - sel["ci_low_m"].to_numpy(float),
+                                        sel["ci_high_m"].to_numpy(float) - mean]).clip(0), nan=0.0)
+        left.errorbar(sel["height_gap_m"], mean, yerr=yerr, marker="o", capsize=3, color=_color(algorithm),
+                      label=algorithm)
+    for row in scores[scores["algorithm"] == "survival"].itertuples(index=False):
+        low, high = (row.ci_low_m, row.ci_high_m) if np.isfinite(row.ci_low_m) else (row.mean_m, row.mean_m)
+        left.fill_between(span, low, high, color=_color("survival"), alpha=0.25, label="survival control (95%)")
+        left.axhline(row.mean_m, color=_color("survival"), lw=0.8)
+    for row in scores[scores["algorithm"] == "random"].itertuples(index=False):
+        left.axhline(row.mean_m, color="black", linestyle="--", lw=1.0, label="random")
+    left.set(xlim=span, xlabel="demonstrator camera height above the imitator's [m]",
+             ylabel="Hausdorff to expert, held-out tracks [m]", title="policies (lower is better)")
+    left.legend(fontsize=8)
+    diag = diagnostics.sort_values("height_gap_m")
+    for column, style in (("tracking_accuracy", "o-"), ("retrieval_accuracy", "s--"), ("alive_margin", "^:")):
+        if column in diag.columns:
+            right.plot(diag["height_gap_m"], diag[column], style, label=column.replace("_", " "))
+    right.set(xlim=span, ylim=(min(0.0, float(diag.get("alive_margin", pd.Series([0.0])).min())), 1.05),
+              xlabel="demonstrator camera height above the imitator's [m]", ylabel="fraction / density",
+              title="VOILA's reward (diagnostics, training tracks)")
+    right.legend(fontsize=8)
     fig.tight_layout()
     return fig
 

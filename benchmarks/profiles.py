@@ -1,4 +1,4 @@
-"""Profiles scale budgets, never the method: ``smoke``, ``quick`` and ``paper``.
+"""Profiles scale budgets, never the method: ``smoke``, ``quick``, ``standard`` and ``paper``.
 
 Profiles that make claims (``quick``, ``paper``) run at least 5 seeds (:data:`benchmarks.claims.MIN_SEEDS`);
 ``smoke`` runs 1 and its claims say "too few seeds". The controls (``survival``, ``voila-shuffled``) use
@@ -83,7 +83,30 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
     "eval.episodes_per_world": 5, "eval.max_steps": 0,
 })
 
-PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, PAPER)}
+# `standard` (issue 15): the budget the claims are rerun at. Chosen from the learning curves of
+# `python -m benchmarks.budget` (results/budget-curves/<profile>/suggestion.md) as the SMALLER of
+#   (a) where VOILA's road curve flattens (both conditions; no later budget better by > max(1 m, 5%)), and
+#   (b) the largest budget whose `mismatch` suite (VOILA, GAIfO, both controls, both conditions, references;
+#       5 seeds) runs in about 2 hours on an idle 2-core machine with --workers 2
+#       (benchmarks.budget.largest_budget_within with the measured step costs).
+# PROVISIONAL until the curves are run: the budget below is bound (b) from the step costs measured so far
+# (benchmarks.budget.StepCosts: VOILA trainer 0.083 s/step under load (README/QUICK: 66 ms idle), GAIfO
+# 0.009 s/step, evaluation 0.025 s/step, 150-step episodes, 10 min set-up; this model gives 58 min for the
+# 3-seed quick mismatch run that took about 65 min idle): 40 learned cells + 10 references, 3 episodes on
+# each of 12 tracks, fit 2 h at 1500 SAC / 15,000 PPO steps (1.8 h estimated; 2000 steps: 2.05 h; quick's 4000 would take
+# about 3.0 h). Evaluation is about a third of it. Replace the budget with the suggestion's
+# `standard_voila_steps` and say which bound applied (faster steps from the throughput work raise (b)).
+STANDARD_PROVISIONAL = True
+STANDARD_VOILA_STEPS = 1500
+STANDARD = Profile("standard", "issue 15's rerun budget: the smaller of where VOILA's curve flattens and a 2 h "
+                   f"mismatch suite (PROVISIONAL {STANDARD_VOILA_STEPS} steps until the curves are run)", {
+    **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
+    "voila.total_steps": STANDARD_VOILA_STEPS,
+    "voila.checkpoint_every_steps": 500,
+    "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS,
+})
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, STANDARD, PAPER)}
 
 
 def get_profile(name: str) -> Profile:

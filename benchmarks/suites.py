@@ -8,6 +8,12 @@
   mismatch from the robot's own demonstration, suboptimal and random references; evaluated on the training
   floor and on the perturbed and other-floor deployments.
 - ``smoke``: the smallest grid that exercises every stage (CI, ``make test``).
+- ``height-sweep`` (issue 15, no paper has it): on the road, demonstrations from cameras at
+  :data:`HEIGHT_SWEEP_M` (1.2 m = the car's own pose, up to 4.4 m; pitch as ``envs.road.sweep_rig``),
+  VOILA and GAIfO trained from each (condition ``height-2.0m`` etc.), the ``survival`` control once (from
+  the matched height: the band the learners are read against), evaluated on the held-out tracks only.
+  ``python -m benchmarks.heights RESULTS/height-sweep/PROFILE`` adds the reward diagnostics per height
+  and the sweep figure.
 
 Every suite with VOILA (latent) also runs its controls under each of VOILA's conditions (issue 11):
 ``survival`` (constant alive bonus, VOILA's done events) and ``voila-shuffled`` (the demonstration's
@@ -20,6 +26,7 @@ reaches) and ``random`` references for context. Adding an algorithm or a world i
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass, field
 
 from benchmarks.worlds import CONDITIONS, EnvsProvider, WorldProvider
@@ -28,6 +35,23 @@ ROAD_TRAIN = ("voila/Road-01-v0", "voila/Road-02-v0")
 ROAD_ALL = tuple(f"voila/Road-{i:02d}-v0" for i in range(1, 13))
 HALLWAY_TRAIN = ("voila/Hallway-v0",)
 HALLWAY_ALL = ("voila/Hallway-v0", "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor-v0")
+
+
+HEIGHT_SWEEP_M = (1.2, 2.0, 2.8, 3.6, 4.4)
+"""Demonstrator camera heights of the ``height-sweep`` suite [m]; 1.2 m is the imitator's (car) own."""
+HEIGHT_CONDITION = re.compile(r"height-(\d+\.\d)m")
+"""A height-sweep condition: the demonstration was filmed from ``envs.road.sweep_rig(height_m)``."""
+
+
+def height_condition(height_m: float) -> str:
+    """1.2 -> ``height-1.2m`` (the condition label, and the demo rig's name)."""
+    return f"height-{height_m:.1f}m"
+
+
+def condition_height_m(condition: str) -> float | None:
+    """``height-2.0m`` -> 2.0; None for any other condition."""
+    match = HEIGHT_CONDITION.fullmatch(condition)
+    return float(match.group(1)) if match else None
 
 
 class UnknownSuiteError(KeyError):
@@ -43,8 +67,9 @@ class Entry:
     condition: str
 
     def __post_init__(self) -> None:
-        if self.condition not in CONDITIONS:
-            raise ValueError(f"entry {self.algorithm}: condition {self.condition!r} is not one of {CONDITIONS}")
+        if self.condition not in CONDITIONS and not HEIGHT_CONDITION.fullmatch(self.condition):
+            raise ValueError(f"entry {self.algorithm}: condition {self.condition!r} is not one of {CONDITIONS} "
+                             "(or a height-sweep condition like height-2.0m)")
 
 
 @dataclass(frozen=True)
@@ -96,6 +121,36 @@ def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:
                  figure_algorithms=("voila", "gaifo", *CONTROLS))
 
 
+class HeightSweepProvider(EnvsProvider):
+    """Road worlds whose ``height-<h>m`` conditions are demonstrations from ``envs.road.sweep_rig(h)``."""
+
+    def condition_rig(self, world_id: str, condition: str):
+        height = condition_height_m(condition)
+        if height is None:
+            return None
+        from envs.road import sweep_rig
+
+        return sweep_rig(height)
+
+    def check(self, world_id: str) -> None:
+        """The world exists and every sweep rig is a valid camera for it (one line otherwise)."""
+        super().check(world_id)
+        from envs.registry import get_rig
+
+        for height in HEIGHT_SWEEP_M:
+            get_rig(world_id, self.condition_rig(world_id, height_condition(height)))
+
+
+def _height_sweep() -> Suite:
+    conditions = tuple(height_condition(h) for h in HEIGHT_SWEEP_M)
+    learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
+    return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, the survival "
+                 "control; held-out tracks (python -m benchmarks.heights adds diagnostics and the figure)",
+                 ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
+                 learned + (Entry("survival", conditions[0]), Entry("expert", "none"), Entry("random", "none")),
+                 figure_algorithms=("voila", "gaifo", "survival"), provider=HeightSweepProvider())
+
+
 SUITES: dict[str, Suite] = {
     s.name: s
     for s in (
@@ -112,6 +167,7 @@ SUITES: dict[str, Suite] = {
               (Entry("voila", "mismatched"), Entry("gaifo", "mismatched"), *_controls(("mismatched",)),
                Entry("expert", "none"), Entry("random", "none")),
               figure_algorithms=("voila", "gaifo", *CONTROLS)),
+        _height_sweep(),
     )
 }
 

@@ -38,14 +38,20 @@ class WorldProvider(Protocol):
         per control step; lossless: bit-exact frames)."""
 
 
-def demo_rig(provider: WorldProvider, world_id: str, condition: str) -> str | None:
-    """The rig a condition's demonstration is recorded from (None for ``none``)."""
+def demo_rig(provider: WorldProvider, world_id: str, condition: str):
+    """The rig a condition's demonstration is recorded from (None for ``none``): a rig name, or a Rig for
+    a condition the provider defines itself (``provider.condition_rig(world_id, condition)``, e.g. the
+    height sweep's ``height-2.0m``; None there means "not mine")."""
     if condition == "matched":
         return provider.imitator_rig(world_id)
     if condition == "mismatched":
         return provider.demonstrator_rig(world_id)
     if condition == "none":
         return None
+    own = getattr(provider, "condition_rig", None)
+    rig = own(world_id, condition) if own is not None else None
+    if rig is not None:
+        return rig
     raise ValueError(f"unknown condition {condition!r}; use one of {CONDITIONS}")
 
 

@@ -1,0 +1,721 @@
+"""``python -m benchmarks.budget``: learning curves that size the training budget (issue 15, part 1).
+
+    python -m benchmarks.budget --profile quick --seeds 2 --steps 2000,4000,8000,16000,32000 --workers 2
+    python -m benchmarks.budget --profile smoke --steps 40,80 --only voila --domains road   # seconds
+    python -m benchmarks.budget --list --profile quick --steps 2000,4000,8000,16000,32000
+    python -m benchmarks.budget --redraw results/budget-curves/quick    # summary, figure, suggestion only
+
+On the training worlds only, every curve entry (:data:`CURVES`: VOILA under both conditions, the
+``survival`` control and GAIfO on the road, camera VOILA from the human video in the hallway, plus the
+untrained ``random`` reference) is trained **once per seed**; the run stops at each budget, is evaluated
+there (whole episodes, Hausdorff distance to the expert on the training worlds) and then continues from
+its own resumable checkpoint to the next budget. GAIfO gets ten times each budget's environment steps, as
+in every profile. So the curve is one training run observed at its checkpoints, not a separate run per
+budget; resumes are exact (``algorithms.common.checkpoints``), so the model evaluated at budget b is the
+model an uninterrupted run has after b steps. (An off-policy checkpoint waits for an episode end, so each
+resume redoes the steps since the last checkpoint before the budget: ``redone_steps`` in each meta.json.)
+
+Results folder ``RESULTS/budget-curves/<profile>/``, one store per domain (``road/``, ``hallway/``), each
+with the harness's ``experiment.json`` (resolved base config and its hash; budgets replace
+``voila.total_steps``/``gaifo.total_steps``) and one committed cell per (entry, seed, budget) under
+``runs/<cell>__steps<budget>/`` (stage config, git commit, package versions, metrics, episodes,
+trajectories, manifest, as :mod:`benchmarks.cells` writes them). The training run itself lives in
+``runs/.train/<cell>/`` (checkpoints, logs) and is claimed with the cell's lock file. A rerun skips
+finished budgets and resumes a killed run; larger budgets can be added later (smaller ones cannot: the
+run is past them). At the root: ``budget.json`` (plan), ``summary.csv`` (one row per budget x cell x
+world x episode), ``curves.csv`` (seed-level mean and 95% bootstrap interval per budget),
+``figures/budget_curves.png`` and ``suggestion.{json,md}``: where VOILA's curve flattens
+(:func:`flattening_budget`) beside the largest budget whose ``mismatch`` suite fits the wall-time bound
+(:func:`largest_budget_within`), and the smaller of the two, the ``standard`` profile's budget.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import json
+import logging
+import multiprocessing
+import os
+import socket
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from benchmarks.config import ExperimentConfig
+from benchmarks.metrics import summarise
+from benchmarks.profiles import (
+    GAIFO_STEPS_PER_VOILA_STEP,
+    PROFILES,
+    UnknownProfileError,
+    get_profile,
+    parse_set,
+    resolve_config,
+)
+from benchmarks.store import (
+    EPISODE_COLUMNS,
+    CellLock,
+    Layout,
+    StoreError,
+    check_results_dir,
+    commit_cell,
+    git_commit,
+    package_versions,
+    read_json,
+    write_manifest,
+)
+from benchmarks.suites import HALLWAY_TRAIN, ROAD_TRAIN, Entry, Suite, UnknownSuiteError, get_suite
+from core.atomic import atomic_write_text, write_json
+from core.config import ConfigError
+
+SUITE_DIR = "budget-curves"
+BUDGET_COLUMNS = ("domain", "budget_steps", "env_steps")
+"""Columns a budget cell adds to :data:`benchmarks.store.EPISODE_COLUMNS`: ``budget_steps`` is the budget
+in VOILA's (SAC) steps, ``env_steps`` what the learner actually took (GAIfO: ten times, rounded up to
+whole PPO rollouts); references are evaluated once, at budget 0."""
+DEFAULT_STEPS = (2000, 4000, 8000, 16000, 32000)
+REFERENCE_BUDGET = 0
+
+DOMAIN_WORLDS = {"road": ROAD_TRAIN, "hallway": HALLWAY_TRAIN}
+"""Training worlds per domain: the curves train and evaluate on these only (never on held-out worlds)."""
+
+
+@dataclass(frozen=True)
+class CurveEntry:
+    """One curve: an algorithm under a condition in a domain."""
+
+    domain: str
+    algorithm: str
+    condition: str
+
+    @property
+    def steps_per_budget_step(self) -> int:
+        """Environment steps per budget step: GAIfO gets ten times VOILA's (paper Sec. V), references 0."""
+        if self.algorithm == "gaifo":
+            return GAIFO_STEPS_PER_VOILA_STEP
+        return 0 if self.condition == "none" else 1
+
+
+CURVES: tuple[CurveEntry, ...] = (
+    *(CurveEntry("road", a, c) for a in ("voila", "survival", "gaifo") for c in ("matched", "mismatched")),
+    CurveEntry("road", "random", "none"),
+    CurveEntry("hallway", "voila", "mismatched"),  # camera VOILA from the human's hand-held video (Table I)
+    CurveEntry("hallway", "random", "none"),
+)
+FLATTEN_ALGORITHM = "voila"
+"""Whose curve sizes the budget (both its road conditions must have flattened)."""
+
+
+def curve_suite(domain: str, entries: Sequence[CurveEntry]) -> Suite:
+    """The harness suite of one domain's curves: train and evaluate on the training worlds only."""
+    if domain not in DOMAIN_WORLDS:
+        raise ValueError(f"unknown domain {domain!r}; use one of {', '.join(DOMAIN_WORLDS)}")
+    worlds = DOMAIN_WORLDS[domain]
+    picked = tuple(Entry(e.algorithm, e.condition) for e in entries if e.domain == domain)
+    return Suite(f"{SUITE_DIR}-{domain}", f"budget-sizing learning curves on the {domain} training worlds",
+                 worlds, worlds, picked, figure_algorithms=tuple(dict.fromkeys(e.algorithm for e in picked)))
+
+
+def select_curves(only: str | None, domains: str | None) -> tuple[CurveEntry, ...]:
+    """:data:`CURVES` restricted by ``--only ALGO[:CONDITION],...`` and ``--domains D,...`` (one-line errors)."""
+    chosen = CURVES
+    if domains:
+        wanted = [d.strip() for d in domains.split(",") if d.strip()]
+        bad = [d for d in wanted if d not in DOMAIN_WORLDS]
+        if bad:
+            raise ValueError(f"--domains {','.join(bad)}: unknown; use some of {', '.join(DOMAIN_WORLDS)}")
+        chosen = tuple(e for e in chosen if e.domain in wanted)
+    if only:
+        items = [tuple(i.strip().split(":", 1)) for i in only.split(",") if i.strip()]
+
+        def hit(item: tuple[str, ...], e: CurveEntry) -> bool:
+            return item[0] == e.algorithm and (len(item) == 1 or item[1] == e.condition)
+
+        missing = [":".join(i) for i in items if not any(hit(i, e) for e in chosen)]
+        if missing:
+            valid = ", ".join(dict.fromkeys(f"{e.algorithm}:{e.condition}" for e in chosen))
+            raise ValueError(f"--only {', '.join(missing)}: not a curve entry; valid: {valid}")
+        chosen = tuple(e for e in chosen if any(hit(i, e) for i in items))
+    if not chosen:
+        raise ValueError("no curve entry left after --only/--domains; see --list")
+    return chosen
+
+
+def parse_steps(text: str) -> tuple[int, ...]:
+    """``"2000,4000"`` -> (2000, 4000): positive, strictly increasing budgets [SAC steps]."""
+    try:
+        steps = tuple(int(s) for s in text.split(",") if s.strip())
+    except ValueError:
+        raise ValueError(f"--steps {text!r}: expected comma-separated integers, e.g. --steps 2000,4000,8000") from None
+    if not steps or any(s < 1 for s in steps) or any(b <= a for a, b in zip(steps, steps[1:], strict=False)):
+        raise ValueError(f"--steps {text!r}: budgets must be positive and strictly increasing, e.g. 2000,4000,8000")
+    return steps
+
+
+def budget_cell_id(cell_id: str, budget_steps: int) -> str:
+    """``voila__matched__seed0`` at 2000 steps -> ``voila__matched__seed0__steps2000``."""
+    return f"{cell_id}__steps{budget_steps}"
+
+
+def stage_config(base: ExperimentConfig, budget_steps: int, checkpoint_every_steps: int) -> ExperimentConfig:
+    """The config one stage trains with: ``base`` with VOILA's budget ``budget_steps`` (GAIfO: ten times)
+    and checkpoints often enough that a resume redoes few steps (checkpoints never change results)."""
+    config = copy.deepcopy(base)
+    config.override("voila.total_steps", budget_steps)
+    config.override("voila.checkpoint_every_steps", checkpoint_every_steps)
+    config.override("gaifo.total_steps", GAIFO_STEPS_PER_VOILA_STEP * budget_steps)
+    # one checkpoint per PPO rollout: a resume redoes at most the rollout in progress
+    config.override("gaifo.checkpoint_every_steps", config.gaifo.n_envs * config.gaifo.n_steps)
+    return config
+
+
+def checkpoint_every(budgets: Sequence[int]) -> int:
+    """VOILA's checkpoint period for a budget list: a quarter of the smallest budget, at most 500 steps."""
+    return max(1, min(500, min(budgets) // 4))
+
+
+# -- one training run, observed at every budget ------------------------------------------------------
+@dataclass
+class CurveTask:
+    """One (entry, seed) run of a domain: the harness's :class:`~benchmarks.cells.CellTask` plus budgets."""
+
+    cell: Any  # benchmarks.cells.CellTask
+    domain: str
+    budgets: tuple[int, ...]
+    checkpoint_every_steps: int
+
+
+@dataclass
+class CurveResult:
+    cell_id: str
+    domain: str
+    status: str
+    """``ok`` (every budget committed), ``skipped`` (all were), ``busy`` (another run holds it), ``failed``."""
+    done: list[int] = field(default_factory=list)
+    train_s: float = 0.0
+    eval_s: float = 0.0
+    error: str = ""
+
+    def line(self) -> str:
+        name = f"{self.domain}/{self.cell_id}"
+        if self.status == "failed":
+            return f"[FAILED] {name:<40} {self.error}"
+        if self.status == "busy":
+            return f"[busy]   {name:<40} claimed by another live run"
+        if self.status == "skipped":
+            return f"[skip]   {name:<40} every budget already evaluated"
+        return (f"[ok]     {name:<40} budgets {','.join(map(str, self.done))}  train {self.train_s:7.1f} s  "
+                f"eval {self.eval_s:6.1f} s")
+
+
+FINAL_MODELS = ("model.zip",)
+"""Final-model files a trainer reloads *instead of* resuming (``train_voila``: ``model.zip``). A stage past
+the one that wrote it must resume from the checkpoint (replay buffer, RNGs) instead, so it is moved to
+``finals/`` first; :func:`_check_resume` fails loudly if a trainer resumed from anything else."""
+
+
+def _progress_path(train_dir: Path) -> Path:
+    return train_dir / "budget_progress.json"
+
+
+def _read_progress(train_dir: Path) -> dict[str, Any]:
+    path = _progress_path(train_dir)
+    return read_json(path, fix=f"delete {train_dir} to retrain this run") if path.is_file() else {}
+
+
+def _set_aside_final_model(train_dir: Path, trained_budget: int | None) -> None:
+    for name in FINAL_MODELS:
+        path = train_dir / name
+        if path.is_file():
+            dest = train_dir / "finals" / f"{path.stem}_{trained_budget}{path.suffix}"
+            dest.parent.mkdir(exist_ok=True)
+            os.replace(path, dest)
+
+
+def _resume_point(train_dir: Path) -> int:
+    """Steps of the newest checkpoint the trainer will resume from (0 = from scratch)."""
+    from algorithms.common.checkpoints import latest_checkpoint
+
+    ckpt = latest_checkpoint(train_dir / "checkpoints")
+    return 0 if ckpt is None else int(ckpt.steps)
+
+
+def _check_resume(meta: dict[str, Any], expected_steps: int, cell: str) -> None:
+    """The trainer resumed where the checkpoint says (VOILA's ``resumed_from_step``; GAIfO's
+    ``resumed_from`` path), not from a final model, which would drop the replay buffer and RNG state."""
+    if "resumed_from_step" in meta:
+        got = int(meta["resumed_from_step"])
+    elif "resumed_from" in meta:
+        got = 0 if meta["resumed_from"] is None else int(str(meta["resumed_from"]).rsplit("_", 2)[-2])
+    else:
+        return  # a trainer that does not say: nothing to check
+    if got != expected_steps:
+        raise RuntimeError(f"{cell}: the trainer resumed from step {got}, its newest checkpoint is at step "
+                           f"{expected_steps}; add the file it reloaded to benchmarks.budget.FINAL_MODELS")
+
+
+def _budgets_of(condition: str, budgets: Sequence[int]) -> tuple[int, ...]:
+    """A reference (condition ``none``) does not train: it is evaluated once, at budget 0."""
+    return (REFERENCE_BUDGET,) if condition == "none" else tuple(budgets)
+
+
+def run_curve(task: CurveTask) -> CurveResult:
+    """Train one (entry, seed) run up to each budget in turn, evaluating and committing each; never raises
+    for the run's own errors (recorded under ``failures/``, like a harness cell)."""
+    from benchmarks.cells import _episodes_frame, _set_seeds, eval_seeds, quarantine_if_corrupt
+
+    ct, ctx = task.cell, task.cell.context
+    layout = Layout(Path(ct.results_root))
+    result = CurveResult(ct.cell_id, task.domain, "skipped")
+    budgets = _budgets_of(ctx.condition, task.budgets)
+    if all(layout.is_finished(budget_cell_id(ct.cell_id, b)) for b in budgets):
+        return result
+    lock = CellLock.acquire(layout.lock(ct.cell_id), stale_after_s=ct.stale_after_s)
+    if lock is None:
+        result.status = "busy"
+        return result
+    handler: logging.Handler | None = None
+    try:
+        train_dir = layout.runs / ".train" / ct.cell_id
+        train_dir.mkdir(parents=True, exist_ok=True)
+        handler = logging.FileHandler(train_dir / "log.txt")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        logging.getLogger().addHandler(handler)
+        logging.getLogger().setLevel(logging.INFO)
+        log = logging.getLogger("benchmarks.budget")
+        base = ctx.config
+        for budget in budgets:
+            bid = budget_cell_id(ct.cell_id, budget)
+            quarantine_if_corrupt(layout, bid)
+            if layout.is_finished(bid):
+                continue
+            progress = _read_progress(train_dir)
+            trained = progress.get("budget_steps")
+            if trained is not None and trained > budget:
+                raise RuntimeError(f"budget {budget} was added after this run trained to {trained} steps; budgets "
+                                   "can only extend a run: pass another --results-dir for smaller ones")
+            if trained is not None and trained < budget:
+                _set_aside_final_model(train_dir, trained)
+            expected = _resume_point(train_dir)
+            ctx.config = stage_config(base, budget, task.checkpoint_every_steps) if budget else base
+            ctx.train_dir = train_dir
+            _set_seeds(ctx.seed, ct.torch_threads)
+            log.info("%s: training to budget %d (resuming from step %d)", ct.cell_id, budget, expected)
+            t0 = time.perf_counter()
+            policy = ct.entry.train(ctx)
+            train_s = time.perf_counter() - t0
+            meta = dict(getattr(policy, "meta", {}) or {})
+            if budget and trained != budget:  # a stage trained now (not a reload of this budget's final model)
+                _check_resume(meta, expected, bid)
+            env_steps = int(meta.get("total_steps", 0)) if budget else 0
+            write_json(_progress_path(train_dir), {"budget_steps": budget, "env_steps": env_steps})
+
+            t0 = time.perf_counter()
+            frames, trajectories = [], {}
+            for wi, world in enumerate(ctx.eval_worlds):
+                seeds = eval_seeds(ctx.seed, world, ctx.config.eval.episodes_per_world)
+                episodes = ct.entry.evaluate(policy, ctx, world, seeds)
+                frame = _episodes_frame(ctx, world, wi, seeds, episodes)
+                frames.append(frame)
+                trajectories.update({k: ep.xy for k, ep in zip(frame["trajectory_key"], episodes, strict=True)})
+            eval_s = time.perf_counter() - t0
+            table = pd.concat(frames, ignore_index=True)
+            table["domain"], table["budget_steps"], table["env_steps"] = task.domain, budget, env_steps
+
+            staging = layout.partial / bid
+            staging.mkdir(parents=True, exist_ok=True)
+            write_json(staging / "config.json", ctx.config.to_dict())
+            atomic_write_text(staging / "episodes.csv", table.to_csv(index=False))
+            np.savez_compressed(staging / "trajectories.npz", **trajectories)
+            write_json(staging / "metrics.json", {
+                "hausdorff_m_mean": float(table["hausdorff_m"].mean()),
+                "hausdorff_m_by_world": {str(k): float(v) for k, v in table.groupby("world")["hausdorff_m"].mean().items()},
+                "collision_rate": float(table["collided"].mean()), "n_episodes": len(table)})
+            write_json(staging / "meta.json", {
+                "cell": bid, "run": ct.cell_id, "domain": task.domain, "algorithm": ctx.algorithm,
+                "condition": ctx.condition, "seed": ctx.seed, "budget_steps": budget, "env_steps": env_steps,
+                "resumed_from_step": expected,
+                "redone_steps": max(0, int(progress.get("env_steps", 0)) - expected) if budget else 0,
+                "train_worlds": list(ctx.train_worlds), "eval_worlds": list(ctx.eval_worlds),
+                "demo_sha256": ctx.demo_sha256, "rae": ctx.rae_used or None, "trained_meta": meta,
+                "train_s": train_s, "eval_s": eval_s, "eval_steps": int(table["length_steps"].sum()),
+                "train_dir": str(train_dir), "host": socket.gethostname(), "pid": os.getpid(),
+                "torch_threads": ct.torch_threads, "finished": time.time(), "git": git_commit(),
+                "packages": package_versions()})
+            if not lock.held():
+                raise RuntimeError("lost the run's lock to another run (judged stale); result discarded")
+            write_manifest(staging)
+            commit_cell(staging, layout.cell(bid))
+            log.info("%s: budget %d committed (train %.1f s, eval %.1f s)", ct.cell_id, budget, train_s, eval_s)
+            result.done.append(budget)
+            result.train_s += train_s
+            result.eval_s += eval_s
+        result.status = "ok"
+        (layout.failures / f"{ct.cell_id}.txt").unlink(missing_ok=True)
+        return result
+    except Exception as err:  # a run's failure is data: record it, keep the other runs going
+        result.status = "failed"
+        result.error = f"{type(err).__name__}: {err}".splitlines()[0][:300]
+        atomic_write_text(layout.failures / f"{ct.cell_id}.txt", traceback.format_exc())
+        return result
+    finally:
+        if handler is not None:
+            logging.getLogger().removeHandler(handler)
+            handler.close()
+        lock.release()
+
+
+def execute(tasks: Sequence[CurveTask], workers: int, on_result: Callable[[CurveResult], None]) -> list[CurveResult]:
+    """Runs in ``workers`` spawned processes (one (entry, seed) run each at a time); 1 = in this process."""
+    results: list[CurveResult] = []
+    if workers <= 1:
+        for task in tasks:
+            results.append(run_curve(task))
+            on_result(results[-1])
+        return results
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = {pool.submit(run_curve, t): t for t in tasks}
+        for future in as_completed(futures):
+            try:
+                result = future.result()
+            except Exception as err:  # e.g. BrokenProcessPool when a worker is killed
+                t = futures[future]
+                result = CurveResult(t.cell.cell_id, t.domain, "failed", error=f"worker crashed: {err}".splitlines()[0])
+            results.append(result)
+            on_result(result)
+    return results
+
+
+# -- reading the curves back -------------------------------------------------------------------------
+def collect_curves(root: Path) -> pd.DataFrame:
+    """Every committed budget cell's episodes under ``root/<domain>/runs/`` (verified), one frame."""
+    from benchmarks.store import verify_cell
+
+    frames = []
+    for domain in DOMAIN_WORLDS:
+        layout = Layout(Path(root) / domain)
+        for cell in layout.finished_cells():
+            check = verify_cell(layout.cell(cell))
+            if not check.ok:
+                raise StoreError(f"budget cell {domain}/{cell} is damaged: {check.problem}; rerun python -m "
+                                 "benchmarks.budget with the same options (it redoes it)")
+            frames.append(pd.read_csv(layout.cell(cell) / "episodes.csv"))
+    columns = [*EPISODE_COLUMNS, *BUDGET_COLUMNS]
+    if not frames:
+        return pd.DataFrame(columns=columns)
+    summary = pd.concat(frames, ignore_index=True)[columns]
+    return summary.sort_values(["domain", "algorithm", "condition", "budget_steps", "seed", "world", "episode"],
+                               kind="stable", ignore_index=True)
+
+
+def curve_table(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Per (domain, algorithm, condition, budget): seed-level mean Hausdorff [m] over the training worlds
+    with a 95% bootstrap interval over seeds (:func:`benchmarks.metrics.summarise`), plus ``env_steps``."""
+    table = summarise(summary, ["domain", "algorithm", "condition", "budget_steps"], seed=seed)
+    steps = summary.groupby(["domain", "algorithm", "condition", "budget_steps"])["env_steps"].max()
+    return table.join(steps, on=["domain", "algorithm", "condition", "budget_steps"])
+
+
+def flattening_budget(budgets: Sequence[int], means_m: Sequence[float], abs_tol_m: float = 1.0,
+                      rel_tol: float = 0.05) -> int | None:
+    """The smallest budget after which the curve stops improving, or None if it never does.
+
+    budgets [K] increasing, means_m [K] (lower is better). Budget k has flattened when no later budget is
+    better by more than ``max(abs_tol_m, rel_tol * means_m[k])``; the last budget has no later one to
+    judge it by, so a curve still improving at its second-to-last budget gives None ("not yet flat").
+    """
+    b = np.asarray(budgets, dtype=float)
+    m = np.asarray(means_m, dtype=float)
+    if b.shape != m.shape or b.ndim != 1:
+        raise ValueError(f"flattening_budget: budgets {b.shape} and means {m.shape} must be equal 1-d arrays")
+    if len(b) < 2 or not np.all(np.isfinite(m)):
+        return None
+    for k in range(len(b) - 1):
+        tol = max(abs_tol_m, rel_tol * abs(m[k]))
+        if m[k] - m[k + 1:].min() <= tol:
+            return int(b[k])
+    return None
+
+
+# -- what a suite costs ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class StepCosts:
+    """Measured costs on one core [s per env step]; defaults from README's speed section / FEASIBILITY.md.
+
+    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step): 66 ms idle (README step
+    breakdown), 10-12 steps/s under load (profiles.QUICK) -> 0.083 s. ``ppo_s``: GAIfO step (render,
+    encode, PPO + D): 40k steps in about 6 min -> 0.009 s. ``eval_s``: evaluation step (one 64 px render,
+    encode, policy). ``prepare_s``: the driver's serial set-up (demos, RAE, calibration) before any cell.
+    """
+
+    sac_s: float = 0.083
+    ppo_s: float = 0.009
+    eval_s: float = 0.025
+    episode_steps: float = 150.0
+    """Mean evaluation episode length [steps] (road time limit 200; crashes end earlier)."""
+    prepare_s: float = 600.0
+    source: str = "defaults (README speed table, profiles.QUICK, FEASIBILITY.md)"
+
+
+def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = StepCosts()) -> StepCosts:
+    """Step costs measured by a curve run (its budget cells' meta.json): seconds per new env step of each
+    stage, and seconds per evaluation step; what a run did not measure keeps ``default``."""
+    def rate(algorithms: tuple[str, ...]) -> float | None:
+        secs = steps = 0.0
+        for m in metas:
+            if m["algorithm"] in algorithms and m["budget_steps"] and m["train_s"] > 0:
+                new = m["env_steps"] - m["resumed_from_step"]
+                if new > 0:
+                    secs, steps = secs + m["train_s"], steps + new
+        return secs / steps if steps else None
+
+    sac, ppo = rate(("voila", "survival", "voila-shuffled")), rate(("gaifo",))
+    learned = [m for m in metas if m["budget_steps"]]
+    eval_steps = sum(m.get("eval_steps", 0) for m in learned)
+    eval_s = sum(m["eval_s"] for m in learned) / eval_steps if eval_steps else None
+    # episode length of the policies a suite would evaluate: road learners at their largest budget
+    road = summary[(summary["domain"] == "road") & (summary["budget_steps"] > 0)] if len(summary) else summary
+    lengths = road[road["budget_steps"] == road["budget_steps"].max()]["length_steps"] if len(road) else road
+    return dataclasses.replace(
+        default, sac_s=sac or default.sac_s, ppo_s=ppo or default.ppo_s, eval_s=eval_s or default.eval_s,
+        episode_steps=float(lengths.mean()) if len(lengths) else default.episode_steps,
+        source="measured by this curve run" if (sac or ppo or eval_s) else default.source)
+
+
+def suite_wall_s(suite: Suite, config: ExperimentConfig, voila_steps: int, workers: int = 2,
+                 costs: StepCosts = StepCosts()) -> float:
+    """Estimated wall time [s] of ``suite`` at ``voila_steps`` (GAIfO ten times) with ``config``'s seeds and
+    evaluation: the driver's set-up, then the cells' core-seconds spread over ``workers`` (longest-first
+    packing, the cells are independent)."""
+    eval_s = len(suite.eval_worlds) * config.eval.episodes_per_world * costs.episode_steps * costs.eval_s
+    cells = []
+    for cell in suite.cells(config.seeds):
+        if cell.condition == "none":
+            cells.append(eval_s)
+        elif cell.algorithm == "gaifo":
+            cells.append(GAIFO_STEPS_PER_VOILA_STEP * voila_steps * costs.ppo_s + eval_s)
+        else:
+            cells.append(voila_steps * costs.sac_s + eval_s)
+    loads = [0.0] * max(1, workers)
+    for c in sorted(cells, reverse=True):
+        loads[loads.index(min(loads))] += c
+    return costs.prepare_s + max(loads)
+
+
+def largest_budget_within(hours: float, suite: Suite, config: ExperimentConfig, workers: int = 2,
+                          costs: StepCosts = StepCosts(), step: int = 500) -> int:
+    """The largest VOILA budget (a multiple of ``step``) whose ``suite`` fits in ``hours`` (0 if none)."""
+    budget = 0
+    while suite_wall_s(suite, config, budget + step, workers, costs) <= hours * 3600.0:
+        budget += step
+    return budget
+
+
+WALL_BOUND_H = 2.0
+BOUND_SEEDS = 5
+BOUND_WORKERS = 2
+
+
+def suggestion(table: pd.DataFrame, costs: StepCosts, bound_config: ExperimentConfig | None = None) -> dict[str, Any]:
+    """Where VOILA's road curves flatten, the 2-hour ``mismatch`` bound, and the smaller (the budget).
+
+    table: :func:`curve_table` rows. bound_config: the config the bound is computed for (default: the
+    ``standard`` profile: its evaluation episodes, 5 seeds).
+    """
+    flat: dict[str, int | None] = {}
+    road = table[(table["domain"] == "road") & (table["algorithm"] == FLATTEN_ALGORITHM)]
+    for condition, group in road.groupby("condition"):
+        group = group.sort_values("budget_steps")
+        flat[str(condition)] = flattening_budget(group["budget_steps"].tolist(), group["mean_m"].tolist())
+    tried = sorted(set(road["budget_steps"])) if len(road) else []
+    if flat and all(v is not None for v in flat.values()):
+        flatten, flat_note = max(v for v in flat.values() if v is not None), "flattens"
+    else:
+        flatten = tried[-1] if tried else None
+        flat_note = "has not flattened by the largest budget tried (the bound below may still apply)"
+    config = copy.deepcopy(bound_config) if bound_config is not None else resolve_config("standard")
+    config.override("seeds", BOUND_SEEDS)
+    bound = largest_budget_within(WALL_BOUND_H, get_suite("mismatch"), config, BOUND_WORKERS, costs)
+    chosen = bound if flatten is None else min(flatten, bound)
+    which = "the wall-time bound" if flatten is None or bound < flatten else "where VOILA flattens"
+    return {"flatten_by_condition": flat, "flatten_steps": flatten, "flatten_note": flat_note,
+            "budgets_tried": tried, "bound_steps": bound, "bound": f"mismatch with controls, {BOUND_SEEDS} seeds, "
+            f"{BOUND_WORKERS} workers, <= {WALL_BOUND_H:g} h", "costs": dataclasses.asdict(costs),
+            "standard_voila_steps": chosen, "standard_gaifo_steps": GAIFO_STEPS_PER_VOILA_STEP * chosen,
+            "bound_applied": which,
+            "estimated_mismatch_h": suite_wall_s(get_suite("mismatch"), config, chosen, BOUND_WORKERS, costs) / 3600}
+
+
+def suggestion_text(s: dict[str, Any]) -> str:
+    flat = ", ".join(f"{c}: {v if v is not None else 'not flat'}" for c, v in s["flatten_by_condition"].items())
+    return "\n".join([
+        f"VOILA's road curve {s['flatten_note']}: {s['flatten_steps']} SAC steps ({flat or 'no VOILA road curve'}; "
+        "flat = no later budget better by more than max(1 m, 5%))",
+        f"wall-time bound ({s['bound']}): {s['bound_steps']} SAC steps, from step costs {s['costs']['source']} "
+        f"(SAC {s['costs']['sac_s'] * 1000:.0f} ms, PPO {s['costs']['ppo_s'] * 1000:.1f} ms, eval "
+        f"{s['costs']['eval_s'] * 1000:.0f} ms per step on one core)",
+        f"suggested standard budget: {s['standard_voila_steps']} SAC / {s['standard_gaifo_steps']} PPO steps "
+        f"({s['bound_applied']} applied; mismatch estimated at {s['estimated_mismatch_h']:.1f} h)",
+    ])
+
+
+def redraw(root: Path, seed: int = 0) -> list[Path]:
+    """summary.csv, curves.csv, figures/budget_curves.png and suggestion.{json,md} from the committed cells."""
+    from benchmarks.figures import _save, budget_curves
+
+    root = Path(root)
+    summary = collect_curves(root)
+    if summary.empty:
+        raise StoreError(f"{root}: no evaluated budgets yet; run python -m benchmarks.budget first")
+    table = curve_table(summary, seed=seed)
+    metas = [read_json(Layout(root / d).cell(c) / "meta.json") for d in DOMAIN_WORLDS
+             for c in Layout(root / d).finished_cells()]
+    s = suggestion(table, measured_costs(summary, metas))
+    written = [root / "summary.csv", root / "curves.csv", root / "suggestion.json", root / "suggestion.md"]
+    atomic_write_text(written[0], summary.to_csv(index=False))
+    atomic_write_text(written[1], table.to_csv(index=False))
+    write_json(written[2], s)
+    atomic_write_text(written[3], suggestion_text(s) + "\n")
+    written.append(_save(budget_curves(table, flatten_steps=s["flatten_steps"]), root / "figures" / "budget_curves.png"))
+    return written
+
+
+# -- CLI ---------------------------------------------------------------------------------------------
+def run_core_s(entry: CurveEntry, budget_steps: int, costs: StepCosts = StepCosts()) -> float:
+    """Training core-seconds of one curve run up to ``budget_steps`` (evaluation not included)."""
+    per_step = costs.ppo_s if entry.algorithm == "gaifo" else costs.sac_s
+    return entry.steps_per_budget_step * budget_steps * per_step
+
+
+def plan_text(entries: Sequence[CurveEntry], budgets: Sequence[int], config: ExperimentConfig) -> str:
+    lines = [f"budget curves: {config.seeds} seed(s), budgets {', '.join(map(str, budgets))} SAC steps "
+             f"(GAIfO x{GAIFO_STEPS_PER_VOILA_STEP}), evaluated on the training worlds, "
+             f"{config.eval.episodes_per_world} episode(s) per world"]
+    total = 0.0
+    for e in entries:
+        steps = e.steps_per_budget_step * budgets[-1]
+        core_s = config.seeds * run_core_s(e, budgets[-1])
+        total += core_s
+        lines.append(f"  {e.domain:<8} {e.algorithm + ':' + e.condition:<22} "
+                     + (f"one run per seed to {steps} env steps (~{core_s / 3600:.1f} core-h)" if steps
+                        else "no training (evaluated once)"))
+    lines.append(f"  about {total / 3600:.1f} core-hours of training at the default step costs (plus evaluation)")
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m benchmarks.budget", description=__doc__.split("\n\n")[0])
+    p.add_argument("--profile", default="quick", help=f"base config: one of {', '.join(PROFILES)} (default quick)")
+    p.add_argument("--seeds", type=int, default=2, help="training seeds per entry (default 2)")
+    p.add_argument("--steps", default=",".join(map(str, DEFAULT_STEPS)),
+                   help="increasing VOILA budgets [SAC steps], GAIfO gets 10x (default 2000,...,32000)")
+    p.add_argument("--workers", type=int, default=None, help="parallel runs (default: the core count)")
+    p.add_argument("--results-dir", type=Path, default=Path("results"), help="root of RESULTS/budget-curves/<profile>")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="config override of the base config, e.g. --set eval.episodes_per_world=2")
+    p.add_argument("--only", default=None, metavar="ALGO[:CONDITION],...", help="some curve entries only")
+    p.add_argument("--domains", default=None, metavar="D,...", help=f"some of {', '.join(DOMAIN_WORLDS)}")
+    p.add_argument("--list", action="store_true", help="show the plan; run nothing")
+    p.add_argument("--redraw", type=Path, default=None, metavar="DIR", help="summary, figure, suggestion of DIR only")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from benchmarks.executors import default_workers
+    from benchmarks.run import check_same_experiment, experiment_record, prepare_tasks, validate_suite
+
+    args = build_parser().parse_args(argv)
+    if args.redraw is not None:
+        try:
+            written = redraw(args.redraw)
+        except StoreError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        print((args.redraw / "suggestion.md").read_text(), end="")
+        print("\n".join(str(p) for p in written))
+        return 0
+    try:
+        overrides = parse_set(args.overrides)
+        fixed = [k for k in overrides if k in ("voila.total_steps", "gaifo.total_steps", "seeds")]
+        if fixed:
+            raise ValueError(f"--set {fixed[0]}: the curves set it; use --steps / --seeds instead")
+        budgets = parse_steps(args.steps)
+        if args.seeds < 1:
+            raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        profile = get_profile(args.profile)
+        config = resolve_config(profile, overrides, seeds=args.seeds)
+        entries = select_curves(args.only, args.domains)
+        if args.list:
+            print(plan_text(entries, budgets, config))
+            return 0
+        workers = args.workers if args.workers is not None else default_workers()
+        if workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {workers}")
+        root = args.results_dir / SUITE_DIR / profile.name
+        check_results_dir(root)
+        suites = {d: curve_suite(d, entries) for d in dict.fromkeys(e.domain for e in entries)}
+        for domain, suite in suites.items():
+            validate_suite(suite, config)
+            check_same_experiment(Layout(root / domain), experiment_record(suite, profile.name, config))
+        old = read_json(root / "budget.json") if (root / "budget.json").is_file() else {}
+        every = int(old.get("checkpoint_every_steps", checkpoint_every(budgets)))
+    except (ConfigError, UnknownProfileError, UnknownSuiteError, StoreError, KeyError, ValueError) as err:
+        print(f"error: {err.args[0] if isinstance(err, KeyError) and err.args else err}", file=sys.stderr)
+        return 2
+
+    started = time.perf_counter()
+    say = print
+    all_budgets = sorted(set(old.get("budgets_steps", [])) | set(budgets))
+    write_json(root / "budget.json", {
+        "budgets_steps": all_budgets, "gaifo_steps_per_budget_step": GAIFO_STEPS_PER_VOILA_STEP,
+        "checkpoint_every_steps": every, "profile": profile.name, "seeds": config.seeds,
+        "entries": sorted({*map(tuple, old.get("entries", [])),
+                           *((e.domain, e.algorithm, e.condition) for e in entries)}),
+        "config": config.to_dict(), "note": "each cell's config.json holds its stage's total_steps"})
+    tasks: list[CurveTask] = []
+    for domain, suite in suites.items():
+        layout = Layout(root / domain)
+        write_json(layout.experiment_json, experiment_record(suite, profile.name, config))
+        for ct in prepare_tasks(suite, profile.name, config, layout, workers, not args.quiet, say):
+            tasks.append(CurveTask(ct, domain, budgets, every))
+    # longest runs first, so the last worker is not left alone with a long one
+    tasks.sort(key=lambda t: -run_core_s(CurveEntry(t.domain, t.cell.context.algorithm, t.cell.context.condition),
+                                         budgets[-1]))
+    say(f"{len(tasks)} run(s) x {len(budgets)} budget(s) on {workers} worker(s) -> {root}")
+    bar = tqdm(total=len(tasks), desc="budget curves", unit="run", disable=args.quiet or not tasks)
+
+    def on_result(r: CurveResult) -> None:
+        bar.update(1)
+        tqdm.write(r.line()) if not args.quiet else say(r.line())
+
+    results = execute(tasks, workers, on_result)
+    bar.close()
+    try:
+        redraw(root)
+        print((root / "suggestion.md").read_text(), end="")
+    except StoreError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    failed = [r for r in results if r.status == "failed"]
+    print(f"done in {time.perf_counter() - started:.1f} s; figure: {root / 'figures' / 'budget_curves.png'}")
+    if failed:
+        print(f"{len(failed)} run(s) FAILED (tracebacks under {root}/<domain>/failures):", file=sys.stderr)
+        for r in failed:
+            print(f"  {r.domain}/{r.cell_id}: {r.error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
