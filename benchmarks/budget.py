@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import json
 import logging
 import multiprocessing
 import os
@@ -537,17 +536,22 @@ def suggestion(table: pd.DataFrame, costs: StepCosts, bound_config: ExperimentCo
     for condition, group in road.groupby("condition"):
         group = group.sort_values("budget_steps")
         flat[str(condition)] = flattening_budget(group["budget_steps"].tolist(), group["mean_m"].tolist())
-    tried = sorted(set(road["budget_steps"])) if len(road) else []
-    if flat and all(v is not None for v in flat.values()):
-        flatten, flat_note = max(v for v in flat.values() if v is not None), "flattens"
-    else:
-        flatten = tried[-1] if tried else None
-        flat_note = "has not flattened by the largest budget tried (the bound below may still apply)"
+    tried = sorted(int(b) for b in set(road["budget_steps"])) if len(road) else []
     config = copy.deepcopy(bound_config) if bound_config is not None else resolve_config("standard")
     config.override("seeds", BOUND_SEEDS)
     bound = largest_budget_within(WALL_BOUND_H, get_suite("mismatch"), config, BOUND_WORKERS, costs)
-    chosen = bound if flatten is None else min(flatten, bound)
-    which = "the wall-time bound" if flatten is None or bound < flatten else "where VOILA flattens"
+    flattened = bool(flat) and all(v is not None for v in flat.values())
+    flatten = max(v for v in flat.values() if v is not None) if flattened else None
+    if flattened:
+        flat_note = "flattens"
+        chosen, which = min(flatten, bound), "where VOILA flattens" if flatten <= bound else "the wall-time bound"
+    else:
+        flat_note = "has not flattened by the largest budget tried"
+        largest = tried[-1] if tried else bound
+        if bound <= largest:
+            chosen, which = bound, "the wall-time bound (VOILA still improving)"
+        else:
+            chosen, which = largest, "the largest budget tried: VOILA had not flattened, try larger budgets"
     return {"flatten_by_condition": flat, "flatten_steps": flatten, "flatten_note": flat_note,
             "budgets_tried": tried, "bound_steps": bound, "bound": f"mismatch with controls, {BOUND_SEEDS} seeds, "
             f"{BOUND_WORKERS} workers, <= {WALL_BOUND_H:g} h", "costs": dataclasses.asdict(costs),
@@ -559,8 +563,9 @@ def suggestion(table: pd.DataFrame, costs: StepCosts, bound_config: ExperimentCo
 def suggestion_text(s: dict[str, Any]) -> str:
     flat = ", ".join(f"{c}: {v if v is not None else 'not flat'}" for c, v in s["flatten_by_condition"].items())
     return "\n".join([
-        f"VOILA's road curve {s['flatten_note']}: {s['flatten_steps']} SAC steps ({flat or 'no VOILA road curve'}; "
-        "flat = no later budget better by more than max(1 m, 5%))",
+        f"VOILA's road curve {s['flatten_note']}"
+        + (f": {s['flatten_steps']} SAC steps" if s["flatten_steps"] is not None else f" ({s['budgets_tried'][-1:]})")
+        + f" ({flat or 'no VOILA road curve'}; flat = no later budget better by more than max(1 m, 5%))",
         f"wall-time bound ({s['bound']}): {s['bound_steps']} SAC steps, from step costs {s['costs']['source']} "
         f"(SAC {s['costs']['sac_s'] * 1000:.0f} ms, PPO {s['costs']['ppo_s'] * 1000:.1f} ms, eval "
         f"{s['costs']['eval_s'] * 1000:.0f} ms per step on one core)",

@@ -233,7 +233,10 @@ def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figu
         if flatten_steps and domain == "road":
             ax.axvline(flatten_steps, color="0.4", lw=0.8, linestyle="-.", label=f"VOILA flat at {flatten_steps}")
         if len(trained):
+            ticks = sorted(set(trained["budget_steps"].astype(int)))
             ax.set_xscale("log")
+            ax.set_xticks(ticks, [f"{t:,}" for t in ticks])
+            ax.minorticks_off()
         ax.set(xlabel="training budget [SAC steps]", ylabel="Hausdorff to expert, training worlds [m]",
                title=f"{domain}: mean over seeds, band = 95% interval over seeds")
         ax.legend(fontsize=7)

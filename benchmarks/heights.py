@@ -1,0 +1,147 @@
+"""``python -m benchmarks.heights DIR``: the camera-height sweep's reward diagnostics and figure (issue 15, part 3).
+
+    python -m benchmarks.run --suite height-sweep --profile standard --seeds 3 --workers 2
+    python -m benchmarks.heights results/height-sweep/standard            # diagnostics + figure
+    python -m benchmarks.heights results/height-sweep/standard --no-diagnostics   # figure from saved ones
+
+For every height of :data:`benchmarks.suites.HEIGHT_SWEEP_M` and every training world, VOILA's reward is
+diagnosed (``algorithms.voila.diagnose.diagnose_world``: retrieval, tracking, alive margin, ...) with
+the demonstration the suite trains on (the run's ``experiment.json``: reward config, demo resolution,
+frames per step, run-up, seed) recorded from ``envs.road.sweep_rig(height)`` and the imitator's car
+camera; each result is saved as ``DIR/diagnostics/<condition>__<world>.json`` (computed once, reused) and
+all of them in ``DIR/diagnostics.csv``. Then ``DIR/height_sweep.csv`` (held-out Hausdorff per learner and
+height, seed-level 95% intervals) and ``DIR/figures/height_sweep.png``
+(:func:`benchmarks.figures.height_sweep`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from benchmarks.config import ExperimentConfig
+from benchmarks.metrics import summarise
+from benchmarks.store import Layout, StoreError, read_json
+from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_height_m, height_condition
+from core.atomic import atomic_write_text, write_json
+
+IMITATOR_HEIGHT_M = 1.2
+"""The car camera's height [m]: the sweep's gap is measured from it."""
+DIAGNOSTIC_COLUMNS = ("retrieval_accuracy", "tracking_accuracy", "alive_margin", "first_frame_within",
+                      "reward_on_path", "reward_offset", "reward_rotated", "density_on", "density_unrelated",
+                      "lost_on_path")
+
+
+def sweep_rig_text(height_m: float) -> str:
+    """The ``diagnose --demo-rig`` form of ``envs.road.sweep_rig(height_m)`` (height, pitch, fov)."""
+    from envs.road import sweep_rig
+
+    rig = sweep_rig(height_m)
+    return f"height={rig.height_m},pitch={rig.pitch_deg},fov={rig.fov_deg}"
+
+
+def diagnose_height(world_id: str, height_m: float, config: ExperimentConfig, progress: bool = False) -> dict[str, Any]:
+    """VOILA's reward diagnostics for the demo from ``height_m`` and the car camera on ``world_id``."""
+    from algorithms.voila.diagnose import diagnose_world
+
+    result = diagnose_world(world_id, sweep_rig_text(height_m), "car", config.voila.reward,
+                            seed=config.demo.seed, demo_resolution_px=config.demo.resolution_px,
+                            progress=progress, frames_per_step=config.demo.frames_per_step,
+                            run_up_m=config.demo.run_up_m)
+    result.pop("_series", None)
+    result.update(condition=height_condition(height_m), height_m=float(height_m),
+                  height_gap_m=round(float(height_m) - IMITATOR_HEIGHT_M, 6))
+    return result
+
+
+def run_diagnostics(root: Path, config: ExperimentConfig, heights: Sequence[float] = HEIGHT_SWEEP_M,
+                    worlds: Sequence[str] = ROAD_TRAIN, progress: bool = True, say=print) -> pd.DataFrame:
+    """Diagnose every (height, world) not yet saved under ``root/diagnostics/``; returns all as a frame."""
+    folder = Path(root) / "diagnostics"
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for height in heights:
+        for world in worlds:
+            path = folder / f"{height_condition(height)}__{world.replace('/', '_')}.json"
+            if not path.is_file():
+                say(f"diagnosing {world} from a {height:.1f} m camera")
+                write_json(path, diagnose_height(world, height, config, progress=progress))
+            rows.append(read_json(path, fix="delete it to diagnose again"))
+    table = pd.DataFrame(rows)
+    atomic_write_text(Path(root) / "diagnostics.csv", table.to_csv(index=False))
+    return table
+
+
+def load_diagnostics(root: Path) -> pd.DataFrame:
+    """Every saved diagnostics JSON under ``root/diagnostics/`` as a frame (empty if none)."""
+    paths = sorted((Path(root) / "diagnostics").glob("*.json"))
+    return pd.DataFrame([read_json(p, fix="delete it to diagnose again") for p in paths])
+
+
+def diagnostics_by_height(table: pd.DataFrame) -> pd.DataFrame:
+    """Mean over the training worlds per height: ``height_m, height_gap_m`` + :data:`DIAGNOSTIC_COLUMNS`."""
+    present = [c for c in DIAGNOSTIC_COLUMNS if c in table.columns]
+    return table.groupby(["height_m", "height_gap_m"], as_index=False)[present].mean()
+
+
+def height_scores(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
+    """Per (algorithm, condition) of the sweep: seed-level mean Hausdorff on ``split`` worlds with its 95%
+    bootstrap interval (:func:`benchmarks.metrics.summarise`), plus ``height_m`` / ``height_gap_m`` (NaN for
+    references, whose condition is ``none``)."""
+    rows = summary[summary["split"] == split]
+    if rows.empty:
+        raise ValueError(f"height_scores: no rows on split {split!r} (have {sorted(set(summary['split']))})")
+    table = summarise(rows, ["algorithm", "condition"], seed=seed)
+    table["height_m"] = [condition_height_m(c) for c in table["condition"]]
+    table["height_gap_m"] = table["height_m"] - IMITATOR_HEIGHT_M
+    return table
+
+
+def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
+    """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
+    from benchmarks.figures import _save, height_sweep
+    from benchmarks.tables import collect_summary
+
+    root = Path(root)
+    layout = Layout(root)
+    if not layout.experiment_json.is_file():
+        raise StoreError(f"{root}: no experiment.json; run python -m benchmarks.run --suite height-sweep first")
+    config = ExperimentConfig.from_dict(read_json(layout.experiment_json)["config"])
+    summary = collect_summary(layout) if layout.finished_cells() else (
+        pd.read_csv(layout.summary_csv) if layout.summary_csv.is_file() else pd.DataFrame())
+    if summary.empty:
+        raise StoreError(f"{root}: no finished cells and no summary.csv; run the suite first")
+    diagnostics = run_diagnostics(root, config, progress=progress, say=say) if diagnose else load_diagnostics(root)
+    if diagnostics.empty:
+        raise StoreError(f"{root}: no diagnostics under {root / 'diagnostics'}; run without --no-diagnostics")
+    scores = height_scores(summary)
+    atomic_write_text(root / "height_sweep.csv", scores.to_csv(index=False))
+    figure = _save(height_sweep(scores, diagnostics_by_height(diagnostics)), root / "figures" / "height_sweep.png")
+    return [root / "diagnostics.csv", root / "height_sweep.csv", figure]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.heights", description=__doc__.split("\n\n")[0])
+    parser.add_argument("dir", type=Path, help="the sweep's results folder, e.g. results/height-sweep/standard")
+    parser.add_argument("--no-diagnostics", action="store_true", help="draw from saved diagnostics only")
+    parser.add_argument("--quiet", action="store_true")
+    args = parser.parse_args(argv)
+    if not args.dir.is_dir():
+        print(f"error: {args.dir} is not a results folder; pass RESULTS/height-sweep/<profile>", file=sys.stderr)
+        return 2
+    try:
+        written = redraw(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet)
+    except (StoreError, ValueError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print("\n".join(str(p) for p in written))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,205 @@
+"""benchmarks.budget: budget parsing, the flattening rule, the wall-time model, the figure, and one tiny
+end-to-end curve run (smoke profile: real worlds, RAE, VOILA and the random reference) with resume."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.figure import Figure
+
+from benchmarks import budget
+from benchmarks.figures import budget_curves
+from benchmarks.profiles import get_profile, resolve_config
+from benchmarks.suites import Entry, Suite, get_suite
+
+
+def test_parse_steps_and_select_curves():
+    assert budget.parse_steps("2000,4000, 8000") == (2000, 4000, 8000)
+    for bad in ("", "4000,2000", "0,10", "1k"):
+        with pytest.raises(ValueError, match="--steps"):
+            budget.parse_steps(bad)
+    assert {(e.algorithm, e.condition) for e in budget.select_curves("voila", "road")} == {
+        ("voila", "matched"), ("voila", "mismatched")}
+    assert budget.select_curves("voila", "hallway") == (budget.CurveEntry("hallway", "voila", "mismatched"),)
+    with pytest.raises(ValueError, match="not a curve entry"):
+        budget.select_curves("voila-lidar", None)
+    with pytest.raises(ValueError, match="--domains"):
+        budget.select_curves(None, "moon")
+
+
+def test_curves_cover_the_issue_and_gaifo_gets_ten_times():
+    names = {(e.domain, e.algorithm, e.condition) for e in budget.CURVES}
+    for wanted in [("road", "voila", "matched"), ("road", "voila", "mismatched"), ("road", "survival", "mismatched"),
+                   ("road", "gaifo", "matched"), ("road", "gaifo", "mismatched"), ("hallway", "voila", "mismatched")]:
+        assert wanted in names
+    assert budget.CurveEntry("road", "gaifo", "matched").steps_per_budget_step == 10
+    assert budget.CurveEntry("road", "voila", "matched").steps_per_budget_step == 1
+    assert budget.CurveEntry("road", "random", "none").steps_per_budget_step == 0
+    suite = budget.curve_suite("road", budget.CURVES)
+    assert suite.eval_worlds == suite.train_worlds == ("voila/Road-01-v0", "voila/Road-02-v0")  # never held out
+    config = budget.stage_config(resolve_config("quick"), 8000, 500)
+    assert (config.voila.total_steps, config.gaifo.total_steps) == (8000, 80_000)
+    assert config.voila.checkpoint_every_steps == 500
+    assert config.gaifo.checkpoint_every_steps == config.gaifo.n_envs * config.gaifo.n_steps
+    assert budget.checkpoint_every([2000, 4000]) == 500 and budget.checkpoint_every([20, 40]) == 5
+
+
+@pytest.mark.parametrize(("means", "expected"), [
+    ([60.0, 40.0, 30.0, 29.5, 29.0], 8000),   # 30 -> best later 29.0: 1.0 m <= max(1, 1.5) -> flat at 8000
+    ([60.0, 59.5, 59.4, 59.0, 58.9], 2000),   # never moves by more than 1 m
+    ([60.0, 50.0, 40.0, 30.0, 20.0], None),   # still improving by 10 m at the second-to-last budget
+    ([60.0, 40.0, 45.0, 30.0, 44.0], 16000),  # 40 at 4000 is beaten by 30 later: not flat until 16000
+])
+def test_flattening_budget_hand_computed(means, expected):
+    assert budget.flattening_budget([2000, 4000, 8000, 16000, 32000], means) == expected
+
+
+def test_flattening_budget_relative_tolerance_and_bad_input():
+    # at 100 m the 5% tolerance (5 m) is wider than 1 m: a 4 m gain later is "flat"
+    assert budget.flattening_budget([1, 2, 3], [100.0, 96.0, 96.0]) == 1
+    assert budget.flattening_budget([1, 2, 3], [100.0, 94.0, 94.0]) == 2
+    assert budget.flattening_budget([1], [5.0]) is None
+    with pytest.raises(ValueError, match="equal 1-d"):
+        budget.flattening_budget([1, 2], [1.0])
+
+
+def test_suite_wall_time_hand_computed():
+    suite = Suite("t", "", ("w",), ("w", "v"), (Entry("voila", "matched"), Entry("gaifo", "matched"),
+                                                 Entry("random", "none")))
+    config = resolve_config("smoke", {"eval.episodes_per_world": 2}, seeds=2)
+    costs = budget.StepCosts(sac_s=0.1, ppo_s=0.01, eval_s=0.5, episode_steps=10.0, prepare_s=100.0)
+    # eval per cell: 2 worlds x 2 episodes x 10 steps x 0.5 s = 20 s; voila 1000 x 0.1 + 20 = 120 s,
+    # gaifo 10000 x 0.01 + 20 = 120 s, random 20 s; 2 seeds each = 2 x 260 s over 2 workers -> 260 s + 100 s
+    assert budget.suite_wall_s(suite, config, 1000, workers=2, costs=costs) == pytest.approx(360.0)
+    assert budget.suite_wall_s(suite, config, 1000, workers=1, costs=costs) == pytest.approx(620.0)
+    # largest multiple of 500 within 0.1 h = 360 s: 1000 fits exactly, 1500 does not
+    assert budget.largest_budget_within(0.1, suite, config, 2, costs) == 1000
+
+
+def _table(voila_means, domain="road"):
+    rows = []
+    for condition in ("matched", "mismatched"):
+        for b, m in zip([2000, 4000, 8000], voila_means, strict=True):
+            rows.append({"domain": domain, "algorithm": "voila", "condition": condition, "budget_steps": b,
+                         "mean_m": m, "ci_low_m": m - 2, "ci_high_m": m + 2, "n_seeds": 2, "env_steps": b})
+    rows.append({"domain": domain, "algorithm": "random", "condition": "none", "budget_steps": 0, "mean_m": 80.0,
+                 "ci_low_m": 79.0, "ci_high_m": 81.0, "n_seeds": 2, "env_steps": 0})
+    return pd.DataFrame(rows)
+
+
+def test_suggestion_takes_the_smaller_bound_and_says_which():
+    cheap = budget.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1e-5, prepare_s=0.0)
+    flat = budget.suggestion(_table([60.0, 30.0, 29.8]), cheap)
+    assert flat["flatten_steps"] == 4000 and flat["standard_voila_steps"] == 4000
+    assert flat["bound_applied"] == "where VOILA flattens" and flat["bound_steps"] > 4000
+    dear = budget.suggestion(_table([60.0, 30.0, 29.8]), budget.StepCosts(sac_s=1.0))
+    assert dear["standard_voila_steps"] == dear["bound_steps"] < 4000
+    assert dear["bound_applied"] == "the wall-time bound"
+    rising = budget.suggestion(_table([60.0, 40.0, 20.0]), cheap)
+    assert rising["flatten_by_condition"] == {"matched": None, "mismatched": None}
+    assert "has not flattened" in rising["flatten_note"] and rising["flatten_steps"] is None
+    assert rising["standard_voila_steps"] == 8000 and "try larger budgets" in rising["bound_applied"]
+    dear_rising = budget.suggestion(_table([60.0, 40.0, 20.0]), budget.StepCosts(sac_s=1.0))
+    assert dear_rising["standard_voila_steps"] == dear_rising["bound_steps"] < 8000
+    assert "suggested standard budget: 8000 SAC" in budget.suggestion_text(rising)
+
+
+def test_budget_curves_figure_from_a_synthetic_table():
+    fig = budget_curves(_table([60.0, 30.0, 29.8]), flatten_steps=4000)
+    assert isinstance(fig, Figure)
+    (ax,) = fig.axes
+    assert ax.get_xscale() == "log"
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "voila (matched)" in labels and "random (untrained)" in labels and "VOILA flat at 4000" in labels
+    with pytest.raises(ValueError, match="no rows"):
+        budget_curves(_table([np.nan, np.nan, np.nan]).query("algorithm == 'voila'"))
+
+
+def test_standard_profile_is_provisional_and_keeps_the_gaifo_ratio():
+    from benchmarks import profiles
+
+    standard = get_profile("standard")
+    config = resolve_config(standard)
+    assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
+    assert profiles.STANDARD_PROVISIONAL and "PROVISIONAL" in standard.description
+    # the provisional budget is the 2-hour bound of the default step costs (the profile's comment)
+    bound = budget.largest_budget_within(2.0, get_suite("mismatch"), config, 2, budget.StepCosts())
+    assert config.voila.total_steps == bound
+    # everything but the budget is quick's: profiles scale budgets, never the method
+    quick = resolve_config("quick").to_dict()
+    for section in ("rae", "eval", "demo"):
+        assert config.to_dict()[section] == quick[section]
+
+
+def test_cli_bad_input_is_one_line(tmp_path, capsys):
+    assert budget.main(["--steps", "4000,2000", "--results-dir", str(tmp_path)]) == 2
+    assert "strictly increasing" in capsys.readouterr().err
+    assert budget.main(["--set", "voila.total_steps=5", "--results-dir", str(tmp_path)]) == 2
+    assert "use --steps" in capsys.readouterr().err
+    assert budget.main(["--profile", "nope", "--results-dir", str(tmp_path)]) == 2
+    assert not (tmp_path / "budget-curves").exists()
+    assert budget.main(["--list", "--profile", "quick"]) == 0
+    assert "gaifo:mismatched" in capsys.readouterr().out
+
+
+# 6-step training episodes: an off-policy checkpoint waits for an episode end, so every stage has one
+ARGS = ["--profile", "smoke", "--seeds", "1", "--only", "voila:mismatched,random", "--domains", "road",
+        "--workers", "1", "--quiet", "--set", "eval.max_steps=10", "--set", "voila.max_episode_steps=6"]
+
+
+@pytest.fixture(scope="module")
+def curve_root(tmp_path_factory):
+    """One training world (Road-01: the smoke suite's, so demos and RAE come from the session cache)."""
+    results = tmp_path_factory.mktemp("budget-results")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setitem(budget.DOMAIN_WORLDS, "road", ("voila/Road-01-v0",))
+        assert budget.main([*ARGS, "--steps", "12,24", "--results-dir", str(results)]) == 0
+        yield results
+
+
+def test_tiny_curve_run_end_to_end(curve_root):
+    root = curve_root / "budget-curves" / "smoke"
+    runs = root / "road" / "runs"
+    committed = sorted(p.name for p in runs.iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert committed == ["random__none__seed0__steps0", "voila__mismatched__seed0__steps12",
+                         "voila__mismatched__seed0__steps24"]
+    # one training run, observed at both budgets: one train folder, stage configs with each budget
+    assert sorted(p.name for p in (runs / ".train").iterdir()) == ["random__none__seed0", "voila__mismatched__seed0"]
+    for b in (12, 24):
+        cell = runs / f"voila__mismatched__seed0__steps{b}"
+        assert json.loads((cell / "config.json").read_text())["voila"]["total_steps"] == b
+        meta = json.loads((cell / "meta.json").read_text())
+        assert meta["env_steps"] == b and meta["trained_meta"]["total_steps"] == b
+        assert meta["git"]["commit"] and meta["packages"]["stable-baselines3"]
+        assert (cell / "manifest.json").is_file()
+    second = json.loads((runs / "voila__mismatched__seed0__steps24" / "meta.json").read_text())
+    # resumed from its own checkpoint (taken at an episode end before step 12), not from the final model
+    assert 0 < second["resumed_from_step"] == second["trained_meta"]["resumed_from_step"] < 12
+    assert second["redone_steps"] == 12 - second["resumed_from_step"]
+    summary = pd.read_csv(root / "summary.csv")
+    assert set(summary["budget_steps"]) == {0, 12, 24} and set(summary["world"]) == {"voila/Road-01-v0"}
+    assert len(summary) == 3 and (summary["hausdorff_m"] > 0).all()
+    curves = pd.read_csv(root / "curves.csv")
+    assert {"mean_m", "ci_low_m", "ci_high_m", "env_steps"} <= set(curves.columns)
+    assert (root / "figures" / "budget_curves.png").stat().st_size > 5000
+    s = json.loads((root / "suggestion.json").read_text())
+    assert s["budgets_tried"] == [12, 24] and s["costs"]["source"] == "measured by this curve run"
+    plan = json.loads((root / "budget.json").read_text())
+    assert plan["budgets_steps"] == [12, 24] and plan["checkpoint_every_steps"] == 3
+
+
+def test_rerun_skips_and_a_larger_budget_extends_the_same_run(curve_root, capsys):
+    root = curve_root / "budget-curves" / "smoke"
+    runs = root / "road" / "runs"
+    before = (runs / "voila__mismatched__seed0__steps12" / "manifest.json").read_text()
+    assert budget.main([*ARGS, "--steps", "12,24,36", "--results-dir", str(curve_root)]) == 0
+    assert "[skip]" in capsys.readouterr().out  # the reference: evaluated once
+    assert (runs / "voila__mismatched__seed0__steps12" / "manifest.json").read_text() == before
+    third = json.loads((runs / "voila__mismatched__seed0__steps36" / "meta.json").read_text())
+    assert 12 <= third["resumed_from_step"] < 24 and third["env_steps"] == 36  # from a checkpoint, not scratch
+    assert (runs / ".train" / "voila__mismatched__seed0" / "finals" / "model_24.zip").is_file()
+    assert json.loads((root / "budget.json").read_text())["budgets_steps"] == [12, 24, 36]
+    # a budget below what the run has trained cannot be added (the run is past it)
+    assert budget.main([*ARGS, "--steps", "30", "--results-dir", str(curve_root)]) == 1
+    assert "can only extend a run" in capsys.readouterr().err
