@@ -1,0 +1,192 @@
+"""The height-sweep suite: registry-driven cells, a valid rig and demonstration at every height, the
+condition -> rig hook, the scores and the sweep figure from synthetic numbers, and its --list."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.figure import Figure
+
+from benchmarks import heights
+from benchmarks.figures import height_sweep
+from benchmarks.suites import (
+    HEIGHT_SWEEP_M,
+    Entry,
+    HeightSweepProvider,
+    condition_height_m,
+    get_suite,
+    height_condition,
+)
+from benchmarks.worlds import demo_rig
+from envs.registry import get_rig
+from envs.road import ROAD_RIGS, sweep_rig
+
+SUITE = get_suite("height-sweep")
+
+
+def test_the_suite_lists_its_cells_from_the_height_table():
+    conditions = [height_condition(h) for h in HEIGHT_SWEEP_M]
+    assert conditions == ["height-1.2m", "height-2.0m", "height-2.8m", "height-3.6m", "height-4.4m"]
+    entries = {(e.algorithm, e.condition) for e in SUITE.entries}
+    for c in conditions:
+        assert ("voila", c) in entries and ("gaifo", c) in entries
+    assert [e for e in SUITE.entries if e.algorithm == "survival"] == [Entry("survival", "height-1.2m")]
+    assert len(SUITE.cells(3)) == 3 * (2 * len(HEIGHT_SWEEP_M) + 3)
+    assert SUITE.train_worlds == ("voila/Road-01-v0", "voila/Road-02-v0")
+    assert SUITE.eval_worlds == tuple(f"voila/Road-{i:02d}-v0" for i in range(3, 13))  # held-out only
+    assert {SUITE.provider.split(w) for w in SUITE.eval_worlds} == {"heldout"}
+    assert [condition_height_m(c) for c in conditions] == list(HEIGHT_SWEEP_M)
+    assert condition_height_m("mismatched") is None
+    with pytest.raises(ValueError, match="height-2.0m"):
+        Entry("voila", "height-2m")  # a typo is still an error
+
+
+@pytest.mark.parametrize("height_m", HEIGHT_SWEEP_M)
+def test_every_height_yields_a_valid_rig(height_m):
+    rig = sweep_rig(height_m)
+    car, truck = ROAD_RIGS["car"], ROAD_RIGS["truck"]
+    assert rig.name == height_condition(height_m) and rig.height_m == height_m and rig.fov_deg == car.fov_deg
+    # pitch linear in height through the car and the truck: -4.375 deg per metre above 1.2 m
+    assert rig.pitch_deg == pytest.approx(-5.0 - 4.375 * (height_m - 1.2))
+    assert rig.pitch_deg == pytest.approx(car.pitch_deg + (truck.pitch_deg - car.pitch_deg)
+                                          * (height_m - car.height_m) / (truck.height_m - car.height_m))
+    # the optical axis meets the road 12.5-14 m ahead at every height, as the car's and the truck's do
+    assert 12.5 < height_m / math.tan(math.radians(-rig.pitch_deg)) < 14.0
+    assert get_rig("voila/Road-01-v0", rig) is rig  # a camera the road worlds accept
+    provider = HeightSweepProvider()
+    assert demo_rig(provider, "voila/Road-01-v0", height_condition(height_m)) == rig
+    assert demo_rig(provider, "voila/Road-01-v0", "mismatched") == "truck"
+
+
+def test_the_ends_of_the_sweep_are_the_registered_rigs():
+    for height, name in ((1.2, "car"), (2.8, "truck")):
+        rig, registered = sweep_rig(height), ROAD_RIGS[name]
+        assert (rig.height_m, rig.pitch_deg, rig.fov_deg) == (registered.height_m, registered.pitch_deg,
+                                                              registered.fov_deg)
+    with pytest.raises(ValueError, match="unknown condition"):
+        demo_rig(HeightSweepProvider(), "voila/Road-01-v0", "height-sideways")
+
+
+def test_every_height_renders_a_real_view_and_higher_sees_more_road():
+    """One road env, the expert's spawn pose, every sweep camera: non-blank frames that differ from one
+    height to the next, and (pybullet's segmentation) more of the road surface the higher the camera."""
+    import gymnasium
+
+    import envs  # noqa: F401
+    from envs.scene import camera
+
+    env = gymnasium.make("voila/Road-01-v0", rig="car", resolution=48)
+    try:
+        env.reset(seed=0)
+        base = env.unwrapped
+        pose = (30.0, base.track.ego_lane_y_m, 0.0)
+        road_ids = [b for b, prim in zip(base.bodies, base._scene()[0], strict=True) if prim.tag == "road"]
+        frames, road = [], []
+        for height in HEIGHT_SWEEP_M:
+            rig = sweep_rig(height)
+            frames.append(base.render_pose(pose, 48, rig).astype(np.int16))
+            seg = camera.segmentation(base.client_id, camera.view_matrix(*pose, rig), rig, 48)
+            road.append(float(np.isin(seg, road_ids).mean()))
+    finally:
+        env.close()
+    assert all(f.std() > 10.0 for f in frames)
+    assert all(np.abs(a - b).mean() > 2.0 for a, b in zip(frames, frames[1:], strict=False))
+    assert road == sorted(road) and road[-1] > road[0]
+
+
+def _check_demo_at(height_m: float) -> None:
+    """Recorded through the harness's own path (provider.demo_path), passed by the shared demo check,
+    and its sidecar records the sweep rig."""
+    import json
+
+    from envs.demos import check_demo_file, sidecar_path
+
+    provider = HeightSweepProvider()
+    rig = demo_rig(provider, "voila/Road-01-v0", height_condition(height_m))
+    path = provider.demo_path("voila/Road-01-v0", rig, resolution_px=64, seed=0)
+    assert len(check_demo_file(path)) == 64  # sha256 of a demo that passed check_demo
+    meta = json.loads(sidecar_path(path).read_text())
+    assert meta["rig_config"]["height_m"] == height_m and meta["rig_config"]["pitch_deg"] == rig.pitch_deg
+
+
+def test_the_highest_camera_yields_a_valid_demonstration():
+    _check_demo_at(max(HEIGHT_SWEEP_M))  # the far end of the sweep, the one likeliest to fail the check
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("height_m", HEIGHT_SWEEP_M)
+def test_every_height_yields_a_valid_demonstration(height_m):
+    _check_demo_at(height_m)
+
+
+def _summary():
+    """Two seeds per learner and height on two held-out worlds (values hand-picked), references, a train row."""
+    rows = []
+    for algorithm, base in (("voila", 30.0), ("gaifo", 60.0)):
+        for height in (1.2, 2.8):
+            for seed, delta in ((0, -2.0), (1, 2.0)):
+                for world in ("voila/Road-03-v0", "voila/Road-04-v0"):
+                    rows.append((algorithm, height_condition(height), world, "heldout", seed,
+                                 base + 10 * (height - 1.2) + delta))
+    for seed in (0, 1):
+        rows.append(("survival", "height-1.2m", "voila/Road-03-v0", "heldout", seed, 40.0 + seed))
+        rows.append(("random", "none", "voila/Road-03-v0", "heldout", seed, 80.0))
+    rows.append(("voila", "height-1.2m", "voila/Road-01-v0", "train", 0, 999.0))  # not held out: ignored
+    return pd.DataFrame(rows, columns=["algorithm", "condition", "world", "split", "seed", "hausdorff_m"])
+
+
+def test_height_scores_hand_computed():
+    scores = heights.height_scores(_summary()).set_index(["algorithm", "condition"])
+    assert scores.loc[("voila", "height-1.2m"), "mean_m"] == pytest.approx(30.0)
+    assert scores.loc[("voila", "height-2.8m"), "mean_m"] == pytest.approx(46.0)
+    assert scores.loc[("gaifo", "height-2.8m"), "height_gap_m"] == pytest.approx(1.6)
+    assert scores.loc[("survival", "height-1.2m"), "mean_m"] == pytest.approx(40.5)
+    assert math.isnan(scores.loc[("random", "none"), "height_m"])
+    # two seeds at -2 / +2 m: the seed bootstrap's interval spans them
+    assert scores.loc[("voila", "height-1.2m"), ["ci_low_m", "ci_high_m"]].tolist() == pytest.approx([28.0, 32.0])
+    with pytest.raises(ValueError, match="no rows on split"):
+        heights.height_scores(_summary(), split="deploy")
+
+
+def test_height_sweep_figure_from_a_synthetic_summary():
+    scores = heights.height_scores(_summary())
+    diagnostics = heights.diagnostics_by_height(pd.DataFrame({
+        "height_m": [1.2, 1.2, 2.8, 2.8], "height_gap_m": [0.0, 0.0, 1.6, 1.6], "world": ["a", "b", "a", "b"],
+        "tracking_accuracy": [1.0, 0.9, 0.5, 0.3], "retrieval_accuracy": [1.0, 1.0, 0.9, 0.8],
+        "alive_margin": [0.6, 0.5, 0.2, 0.1]}))
+    assert diagnostics["tracking_accuracy"].tolist() == pytest.approx([0.95, 0.4])
+    fig = height_sweep(scores, diagnostics)
+    assert isinstance(fig, Figure)
+    left, right = fig.axes
+    labels = [t.get_text() for t in left.get_legend().get_texts()]
+    assert {"voila", "gaifo", "survival control (95%)", "random"} <= set(labels)
+    assert "tracking accuracy" in [t.get_text() for t in right.get_legend().get_texts()]
+    with pytest.raises(ValueError, match="no scores"):
+        height_sweep(scores.iloc[0:0], diagnostics)
+
+
+def test_sweep_rig_text_round_trips_through_diagnose():
+    from algorithms.voila.diagnose import parse_rig
+
+    for height in HEIGHT_SWEEP_M:
+        rig = parse_rig(heights.sweep_rig_text(height), "voila/Road-01-v0")
+        want = sweep_rig(height)
+        assert (rig.height_m, rig.pitch_deg, rig.fov_deg) == (want.height_m, want.pitch_deg, want.fov_deg)
+
+
+def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
+    from benchmarks import figures
+    from benchmarks.run import main
+
+    assert main(["--suite", "height-sweep", "--list", "--profile", "standard", "--seeds", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "grid of height-sweep on standard: 39 cells" in out and "gaifo__height-4.4m__seed2" in out
+    # the harness's own redraw copes with the sweep's conditions (a published folder: summary.csv only)
+    summary = _summary()
+    for column, value in (("suite", "height-sweep"), ("profile", "smoke"), ("episode", 0), ("collided", False),
+                          ("length_steps", 100), ("return", 0.0), ("eval_seed", 1), ("trajectory_key", "w00_e00")):
+        summary[column] = value
+    summary.to_csv(tmp_path / "summary.csv", index=False)
+    assert figures.main([str(tmp_path)]) == 0
+    assert (tmp_path / "figures" / "hausdorff_by_entry.png").is_file()
