@@ -14,6 +14,8 @@ in every profile. So the curve is one training run observed at its checkpoints, 
 budget; resumes are exact (``algorithms.common.checkpoints``), so the model evaluated at budget b is the
 model an uninterrupted run has after b steps. (An off-policy checkpoint waits for an episode end, so each
 resume redoes the steps since the last checkpoint before the budget: ``redone_steps`` in each meta.json.)
+Each budget is evaluated as a suite cell would be at that budget: VOILA's final model, GAIfO's policy
+with the best on-policy return so far (its trainer's selection).
 
 Results folder ``RESULTS/budget-curves/<profile>/``, one store per domain (``road/``, ``hallway/``), each
 with the harness's ``experiment.json`` (resolved base config and its hash; budgets replace
