@@ -203,3 +203,14 @@ def test_rerun_skips_and_a_larger_budget_extends_the_same_run(curve_root, capsys
     # a budget below what the run has trained cannot be added (the run is past it)
     assert budget.main([*ARGS, "--steps", "30", "--results-dir", str(curve_root)]) == 1
     assert "can only extend a run" in capsys.readouterr().err
+
+
+def test_a_resume_from_anything_but_the_newest_checkpoint_fails_loudly():
+    budget._check_resume({"resumed_from_step": 35}, 35, "voila__matched__seed0__steps80")
+    budget._check_resume({"resumed_from": "/r/.train/g/checkpoints/gaifo_2048_steps.zip"}, 2048, "g")
+    budget._check_resume({"resumed_from": None}, 0, "g")
+    budget._check_resume({}, 12, "a trainer that does not say")
+    with pytest.raises(RuntimeError, match="resumed from step 40, its newest checkpoint is at step 35"):
+        budget._check_resume({"resumed_from_step": 40}, 35, "voila__matched__seed0__steps80")  # the final model
+    with pytest.raises(RuntimeError, match="FINAL_MODELS"):
+        budget._check_resume({"resumed_from": None}, 2048, "g")  # restarted from scratch past a checkpoint
