@@ -247,12 +247,12 @@ def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figu
 def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     """The camera-height sweep (issue 15, part 3): against the demonstrator's height gap [m] above the
     imitator's camera, (left) Hausdorff distance on the held-out tracks per learner with 95% intervals over
-    seeds, the ``survival`` control as a band (its interval) and ``random`` as a dash; (right) the reward's
+    seeds, the ``survival`` control as a band (its interval, per height or one for all), ``voila-shuffled``
+    as a dotted line and ``random`` as a dash; (right) the reward's
     tracking and retrieval accuracy and its alive margin (F on path minus F unrelated), mean over the
     training worlds.
 
-    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (survival/random: one row, any
-    gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
+    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (random: one row, any gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
     """
     if scores.empty:
         raise ValueError("height_sweep: no scores")
@@ -269,10 +269,19 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
                                         sel["ci_high_m"].to_numpy(float) - mean]).clip(0), nan=0.0)
         left.errorbar(sel["height_gap_m"], mean, yerr=yerr, marker="o", capsize=3, color=_color(algorithm),
                       label=algorithm)
-    for row in scores[scores["algorithm"] == "survival"].itertuples(index=False):
-        low, high = (row.ci_low_m, row.ci_high_m) if np.isfinite(row.ci_low_m) else (row.mean_m, row.mean_m)
-        left.fill_between(span, low, high, color=_color("survival"), alpha=0.25, label="survival control (95%)")
-        left.axhline(row.mean_m, color=_color("survival"), lw=0.8)
+    survival = scores[scores["algorithm"] == "survival"].sort_values("height_gap_m")
+    if len(survival):
+        # one row (any gap): a band across the plot; one per height: a band along the heights
+        x = np.asarray(span) if len(survival) == 1 else survival["height_gap_m"].to_numpy(float)
+        mean = np.resize(survival["mean_m"].to_numpy(float), len(x))
+        low = np.resize(survival["ci_low_m"].fillna(survival["mean_m"]).to_numpy(float), len(x))
+        high = np.resize(survival["ci_high_m"].fillna(survival["mean_m"]).to_numpy(float), len(x))
+        left.fill_between(x, low, high, color=_color("survival"), alpha=0.25, label="survival control (95%)")
+        left.plot(x, mean, color=_color("survival"), lw=0.8)
+    shuffled = scores[scores["algorithm"] == "voila-shuffled"].sort_values("height_gap_m")
+    if len(shuffled):
+        left.plot(shuffled["height_gap_m"], shuffled["mean_m"], "x:", color=_color("voila-shuffled"),
+                  label="voila-shuffled control")
     for row in scores[scores["algorithm"] == "random"].itertuples(index=False):
         left.axhline(row.mean_m, color="black", linestyle="--", lw=1.0, label="random")
     left.set(xlim=span, xlabel="demonstrator camera height above the imitator's [m]",

@@ -10,8 +10,8 @@
 - ``smoke``: the smallest grid that exercises every stage (CI, ``make test``).
 - ``height-sweep`` (issue 15, no paper has it): on the road, demonstrations from cameras at
   :data:`HEIGHT_SWEEP_M` (1.2 m = the car's own pose, up to 4.4 m; pitch as ``envs.road.sweep_rig``),
-  VOILA and GAIfO trained from each (condition ``height-2.0m`` etc.), the ``survival`` control once (from
-  the matched height: the band the learners are read against), evaluated on the held-out tracks only.
+  VOILA and GAIfO trained from each (condition ``height-2.0m`` etc.) with both controls at every height,
+  evaluated on the held-out tracks only.
   ``python -m benchmarks.heights RESULTS/height-sweep/PROFILE`` adds the reward diagnostics per height
   and the sweep figure.
 
@@ -144,11 +144,13 @@ class HeightSweepProvider(EnvsProvider):
 def _height_sweep() -> Suite:
     conditions = tuple(height_condition(h) for h in HEIGHT_SWEEP_M)
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
-    return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, the survival "
-                 "control; held-out tracks (python -m benchmarks.heights adds diagnostics and the figure)",
+    # both controls at every height (issue 11's rule for every suite): the survival bonus (VOILA's mean F
+    # along the expert path) and the 10-match rule both change with the demonstration's height
+    return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, both "
+                 "controls; held-out tracks (python -m benchmarks.heights adds diagnostics and the figure)",
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
-                 learned + (Entry("survival", conditions[0]), Entry("expert", "none"), Entry("random", "none")),
-                 figure_algorithms=("voila", "gaifo", "survival"), provider=HeightSweepProvider())
+                 learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none")),
+                 figure_algorithms=("voila", "gaifo", *CONTROLS), provider=HeightSweepProvider())
 
 
 SUITES: dict[str, Suite] = {

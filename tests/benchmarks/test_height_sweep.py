@@ -31,8 +31,9 @@ def test_the_suite_lists_its_cells_from_the_height_table():
     entries = {(e.algorithm, e.condition) for e in SUITE.entries}
     for c in conditions:
         assert ("voila", c) in entries and ("gaifo", c) in entries
-    assert [e for e in SUITE.entries if e.algorithm == "survival"] == [Entry("survival", "height-1.2m")]
-    assert len(SUITE.cells(3)) == 3 * (2 * len(HEIGHT_SWEEP_M) + 3)
+    for control in ("survival", "voila-shuffled"):  # both controls at every height (issue 11)
+        assert [e.condition for e in SUITE.entries if e.algorithm == control] == conditions
+    assert len(SUITE.cells(3)) == 3 * (4 * len(HEIGHT_SWEEP_M) + 2)
     assert SUITE.train_worlds == ("voila/Road-01-v0", "voila/Road-02-v0")
     assert SUITE.eval_worlds == tuple(f"voila/Road-{i:02d}-v0" for i in range(3, 13))  # held-out only
     assert {SUITE.provider.split(w) for w in SUITE.eval_worlds} == {"heldout"}
@@ -130,7 +131,9 @@ def _summary():
                     rows.append((algorithm, height_condition(height), world, "heldout", seed,
                                  base + 10 * (height - 1.2) + delta))
     for seed in (0, 1):
-        rows.append(("survival", "height-1.2m", "voila/Road-03-v0", "heldout", seed, 40.0 + seed))
+        for height in (1.2, 2.8):
+            rows.append(("survival", height_condition(height), "voila/Road-03-v0", "heldout", seed, 40.0 + seed))
+        rows.append(("voila-shuffled", "height-1.2m", "voila/Road-03-v0", "heldout", seed, 50.0))
         rows.append(("random", "none", "voila/Road-03-v0", "heldout", seed, 80.0))
     rows.append(("voila", "height-1.2m", "voila/Road-01-v0", "train", 0, 999.0))  # not held out: ignored
     return pd.DataFrame(rows, columns=["algorithm", "condition", "world", "split", "seed", "hausdorff_m"])
@@ -160,7 +163,9 @@ def test_height_sweep_figure_from_a_synthetic_summary():
     assert isinstance(fig, Figure)
     left, right = fig.axes
     labels = [t.get_text() for t in left.get_legend().get_texts()]
-    assert {"voila", "gaifo", "survival control (95%)", "random"} <= set(labels)
+    assert {"voila", "gaifo", "survival control (95%)", "voila-shuffled control", "random"} <= set(labels)
+    one_band = scores[~((scores["algorithm"] == "survival") & (scores["height_m"] > 2.0))]
+    assert isinstance(height_sweep(one_band, diagnostics), Figure)  # survival at one height: a band for all
     assert "tracking accuracy" in [t.get_text() for t in right.get_legend().get_texts()]
     with pytest.raises(ValueError, match="no scores"):
         height_sweep(scores.iloc[0:0], diagnostics)
@@ -181,7 +186,7 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
 
     assert main(["--suite", "height-sweep", "--list", "--profile", "standard", "--seeds", "3"]) == 0
     out = capsys.readouterr().out
-    assert "grid of height-sweep on standard: 39 cells" in out and "gaifo__height-4.4m__seed2" in out
+    assert "grid of height-sweep on standard: 66 cells" in out and "gaifo__height-4.4m__seed2" in out
     # the harness's own redraw copes with the sweep's conditions (a published folder: summary.csv only)
     summary = _summary()
     for column, value in (("suite", "height-sweep"), ("profile", "smoke"), ("episode", 0), ("collided", False),
