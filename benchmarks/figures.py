@@ -80,7 +80,10 @@ def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo
     rows = per_world[per_world["algorithm"].isin(algorithms)]
     if rows.empty:
         raise ValueError(f"track_bars: no per-world rows for algorithms {list(algorithms)}")
-    conditions = list(conditions or [c for c in ("matched", "mismatched", "none") if c in set(rows["condition"])])
+    # the paper's conditions first, then any other (the height sweep's height-2.0m ...) as they come
+    present = list(dict.fromkeys(rows["condition"]))
+    conditions = list(conditions or [c for c in ("matched", "mismatched", "none") if c in present]
+                      + [c for c in present if c not in ("matched", "mismatched", "none")])
     worlds = list(dict.fromkeys(rows["world"]))
     split = dict(zip(rows["world"], rows["split"], strict=False))
     fig, axes = plt.subplots(1, len(conditions), figsize=(max(5.0, 0.7 * len(worlds)) * len(conditions), 3.8),
