@@ -571,8 +571,11 @@ def suggestion_text(s: dict[str, Any]) -> str:
         f"wall-time bound ({s['bound']}): {s['bound_steps']} SAC steps, from step costs {s['costs']['source']} "
         f"(SAC {s['costs']['sac_s'] * 1000:.0f} ms, PPO {s['costs']['ppo_s'] * 1000:.1f} ms, eval "
         f"{s['costs']['eval_s'] * 1000:.0f} ms per step on one core)",
-        f"suggested standard budget: {s['standard_voila_steps']} SAC / {s['standard_gaifo_steps']} PPO steps "
-        f"({s['bound_applied']} applied; mismatch estimated at {s['estimated_mismatch_h']:.1f} h)",
+        (f"suggested standard budget: {s['standard_voila_steps']} SAC / {s['standard_gaifo_steps']} PPO steps "
+         f"({s['bound_applied']} applied; mismatch estimated at {s['estimated_mismatch_h']:.1f} h)")
+        if s["standard_voila_steps"] else
+        "suggested standard budget: none: not even 500 SAC steps fit the bound at these step costs "
+        "(measured on a loaded machine? rerun the curves on an idle one, or raise the bound)",
     ])
 
 
