@@ -16,6 +16,7 @@ source, or over the frames themselves when given) with ``config.json``, ``meta.j
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -71,6 +72,11 @@ class RAEConfig(Config):
     """Random-affine augmentation: scale drawn from [1 - s, 1 + s]."""
     device: str = "auto"
     """Torch device: "auto" (CUDA when present, else CPU), "cpu", "cuda", "cuda:1", ..."""
+    torch_threads: int = 1
+    """CPU threads for training. Fixed rather than torch's default (the machine's core count) because
+    float reductions split over a different number of threads sum in another order: the same seed then
+    trains different weights on a 2-core and an 8-core machine (measured: 1 vs 2 threads differ from the
+    first steps on)."""
 
     @classmethod
     def cpu(cls, **changes: Any) -> RAEConfig:
@@ -94,6 +100,7 @@ class RAEConfig(Config):
         require(self.latent_l2 >= 0 and self.decoder_weight_decay >= 0, "rae: penalties must be >= 0")
         require(0 <= self.crop_pad_fraction < 0.5, "rae.crop_pad_fraction: must be in [0, 0.5)")
         require(self.device == "auto" or self.device.startswith(("cpu", "cuda")), "rae.device: auto|cpu|cuda[:N]")
+        require(self.torch_threads >= 1, f"rae.torch_threads: must be >= 1, got {self.torch_threads}")
 
 
 def resolve_device(name: str = "auto") -> torch.device:
@@ -262,6 +269,24 @@ def train_rae(
     weight decay through Adam. Augmentations and batches draw from a torch generator seeded by ``seed``.
     """
     frames = resize_frames(_check_frames(frames, "train_rae"), config.resolution_px)
+    with torch_threads(config.torch_threads):
+        return _train_rae(frames, config, seed, progress)
+
+
+@contextlib.contextmanager
+def torch_threads(n: int):
+    """Run the block with ``n`` torch CPU threads, then restore the caller's setting."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+def _train_rae(
+    frames: np.ndarray, config: RAEConfig, seed: int, progress: bool
+) -> tuple[torch.nn.Module, torch.nn.Module, list[float]]:
     torch.manual_seed(seed)  # weight init and kornia's augmentation parameters use the global generator
     device = resolve_device(config.device)
     encoder, decoder = rae_nets.build(config.arch, config.resolution_px, config.latent_dim)

@@ -99,3 +99,23 @@ def test_bad_frames_are_named(tmp_path):
     with pytest.raises(ValueError, match="uint8 frames"):
         load_or_train_rae(["w"], "car", tiny_config(), seed=0, cache_dir=tmp_path,
                           frames=np.zeros((4, 32, 32), np.float32))
+
+
+def test_training_ignores_the_callers_thread_count():
+    """The RAE trains on its own fixed thread count, so a 2-core and an 8-core machine train the same weights.
+
+    Without it this fails: on the 2-core CI machine these settings give different losses at 1 and 2 threads
+    (checked with ``torch_threads=1`` vs ``2`` in the config when this test was written)."""
+    frames = synthetic_frames(64, 64, seed=3)
+    config = tiny_config(resolution_px=64, train_steps=15, batch_size=32)
+    before = torch.get_num_threads()
+    try:
+        runs = []
+        for caller_threads in (1, 2):
+            torch.set_num_threads(caller_threads)
+            runs.append(train_rae(frames, config, seed=0, progress=False)[2])
+            assert torch.get_num_threads() == caller_threads  # the caller's setting is restored
+    finally:
+        torch.set_num_threads(before)
+    assert runs[0] == runs[1]
+
