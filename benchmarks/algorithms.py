@@ -78,7 +78,7 @@ def _train_voila_lidar(ctx: CellContext) -> Any:
 
 
 def _train_survival(ctx: CellContext) -> Any:
-    from algorithms.voila.controls import train_survival
+    from algorithms.voila.survival import train_survival
 
     return train_survival(copy.deepcopy(ctx.config.voila), list(ctx.train_worlds), ctx.demo_path_list(),
                           ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, imitator_rigs=dict(ctx.imitator_rigs),

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 import typing
 from typing import Any
 
@@ -126,6 +127,13 @@ def require(condition: bool, message: str) -> None:
     """Raise :class:`ConfigError` with ``message`` unless ``condition`` holds (for ``validate``)."""
     if not condition:
         raise ConfigError(message)
+
+
+def require_device(key: str, value: str) -> None:
+    """``value`` names a torch device a trainer accepts: ``cpu``, ``cuda``, ``cuda:N`` or ``auto`` (CUDA when
+    present). Whether the machine has it is checked when training starts (algorithms.common.trainer)."""
+    named = value in ("cpu", "cuda", "auto") or re.fullmatch(r"cuda:\d+", value) is not None
+    require(named, f"{key}: {value!r} is not a torch device; use cpu, cuda, cuda:N or auto")
 
 
 SET_HELP = "KEY=VALUE"

@@ -71,6 +71,7 @@ __all__ = [
     "read_plain",
     "rng_state",
     "restore_rng_state",
+    "saved_steps",
     "EpisodeTermsCallback",
     "TqdmCallback",
     "configure_logger",
@@ -304,6 +305,11 @@ def _zip_counters(path: Path) -> dict[str, Any]:
         raise CheckpointError(f"model {path} has no readable data entry ({_first_line(err)}); delete it to retrain") from None
     return {k: data[k] for k in ("num_timesteps", "_n_updates", "_episode_num")
             if isinstance(data.get(k), int) and not isinstance(data.get(k), bool)}
+
+
+def saved_steps(path: str | os.PathLike) -> int:
+    """Env steps an SB3 model zip was saved at (its ``num_timesteps``; read as JSON, never unpickled)."""
+    return int(_zip_counters(Path(path)).get("num_timesteps", 0))
 
 
 def load_weights(model: Any, path: str | os.PathLike, counters: bool = True) -> Any:

@@ -2,8 +2,9 @@
 
 ``make_policy_env`` builds the observation pipeline the paper's policy sees (VOILA Sec. IV-C):
 ``gymnasium.make(world)`` at the encoder's resolution -> optional ``ImitationRewardWrapper`` ->
-``LatentHistoryWrapper`` (``[z_t, z_{t-1}, a_{t-1}]``) or ``LidarHistoryWrapper``. Training and
-evaluation both call it, so every algorithm is evaluated on exactly the observations it trained on.
+``LatentHistoryWrapper`` (``[z_t, z_{t-1}, a_{t-1}]``) or ``LidarHistoryWrapper``. :class:`PolicyEnvs`
+holds one run's recipe for it; training (with a reward) and evaluation (without) both use it, so every
+algorithm is evaluated on exactly the observations, and the episode cap, it trained with.
 """
 
 from __future__ import annotations
@@ -34,6 +35,33 @@ class TrainedPolicy:
     policy_fn: Callable[[Any], np.ndarray]
     make_eval_env: Callable[[str], gymnasium.Env]
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicyEnvs:
+    """One run's recipe for the envs its policy reads: training envs carry a reward, eval envs none.
+
+    rig: the imitator's rig (None: each world's registered imitator rig). encoder: the FrozenEncoder
+    (None for lidar policies). max_episode_steps: the episode cap of training and evaluation alike
+    (None: the world's own). reward_resolution_px: the reward's camera resolution (training only).
+    """
+
+    rig: Any = None
+    encoder: Any = None
+    policy_input: str = "latent"
+    max_episode_steps: int | None = None
+    reward_resolution_px: int | None = None
+
+    def rig_of(self, world_id: str) -> Any:
+        from envs.registry import get_world
+
+        return self.rig if self.rig is not None else get_world(world_id).imitator_rig
+
+    def make(self, world_id: str, reward_fn: RewardFunction | None = None) -> gymnasium.Env:
+        """The policy env of ``world_id``: with ``reward_fn`` the training env, without it the eval env."""
+        return make_policy_env(world_id, self.rig_of(world_id), encoder=self.encoder, policy_input=self.policy_input,
+                               reward_fn=reward_fn, reward_resolution_px=self.reward_resolution_px,
+                               max_episode_steps=self.max_episode_steps)
 
 
 def sb3_policy_fn(model: Any, deterministic: bool = True) -> Callable[[Any], np.ndarray]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from core.config import Config, require
+from core.config import Config, require, require_device
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
 REWARD_SOURCES = ("discriminator", "ground_truth")
@@ -117,6 +117,8 @@ class GaifoConfig(Config):
     """Training episode cap [steps]; None keeps the world's own time limit."""
     checkpoint_every_steps: int = 50_000
     """Save a resumable checkpoint (PPO + discriminator + bookkeeping) every this many env steps."""
+    device: str = "cpu"
+    """Torch device of PPO: "cpu" (default), "cuda", "cuda:N" or "auto"; the discriminator stays on the CPU."""
 
     def validate(self) -> None:
         for name in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs", "disc_batch_size",
@@ -147,6 +149,7 @@ class GaifoConfig(Config):
                 "gaifo.absorbing needs gamma < 1 (the absorbing tail is infinite); set gamma=0.99 or absorbing=false")
         require(self.absorbing_mode in ABSORBING_MODES,
                 f"gaifo.absorbing_mode {self.absorbing_mode!r} unknown; use one of {ABSORBING_MODES}")
+        require_device("gaifo.device", self.device)
         require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")
         rollout = self.n_envs * self.n_steps
         require(rollout % self.batch_size == 0,

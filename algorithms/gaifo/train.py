@@ -28,7 +28,6 @@ import argparse
 import functools
 import json
 import sys
-import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -37,66 +36,49 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.utils import set_random_seed
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-from algorithms.common.checkpoints import (
-    EpisodeStartRecorder,
-    EpisodeTermsCallback,
-    ResumableCheckpointCallback,
-    TqdmCallback,
-    configure_logger,
-    drop_log_rows_after,
-    latest_checkpoint,
-    load_checkpoint,
-    load_weights,
-)
+from algorithms.common.checkpoints import latest_checkpoint, load_weights, read_plain
 from algorithms.common.multiworld import WorldSwitchEnv
-from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
+from algorithms.common.policy import PolicyEnvs, TrainedPolicy
+from algorithms.common.trainer import Trainer, resolve_device
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.relabel import GaifoRoundCallback
 from algorithms.gaifo.transitions import Transitions, absorbing_tail, episode_windows
+from core.atomic import atomic_path, write_json
 
-
-def _save_pair(model: PPO, disc: DiscriminatorTrainer, stem: Path, extra: dict) -> None:
-    """A selected policy (best / final, not a resume point): ``stem.zip`` + ``stem.disc.pt`` side by side."""
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    model.save(str(stem) + ".zip")
-    torch.save({"disc": disc.state_dict(), **extra}, str(stem) + ".disc.pt")
+__all__ = ["GaifoTrainer", "expert_transitions", "latest_checkpoint", "main", "train_gaifo", "train_gaifo_on_envs"]
 
 
 class _Bookkeeper(BaseCallback):
     """Keeps the best-return policy, saved at rollout end: exactly the policy that produced those returns
     (PPO has not yet updated on them)."""
 
-    def __init__(self, config: GaifoConfig, disc: DiscriminatorTrainer, out_dir: Path, state: dict):
+    def __init__(self, trainer: GaifoTrainer):
         super().__init__()
-        self.config, self.disc, self.out_dir, self.state = config, disc, out_dir, state
+        self.trainer = trainer
 
     def _on_step(self) -> bool:
         return True
 
     def on_round(self, rounds: GaifoRoundCallback) -> None:
-        returns = rounds.round_disc_returns if self.config.best_by == "disc_return" else rounds.round_env_returns
+        config, state = self.trainer.config, self.trainer.state
+        returns = rounds.round_disc_returns if config.best_by == "disc_return" else rounds.round_env_returns
         if not returns:
             return  # no episode finished in this rollout: nothing on-policy to compare
         value = float(np.mean(returns))
-        self.logger.record("gaifo/best_return", max(value, self.state["best_return"]))
-        if value > self.state["best_return"]:
-            self.state.update(best_return=value, best_step=int(self.model.num_timesteps),
-                              best_episodes=len(returns))
-            _save_pair(self.model, self.disc, self.out_dir / "best" / "model", {"bookkeeping": dict(self.state)})
-            (self.out_dir / "best" / "meta.json").write_text(json.dumps(self._best_meta(), indent=2))
-
-    def _best_meta(self) -> dict:
-        return {"best_by": self.config.best_by, "best_return": self.state["best_return"],
-                "best_step": self.state["best_step"], "episodes_averaged": self.state["best_episodes"],
+        self.logger.record("gaifo/best_return", max(value, state["best_return"]))
+        if value > state["best_return"]:
+            state.update(best_return=value, best_step=int(self.model.num_timesteps), best_episodes=len(returns))
+            best = self.trainer.out_dir / "best"
+            self.trainer.save_policy(self.model, best / "model")
+            write_json(best / "meta.json", {
+                "best_by": config.best_by, "best_return": state["best_return"], "best_step": state["best_step"],
+                "episodes_averaged": state["best_episodes"],
                 "selection": "mean return of the episodes that ended in one rollout, under "
-                             + ("the discriminator reward" if self.config.best_by == "disc_return"
-                                else "the env's own reward")}
+                             + ("the discriminator reward" if config.best_by == "disc_return" else "the env's own reward")})
 
 
 def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, stride: int = 1,
@@ -131,6 +113,91 @@ def _time_limits(config: GaifoConfig, venv: Any, given: Sequence[int] | None = N
                          "set gaifo.max_episode_steps") from err
 
 
+class GaifoTrainer(Trainer):
+    """PPO whose rollout rewards a discriminator round rewrites (GaifoRoundCallback); the evaluated policy
+    is the one with the best on-policy return (``best/``), saved with its discriminator."""
+
+    checkpoint_prefix = "gaifo"
+
+    def __init__(self, config: GaifoConfig, env_fns: Sequence[Callable[[], gym.Env]], expert: Transitions,
+                 latent_dim: int, out_dir: str | Path, seed: int, ppo_class: type[PPO] = PPO,
+                 time_limits: Sequence[int] | None = None, **kwargs: Any):
+        if len(env_fns) != config.n_envs:
+            raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
+        super().__init__(config, out_dir, seed, **kwargs)
+        self._env_fns = list(env_fns)
+        self.expert, self.latent_dim, self.ppo_class = expert, int(latent_dim), ppo_class
+        self.given_time_limits = time_limits
+        self.time_limits: list[int] | None = None  # resolved from the VecEnv in setup()
+        self.state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0}
+        self.disc: DiscriminatorTrainer | None = None
+        self.rounds: GaifoRoundCallback | None = None
+        self.running_disc_return: np.ndarray | None = None  # each env's D return so far in its episode (resume)
+
+    def env_fns(self) -> list[Callable[[], gym.Env]]:
+        return self._env_fns
+
+    def vec_env_class(self) -> type:
+        return SubprocVecEnv if self.config.vec_env == "subproc" else DummyVecEnv
+
+    def setup(self, venv: Any) -> None:
+        obs_dim = venv.observation_space.shape[0]
+        if obs_dim < 2 * self.latent_dim:
+            raise ValueError(f"policy observation has {obs_dim} values, fewer than 2 * latent_dim "
+                             f"({2 * self.latent_dim}); wrap the env in LatentHistoryWrapper with the same encoder "
+                             "as the demonstration")
+        self.time_limits = _time_limits(self.config, venv, self.given_time_limits)
+        self.disc = DiscriminatorTrainer(self.latent_dim, self.expert, self.config, seed=self.seed)
+
+    def build_model(self, venv: Any, device: str) -> PPO:
+        c = self.config
+        return self.ppo_class("MlpPolicy", venv, n_steps=c.n_steps, batch_size=c.batch_size, n_epochs=c.n_epochs,
+                              learning_rate=c.learning_rate, gamma=c.gamma, gae_lambda=c.gae_lambda,
+                              ent_coef=c.ent_coef, policy_kwargs={"net_arch": list(c.net_arch)}, seed=self.seed,
+                              device=device, verbose=0)
+
+    def callbacks(self, model: PPO) -> list[BaseCallback]:
+        keeper = _Bookkeeper(self)
+        self.rounds = GaifoRoundCallback(self.disc, self.latent_dim, on_round=keeper.on_round,
+                                         time_limits=self.time_limits)
+        if self.running_disc_return is not None:
+            self.rounds._running_disc_return = self.running_disc_return
+        return [self.rounds, keeper]  # rounds first: it relabels before anything reads the rollout
+
+    # checkpoints: saved at a rollout start, right after the PPO update, with D as it was for that rollout
+    def extra_state(self) -> dict[str, Any]:
+        running = None if self.rounds is None else self.rounds._running_disc_return
+        return {"disc": self.disc.state_dict(), "bookkeeping": dict(self.state),
+                "running_disc_return": None if running is None else torch.from_numpy(running.copy())}
+
+    def load_extra_state(self, extra: dict[str, Any] | None) -> None:
+        self.disc.load_state_dict(extra["disc"])
+        self.state.update(extra["bookkeeping"])
+        running = extra.get("running_disc_return")
+        self.running_disc_return = None if running is None else running.numpy().astype(np.float64)
+
+    def save_sidecar(self, stem: Path) -> None:
+        with atomic_path(stem.with_name(stem.name + ".disc.pt")) as tmp:
+            torch.save({"disc": self.disc.state_dict(), "bookkeeping": dict(self.state)}, tmp)
+
+    def load_sidecar(self, stem: Path) -> None:
+        path = stem.with_name(stem.name + ".disc.pt")
+        payload = read_plain(path, "discriminator", "delete the run folder's final/ to retrain")
+        self.disc.load_state_dict(payload["disc"])
+        self.state.update(payload["bookkeeping"])
+
+    def select(self, model: PPO) -> tuple[PPO, dict[str, Any]]:
+        if self.state["best_step"] is not None:
+            model, selected = load_weights(model, self.out_dir / "best" / "model.zip"), "best"  # final is saved
+        else:
+            selected = "final (no episode ended during training)"
+        return model, {"best_by": self.config.best_by, "best_return": self.state["best_return"],
+                       "best_step": self.state["best_step"], "selected": selected}
+
+    def meta(self) -> dict[str, Any]:
+        return {"expert_transitions": int(len(self.expert)), "latent_dim": self.latent_dim}
+
+
 def train_gaifo_on_envs(
     config: GaifoConfig,
     env_fns: Sequence[Callable[[], gym.Env]],
@@ -151,76 +218,8 @@ def train_gaifo_on_envs(
     the newest checkpoint in ``out_dir/checkpoints``. Returns the selected PPO model (best on-policy
     return; the final one if no episode ever ended) and the run's meta dict.
     """
-    if len(env_fns) != config.n_envs:
-        raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
-    set_random_seed(seed)
-    # the recorder lets a resumed run rebuild each env's episode in progress exactly (checkpoints.py)
-    monitored = [lambda fn=fn: EpisodeStartRecorder(Monitor(fn())) for fn in env_fns]
-    venv = (SubprocVecEnv(monitored) if config.vec_env == "subproc" else DummyVecEnv(monitored))
-    venv.seed(seed)
-
-    disc = DiscriminatorTrainer(latent_dim, expert, config, seed=seed)
-    state: dict[str, Any] = {"best_return": -float("inf"), "best_step": None, "best_episodes": 0}
-    ckpt = latest_checkpoint(out_dir / "checkpoints", name_prefix="gaifo")
-    running_disc_return = None  # each env's discriminator return so far in its episode in progress
-    model = ppo_class(
-        "MlpPolicy", venv, n_steps=config.n_steps, batch_size=config.batch_size, n_epochs=config.n_epochs,
-        learning_rate=config.learning_rate, gamma=config.gamma, gae_lambda=config.gae_lambda,
-        ent_coef=config.ent_coef, policy_kwargs={"net_arch": list(config.net_arch)}, seed=seed,
-        device="cpu", verbose=0,
-    )
-    if ckpt is not None:  # tensors and plain data only, loaded into the freshly built PPO (never unpickled)
-        extra = load_checkpoint(ckpt, model)
-        drop_log_rows_after(out_dir / "logs", ckpt.steps)
-        disc.load_state_dict(extra["disc"])
-        state.update(extra["bookkeeping"])
-        running_disc_return = extra.get("running_disc_return")
-    obs_dim = venv.observation_space.shape[0]
-    if obs_dim < 2 * latent_dim:
-        raise ValueError(f"policy observation has {obs_dim} values, fewer than 2 * latent_dim ({2 * latent_dim});"
-                         " wrap the env in LatentHistoryWrapper with the same encoder as the demonstration")
-    model.set_logger(configure_logger(out_dir / "logs"))
-    keeper = _Bookkeeper(config, disc, out_dir, state)
-    rounds = GaifoRoundCallback(disc, latent_dim, on_round=keeper.on_round, time_limits=_time_limits(config, venv, time_limits))
-    if running_disc_return is not None:
-        rounds._running_disc_return = running_disc_return.numpy().astype(np.float64)
-
-    def extra_state() -> dict[str, Any]:
-        running = rounds._running_disc_return
-        return {"disc": disc.state_dict(), "bookkeeping": dict(state),
-                "running_disc_return": None if running is None else torch.from_numpy(running.copy())}
-
-    callbacks: list[BaseCallback] = [
-        rounds,  # first: relabels before anything reads the rollout
-        keeper,
-        # on-policy: saved at rollout start, right after the PPO update, with D as it was for that rollout
-        ResumableCheckpointCallback(out_dir / "checkpoints", config.checkpoint_every_steps, name_prefix="gaifo",
-                                    save_replay_buffer=False,
-                                    extra_state=extra_state),
-        EpisodeTermsCallback(out_dir / "logs" / "episodes.csv"),  # per-episode env return and length
-        TqdmCallback(config.total_steps, desc=f"gaifo seed {seed}", disable=not progress),
-    ]
-    remaining = config.total_steps - model.num_timesteps
-    if remaining > 0:
-        model.learn(remaining, callback=CallbackList(callbacks), reset_num_timesteps=ckpt is None)
-    _save_pair(model, disc, out_dir / "final" / "model", {"bookkeeping": dict(state)})
-    venv.close()
-
-    meta = {"algorithm": "gaifo", "seed": seed, "total_steps": int(model.num_timesteps),
-            "resumed_from": str(ckpt.model_path) if ckpt is not None else None, "config": config.to_dict(),
-            "best_by": config.best_by, "best_return": state["best_return"], "best_step": state["best_step"]}
-    if state["best_step"] is not None:
-        selected = load_weights(model, out_dir / "best" / "model.zip")  # final is saved: reuse the model
-        meta["selected"] = "best"
-    else:
-        selected = model
-        meta["selected"] = "final (no episode ended during training)"
-    (out_dir / "selection.json").write_text(json.dumps(
-        {k: meta[k] for k in ("best_by", "best_return", "best_step", "selected")}, indent=2))
-    return selected, meta
+    return GaifoTrainer(config, env_fns, expert, latent_dim, out_dir, seed, ppo_class=ppo_class,
+                        time_limits=time_limits, progress=progress).run()
 
 
 def demo_pipeline(demo: Any, policy_px: int) -> dict:
@@ -264,38 +263,30 @@ def train_gaifo(
         raise ValueError("train_gaifo: train_worlds is empty; pass at least one world id, e.g. voila/Road-01-v0")
     if not demo_paths:
         raise ValueError("train_gaifo: demo_paths is empty; record one with `python -m envs record-demo`")
-    started = time.time()
+    train_worlds = list(train_worlds)
     demos = [load_demo(p, resolution=encoder.resolution_px) for p in demo_paths]
     expert = expert_transitions([encoder.encode(d.frames) for d in demos], config.disc_frames,
                                 config.disc_frame_stride, [bool(d.meta.get("collided", False)) for d in demos])
-
-    def rig_of(world_id: str) -> Any:
-        return rig if rig is not None else get_world(world_id).imitator_rig
-
-    def make_env(world_id: str) -> gym.Env:
-        return make_policy_env(world_id, rig_of(world_id), encoder, max_episode_steps=config.max_episode_steps)
+    worlds = PolicyEnvs(rig=rig, encoder=encoder, max_episode_steps=config.max_episode_steps)
 
     def make_switching_env() -> gym.Env:
-        return WorldSwitchEnv([make_env(w) for w in train_worlds], list(train_worlds))
+        return WorldSwitchEnv([worlds.make(w) for w in train_worlds], train_worlds)
 
-    if config.n_envs % len(train_worlds) == 0:
-        env_fns = [functools.partial(make_env, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
+    balanced = config.n_envs % len(train_worlds) == 0
+    if balanced:
+        env_fns = [functools.partial(worlds.make, train_worlds[i % len(train_worlds)]) for i in range(config.n_envs)]
     else:
         env_fns = [make_switching_env] * config.n_envs
     limits = {get_world(w).max_episode_steps for w in train_worlds}
-    if len(limits) > 1 and config.n_envs % len(train_worlds) != 0 and config.max_episode_steps is None:
-        raise ValueError(f"train_gaifo: worlds {list(train_worlds)} have different time limits {sorted(limits)}; "
+    if len(limits) > 1 and not balanced and config.max_episode_steps is None:
+        raise ValueError(f"train_gaifo: worlds {train_worlds} have different time limits {sorted(limits)}; "
                          "set gaifo.max_episode_steps or make n_envs a multiple of the number of worlds")
     time_limits = [config.max_episode_steps or get_world(train_worlds[i % len(train_worlds)]).max_episode_steps
                    for i in range(config.n_envs)]
-    model, meta = train_gaifo_on_envs(config, env_fns, expert, encoder.latent_dim, out_dir, seed,
-                                      progress=progress, time_limits=time_limits)
-    meta.update(train_worlds=list(train_worlds), demo_paths=[str(p) for p in demo_paths],
-                demo_pipeline=[demo_pipeline(d, encoder.resolution_px) for d in demos],
-                expert_transitions=int(len(expert)), latent_dim=int(encoder.latent_dim),
-                wall_time_s=round(time.time() - started, 1), out_dir=str(out_dir))
-    (Path(out_dir) / "meta.json").write_text(json.dumps(meta, indent=2, default=str))
-    return TrainedPolicy(sb3_policy_fn(model), make_env, meta)
+    pipeline = [demo_pipeline(d, encoder.resolution_px) for d in demos]
+    return GaifoTrainer(config, env_fns, expert, encoder.latent_dim, out_dir, seed, time_limits=time_limits,
+                        progress=progress, worlds=worlds, train_worlds=train_worlds, demos=demo_paths,
+                        meta_extra={"demo_pipeline": pipeline}).train()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -324,6 +315,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         gaifo_overrides, rae_overrides = split_prefixed(parse_overrides(args.set, "total_steps=20000"), "rae")
         config = GaifoConfig().apply(gaifo_overrides)
+        resolve_device("device", config.device)  # CUDA asked for and absent: refused before any training
         rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae_overrides)
         for world in args.worlds:
             get_world(world)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 
 from algorithms.voila.reward import VoilaRewardConfig
-from core.config import Config, require
+from core.config import Config, require, require_device
 
 POLICY_INPUTS = ("latent", "lidar")
 
@@ -45,8 +45,8 @@ class VoilaConfig(Config):
     """Training episode cap [steps]; None keeps the world's own time limit."""
     policy_input: str = "latent"
     """"latent" (RAE codes [z_t, z_{t-1}, a_{t-1}]) or "lidar" ([scan_t, scan_{t-1}, a_{t-1}])."""
-    device: str = "auto"
-    """Torch device for SAC: "auto" (CUDA when present), "cpu", "cuda"."""
+    device: str = "cpu"
+    """Torch device of SAC: "cpu" (default), "cuda", "cuda:N" or "auto" (CUDA when present)."""
     reward: VoilaRewardConfig = dataclasses.field(default_factory=VoilaRewardConfig)
     """The keypoint reward's constants (detector, resolution, window, min_matches, lambda, ...)."""
 
@@ -67,7 +67,7 @@ class VoilaConfig(Config):
         require(self.checkpoint_every_steps >= 1, "voila.checkpoint_every_steps: must be >= 1")
         require(self.max_episode_steps is None or self.max_episode_steps >= 1, "voila.max_episode_steps: >= 1")
         require(self.policy_input in POLICY_INPUTS, f"voila.policy_input: {self.policy_input!r}; choose {POLICY_INPUTS}")
-        require(self.device == "auto" or self.device.startswith(("cpu", "cuda")), "voila.device: auto|cpu|cuda[:N]")
+        require_device("voila.device", self.device)
 
     def check_consistent(self) -> None:
         """Cross-field checks run by the trainer once every override is applied (so keys can be set one by one)."""

@@ -7,10 +7,11 @@ each episode runs on one training world (drawn from the seeded RNG) with that wo
     python -m algorithms.voila.train --worlds voila/Road-01-v0 voila/Road-02-v0 --demo-rig car \
         --out runs/voila-matched --set total_steps=2000 --set rae.arch=small_conv --set rae.resolution_px=64
 
-Run folder: ``config.json`` (resolved), ``meta.json``, ``model.zip`` (final), ``checkpoints/`` (resumable),
-``logs/progress.csv``, ``logs/episodes.csv`` (episode reward, F, V, matches, retrieval index,
-collisions), ``logs/tb/`` (TensorBoard). Re-running on the same folder resumes from the last checkpoint
-(or returns the finished model).
+The run lifecycle is :class:`algorithms.common.trainer.Trainer`'s; VOILA plugs in SAC and an env whose
+wrapper pays the keypoint reward (:class:`VoilaTrainer`). Run folder: ``config.json``, ``meta.json``,
+``selection.json``, ``final/model.zip``, ``checkpoints/`` (resumable, at episode ends), ``logs/progress.csv``,
+``logs/episodes.csv`` (episode reward, F, V, matches, retrieval index, collisions), ``logs/tb/``.
+Re-running on the same folder resumes from the last checkpoint (or returns the finished model).
 """
 
 from __future__ import annotations
@@ -19,27 +20,15 @@ import argparse
 import json
 import os
 import sys
-import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from algorithms.common.checkpoints import (
-    EpisodeStartRecorder,
-    EpisodeTermsCallback,
-    ResumableCheckpointCallback,
-    TqdmCallback,
-    configure_logger,
-    drop_log_rows_after,
-    latest_checkpoint,
-    load_checkpoint,
-    load_weights,
-)
 from algorithms.common.multiworld import WorldSwitchEnv
-from algorithms.common.policy import TrainedPolicy, make_policy_env, sb3_policy_fn
+from algorithms.common.policy import PolicyEnvs, TrainedPolicy
 from algorithms.common.reward_api import RewardFunction
+from algorithms.common.trainer import Trainer, resolve_device
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.reward import VoilaReward
 
@@ -56,34 +45,57 @@ def voila_reward_for(demo: DemoSource, config: VoilaConfig) -> VoilaReward:
     return VoilaReward.from_demo_file(demo, config.reward)
 
 
-def _default_rig(world_id: str) -> str:
-    from envs.registry import get_world
-
-    return get_world(world_id).imitator_rig
+def policy_envs(config: VoilaConfig, encoder: Any, rig: Any = None) -> PolicyEnvs:
+    """VOILA's policy envs: ``config.policy_input`` observations, the reward's own camera resolution."""
+    return PolicyEnvs(rig=rig, encoder=encoder, policy_input=config.policy_input,
+                      max_episode_steps=config.max_episode_steps, reward_resolution_px=config.reward.resolution_px)
 
 
 def make_training_env(
-    config: VoilaConfig, train_worlds: Sequence[str], demos: Sequence[DemoSource], encoder: Any, rig: Any,
+    config: VoilaConfig, train_worlds: Sequence[str], demos: Sequence[DemoSource], encoder: Any, rig: Any = None,
     reward_factory: RewardFactory = voila_reward_for,
-):
-    """The env SAC trains on: per world, camera -> reward -> history wrapper; several worlds switch per episode."""
-    per_world = [
-        make_policy_env(
-            world_id,
-            rig,
-            encoder=encoder,
-            policy_input=config.policy_input,
-            reward_fn=reward_factory(demo, config),
-            reward_resolution_px=config.reward.resolution_px,
-            max_episode_steps=config.max_episode_steps,
-        )
-        for world_id, demo in zip(train_worlds, demos, strict=True)
-    ]
+) -> WorldSwitchEnv:
+    """The env SAC trains on: per world, camera -> reward -> history wrapper; a world drawn per episode."""
+    envs = policy_envs(config, encoder, rig)
+    per_world = [envs.make(w, reward_fn=reward_factory(d, config)) for w, d in zip(train_worlds, demos, strict=True)]
     return WorldSwitchEnv(per_world, list(train_worlds))
 
 
-def _ent_coef(value: str) -> str | float:
-    return value if value.startswith("auto") else float(value)
+class VoilaTrainer(Trainer):
+    """SAC on one env whose wrapper pays ``reward_factory``'s reward (VOILA's, or a control's)."""
+
+    checkpoint_prefix = "voila"
+    log_interval = 10
+
+    def __init__(self, config: VoilaConfig, train_worlds: Sequence[str], demos: Sequence[DemoSource], encoder: Any,
+                 out_dir: str | os.PathLike, seed: int, rig: Any = None,
+                 reward_factory: RewardFactory = voila_reward_for, **kwargs: Any):
+        train_worlds, demos = list(train_worlds), list(demos)
+        if not train_worlds or len(train_worlds) != len(demos):
+            raise ValueError(f"train_voila: need one demonstration per training world, got {len(train_worlds)} "
+                             f"worlds and {len(demos)} demos")
+        kwargs.setdefault("algorithm", "voila" if config.policy_input == "latent" else "voila-lidar")
+        super().__init__(config, out_dir, seed, worlds=policy_envs(config, encoder, rig), train_worlds=train_worlds,
+                         demos=demos, **kwargs)
+        self.reward_factory = reward_factory
+
+    def check_config(self) -> None:
+        super().check_config()
+        self.config.check_consistent()
+
+    def env_fns(self) -> list[Callable[[], Any]]:
+        return [lambda: make_training_env(self.config, self.train_worlds, self.demos, self.worlds.encoder,
+                                          self.worlds.rig, self.reward_factory)]
+
+    def build_model(self, venv: Any, device: str) -> Any:
+        from stable_baselines3 import SAC
+
+        c = self.config
+        ent_coef = c.ent_coef if c.ent_coef.startswith("auto") else float(c.ent_coef)
+        return SAC("MlpPolicy", venv, learning_rate=c.learning_rate, buffer_size=c.buffer_size,
+                   learning_starts=c.learning_starts, batch_size=c.batch_size, gamma=c.gamma, train_freq=c.train_freq,
+                   gradient_steps=c.gradient_steps, ent_coef=ent_coef, policy_kwargs={"net_arch": list(c.net_arch)},
+                   seed=self.seed, device=device)
 
 
 def train_voila(
@@ -97,93 +109,18 @@ def train_voila(
     rig: Any = None,
     resume: bool = True,
     reward_factory: RewardFactory = voila_reward_for,
+    **trainer_kwargs: Any,
 ) -> TrainedPolicy:
     """Train (or resume, or reload) VOILA; returns a :class:`TrainedPolicy` evaluated on latent/lidar obs.
 
     train_worlds: gymnasium ids; demo_paths: one demonstration per world (a video path, or uint8
     frames [N, H, W, 3]). encoder: the shared FrozenEncoder (None allowed for ``policy_input="lidar"``).
-    rig: the imitator's rig (default: the first world's registered imitator rig). reward_factory: builds
+    rig: the imitator's rig (default: each world's registered imitator rig). reward_factory: builds
     each world's reward from its demonstration (default VOILA's; the controls pass theirs).
+    trainer_kwargs: :class:`~algorithms.common.trainer.Trainer` options (``algorithm``, ``meta_extra``, ...).
     """
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.utils import set_random_seed
-
-    config.validate()
-    config.check_consistent()
-    train_worlds = list(train_worlds)
-    demo_paths = list(demo_paths)
-    if not train_worlds or len(train_worlds) != len(demo_paths):
-        raise ValueError(
-            f"train_voila: need one demonstration per training world, got {len(train_worlds)} worlds and "
-            f"{len(demo_paths)} demos"
-        )
-    rig = rig if rig is not None else _default_rig(train_worlds[0])
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    ckpt_dir, log_dir = out_dir / "checkpoints", out_dir / "logs"
-    (out_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
-
-    set_random_seed(seed)
-    # the recorder lets a checkpoint taken at an episode end restart the next episode exactly (checkpoints.py)
-    env = EpisodeStartRecorder(make_training_env(config, train_worlds, demo_paths, encoder, rig, reward_factory))
-    device = config.device
-    started = time.perf_counter()
-    final_path = out_dir / "model.zip"
-    ckpt = latest_checkpoint(ckpt_dir) if resume else None
-    # always built as a fresh run builds it; a saved run's tensors are then loaded into it (never unpickled)
-    model = SAC(
-        "MlpPolicy",
-        env,
-        learning_rate=config.learning_rate,
-        buffer_size=config.buffer_size,
-        learning_starts=config.learning_starts,
-        batch_size=config.batch_size,
-        gamma=config.gamma,
-        train_freq=config.train_freq,
-        gradient_steps=config.gradient_steps,
-        ent_coef=_ent_coef(config.ent_coef),
-        policy_kwargs={"net_arch": list(config.net_arch)},
-        seed=seed,
-        device=device,
-    )
-    if resume and final_path.exists():
-        load_weights(model, final_path)
-    elif ckpt is not None:
-        load_checkpoint(ckpt, model)
-        drop_log_rows_after(log_dir, ckpt.steps)
-    steps_before = int(model.num_timesteps)
-    remaining = config.total_steps - steps_before
-    if remaining > 0:
-        model.set_logger(configure_logger(log_dir))
-        callbacks = [
-            ResumableCheckpointCallback(ckpt_dir, config.checkpoint_every_steps, name_prefix="voila"),
-            EpisodeTermsCallback(log_dir / "episodes.csv"),
-            TqdmCallback(config.total_steps, desc=f"voila seed {seed}", disable=not progress),
-        ]
-        model.learn(remaining, callback=callbacks, reset_num_timesteps=steps_before == 0, log_interval=10)
-        model.save(final_path)
-    env.close()
-    wall_s = time.perf_counter() - started
-    meta = {
-        "algorithm": "voila" if config.policy_input == "latent" else "voila-lidar",
-        "seed": seed,
-        "train_worlds": train_worlds,
-        "demos": [str(d) if not isinstance(d, np.ndarray) else f"<frames {d.shape}>" for d in demo_paths],
-        "rig": rig if isinstance(rig, str) else str(rig),
-        "total_steps": int(model.num_timesteps),
-        "resumed_from_step": steps_before,
-        "train_wall_s": wall_s,
-        "steps_per_s": (model.num_timesteps - steps_before) / wall_s if remaining > 0 and wall_s > 0 else None,
-        "sb3_device": str(model.device),
-        "encoder": str(getattr(encoder, "path", None)),
-        "out_dir": str(out_dir),
-    }
-    (out_dir / "meta.json").write_text(json.dumps(meta, indent=2))
-
-    def make_eval_env(world_id: str):
-        return make_policy_env(world_id, rig, encoder=encoder, policy_input=config.policy_input)
-
-    return TrainedPolicy(sb3_policy_fn(model), make_eval_env, meta)
+    return VoilaTrainer(config, train_worlds, demo_paths, encoder, out_dir, seed, rig=rig,
+                        reward_factory=reward_factory, progress=progress, resume=resume, **trainer_kwargs).train()
 
 
 # ------------------------------------------------------------------------------------------------ CLI
@@ -210,13 +147,15 @@ def main(argv: list[str] | None = None) -> int:
         config = VoilaConfig().apply(voila_overrides)
         rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae_overrides)
         config.check_consistent()
+        resolve_device("device", config.device)  # CUDA asked for and absent: refused before any training
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     import envs  # noqa: F401
     from envs.demos import cached_demo
+    from envs.registry import get_world
 
-    rig = args.rig or _default_rig(args.worlds[0])
+    rig = args.rig or get_world(args.worlds[0]).imitator_rig
     demo_rig = args.demo_rig or rig
     demos = [cached_demo(w, demo_rig, resolution=config.reward.resolution_px, seed=args.demo_seed) for w in args.worlds]
     encoder = None
@@ -224,7 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         encoder = load_or_train_rae(args.worlds, rig, rae_config, seed=args.seed, progress=not args.no_progress)
     trained = train_voila(config, args.worlds, demos, encoder, args.out, args.seed, progress=not args.no_progress,
                           rig=rig)
-    print(json.dumps(trained.meta, indent=2))
+    print(json.dumps(trained.meta, indent=2, default=str))
     if args.eval_episodes > 0:
         from scipy.spatial.distance import directed_hausdorff
 

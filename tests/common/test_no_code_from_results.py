@@ -106,22 +106,24 @@ def test_extra_state_must_be_plain_data(tmp_path):
 
 
 def test_planted_voila_final_model_is_refused(tmp_path, marker):
-    """train_voila on a folder with a final model.zip reloads it: plant that (lidar policy, no encoder)."""
+    """train_voila on a folder with a finished final/model.zip reloads it: plant that (lidar policy, no encoder)."""
     from algorithms.voila.config import VoilaConfig
     from algorithms.voila.train import train_voila
     from envs.demos import cached_demo
 
-    out = tmp_path / "run"
-    out.mkdir()
-    tiny_sac(make_env()).save(out / "model.zip")
-    plant_zip(out / "model.zip", marker)
-    live(marker, lambda: SAC.load(out / "model.zip", device="cpu"))
+    final = tmp_path / "run" / "final" / "model.zip"
+    final.parent.mkdir(parents=True)
+    planted = tiny_sac(make_env())
+    planted.num_timesteps = 10  # a finished run of the budget below: the trainer reloads it
+    planted.save(final)
+    plant_zip(final, marker)
+    live(marker, lambda: SAC.load(final, device="cpu"))
     demo = cached_demo("voila/Hallway-v0", "robot", resolution=64, seed=0)
     config = VoilaConfig(policy_input="lidar", total_steps=10, net_arch=(16, 16), device="cpu")
     config.override("reward.resolution_px", 64)
     with pytest.raises(CheckpointError) as err:
-        train_voila(config, ["voila/Hallway-v0"], [demo], None, out, seed=0, progress=False)
-    assert_refused(err, out / "model.zip")
+        train_voila(config, ["voila/Hallway-v0"], [demo], None, tmp_path / "run", seed=0, progress=False)
+    assert_refused(err, final)
     assert not marker.exists()
 
 

@@ -1,6 +1,7 @@
 """GAIfO loop on the stand-in latent world: relabelling reaches PPO's update; checkpoints resume."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -191,7 +192,9 @@ def test_resume_restores_ppo_and_discriminator_exactly(tmp_path):
     ckpt = latest_checkpoint(tmp_path / "checkpoints")
     assert ckpt.steps == 256  # rollout starts at 128 and 256 were due; keep_last=2 keeps both
     saved = torch.load(ckpt.extra_path, weights_only=False)["extra"]
-    # a budget already reached: load the newest checkpoint, train nothing, write it out as final
+    # killed after that checkpoint, before final/ was written, with its budget already reached: load the
+    # newest checkpoint, train nothing, write it out as final (a complete final/ would be reloaded instead)
+    shutil.rmtree(tmp_path / "final")
     _, meta = train_gaifo_on_envs(_config(total_steps=256), _envs(2), expert, LATENT, tmp_path, seed=3,
                                   progress=False)
     assert meta["resumed_from"] == str(ckpt.model_path) and meta["total_steps"] == 256
@@ -209,8 +212,6 @@ def test_resumed_run_ends_with_the_uninterrupted_run_weights(tmp_path):
     """Issue 13 point 2 for GAIfO: a run killed right after its 128-step checkpoint (episodes of 20 steps
     straddle it) and resumed ends with the very PPO weights, discriminator and selection of a run that
     was never interrupted."""
-    import shutil
-
     torch.set_num_threads(1)
     expert = expert_transitions([expert_latents()])
     full, resumed = tmp_path / "full", tmp_path / "resumed"

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from algorithms.common.reward_api import RewardFunction
-from algorithms.voila import controls
+from algorithms.voila import survival
 from algorithms.voila.config import VoilaConfig
-from algorithms.voila.controls import SurvivalReward, permutation_seed, shuffled_frames
+from algorithms.voila.controls import permutation_seed, shuffled_frames
+from algorithms.voila.survival import SurvivalReward
 from algorithms.voila.reward import VoilaReward
 
 from .synthetic import sift_config
@@ -68,7 +69,7 @@ def test_survival_reward_gives_the_done_penalty_on_voilas_done_events(demo_frame
 def test_survival_factory_builds_the_survival_reward_for_train_voila(demo_frames):
     config = VoilaConfig()
     config.reward = sift_config()
-    factory = controls.survival_reward_factory(0.3)
+    factory = survival.survival_reward_factory(0.3)
     built = factory(demo_frames, config)
     assert isinstance(built, SurvivalReward) and built.alive_bonus == 0.3 and built.done_penalty == -10.0
 
@@ -83,19 +84,19 @@ def test_alive_bonus_is_the_mean_replay_f_and_cached_by_content(tmp_path, monkey
     calls = []
     monkeypatch.setattr(demos, "load_demo", lambda path, resolution=None: demos.Demo(demo_frames, poses, {}))
     monkeypatch.setattr(diagnose, "render_path", lambda w, rig, p, px: (calls.append(w), demo_frames)[1])
-    first = controls.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    first = survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
     # the imitator rendered at the demo's own poses sees the demo itself here: F = 1 on every step
     assert first["alive_bonus"] == pytest.approx(1.0) and first["n_steps"] == len(demo_frames) - 1
     assert not first["cached"] and first["lost_share"] == 0.0
-    again = controls.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    again = survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
     assert again["cached"] and again["alive_bonus"] == first["alive_bonus"] and len(calls) == 1
     video.write_bytes(b"another demo")  # new content: calibrated again
-    controls.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
     assert len(calls) == 2
-    assert controls.pooled_alive_bonus([{"alive_bonus": 0.2, "n_steps": 30}, {"alive_bonus": 0.4, "n_steps": 10}]) \
+    assert survival.pooled_alive_bonus([{"alive_bonus": 0.2, "n_steps": 30}, {"alive_bonus": 0.4, "n_steps": 10}]) \
         == pytest.approx(0.25)
     with pytest.raises(FileNotFoundError, match="record it first"):
-        controls.calibrate_alive_bonus("voila/Road-01-v0", "car", tmp_path / "nope.mp4", sift_config())
+        survival.calibrate_alive_bonus("voila/Road-01-v0", "car", tmp_path / "nope.mp4", sift_config())
 
 
 def test_calibration_replays_control_rate_poses_after_the_run_up(tmp_path, monkeypatch, demo_frames):
@@ -112,8 +113,8 @@ def test_calibration_replays_control_rate_poses_after_the_run_up(tmp_path, monke
     monkeypatch.setattr(demos, "load_demo", lambda path, resolution=None: demos.Demo(
         demo_frames, poses, {"frames_per_step": 2, "run_up_m": 1.0}))
     monkeypatch.setattr(diagnose, "render_path", lambda w, rig, p, px: (seen.append(p), demo_frames[: len(p)])[1])
-    result = controls.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    result = survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
     assert result["replay_start_frame"] == 4 and result["frames_per_step"] == 2
     np.testing.assert_array_equal(seen[0], poses[4::2])
-    assert controls.replay_start_frame(poses, 0.0, 2) == 0
-    assert controls.replay_start_frame(poses, 1.1, 2) == 4  # frame 5 is the first past 1.1 m; grid of 2 -> 4
+    assert survival.replay_start_frame(poses, 0.0, 2) == 0
+    assert survival.replay_start_frame(poses, 1.1, 2) == 4  # frame 5 is the first past 1.1 m; grid of 2 -> 4

@@ -66,8 +66,8 @@ def test_resume_after_first_checkpoint_is_byte_identical(tiny_road_encoder, demo
         assert progress[1] == ""
     assert len({row.split(",")[2] for row in _episodes(tmp_path / "full")[1:]}) == 2  # both worlds were driven
 
-    _, a, _ = load_from_zip_file(tmp_path / "full" / "model.zip", load_data=False)
-    _, b, _ = load_from_zip_file(stopped / "model.zip", load_data=False)
+    _, a, _ = load_from_zip_file(tmp_path / "full" / "final" / "model.zip", load_data=False)
+    _, b, _ = load_from_zip_file(stopped / "final" / "model.zip", load_data=False)
     for key, value in a["policy"].items():
         assert torch.equal(value, b["policy"][key]), key
     for key, value in a["critic.optimizer"]["state"].items():

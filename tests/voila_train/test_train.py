@@ -76,7 +76,8 @@ def test_train_checkpoint_resume_and_evaluate(encoder, demo, tmp_path):
     out = tmp_path / "run"
     trained = train_voila(tiny_config(), [WORLD], [demo], encoder, out, seed=0, progress=False)
     assert trained.meta["total_steps"] == 40 and trained.meta["resumed_from_step"] == 0
-    for name in ("model.zip", "config.json", "meta.json", "logs/episodes.csv", "logs/progress.csv"):
+    for name in ("final/model.zip", "config.json", "meta.json", "selection.json", "logs/episodes.csv",
+                 "logs/progress.csv"):
         assert (out / name).exists(), name
     # checkpoints wait for the first episode end at or after each multiple of 20 steps (exact resume)
     ends = [int(line.split(",")[0]) for line in (out / "logs/episodes.csv").read_text().splitlines()[1:]]
@@ -85,7 +86,7 @@ def test_train_checkpoint_resume_and_evaluate(encoder, demo, tmp_path):
     assert VoilaConfig.from_dict(json.loads((out / "config.json").read_text())).total_steps == 40
 
     # an interrupted run: drop the final model, resume from the last checkpoint with a larger budget
-    (out / "model.zip").unlink()
+    (out / "final" / "model.zip").unlink()
     resumed = train_voila(tiny_config(total_steps=60), [WORLD], [demo], encoder, out, seed=0, progress=False)
     assert resumed.meta["resumed_from_step"] == saved[-1] and resumed.meta["total_steps"] == 60
 
