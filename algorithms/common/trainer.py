@@ -290,4 +290,31 @@ class Trainer:
         return TrainedPolicy(sb3_policy_fn(model), self.worlds.make, meta)
 
 
-__all__ = ["META_KEYS", "Trainer", "describe_demos", "resolve_device"]
+# -- the trainers' command lines -------------------------------------------------------------------
+def add_run_arguments(parser: Any, section: str, example: str) -> None:
+    """The options every trainer CLI has: ``--out``, ``--seed``, ``--set``, ``--rae-cpu``, ``--no-progress``."""
+    parser.add_argument("--out", required=True, help="run folder (re-run to resume)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help=f"{section} override, e.g. --set {example} (repeatable; prefix rae. for the RAE)")
+    parser.add_argument("--rae-cpu", action="store_true", help="start from RAEConfig.cpu() (small conv, 64 px)")
+    parser.add_argument("--no-progress", action="store_true")
+
+
+def configs_from_args(args: Any, config_cls: type, example: str) -> tuple[Any, Any]:
+    """(the trainer's config, the RAE's) from ``--set`` and ``--rae-cpu``.
+
+    Raises :class:`ConfigError` (one line) for a bad key or value and for a device this machine lacks,
+    so a CLI refuses before it trains the RAE or anything else.
+    """
+    from algorithms.common.rae import RAEConfig
+    from core.config import parse_overrides, split_prefixed
+
+    own, rae = split_prefixed(parse_overrides(args.set, example), "rae")
+    config = config_cls().apply(own)
+    rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae)
+    resolve_device("device", config.device)
+    return config, rae_config
+
+
+__all__ = ["META_KEYS", "Trainer", "add_run_arguments", "configs_from_args", "describe_demos", "resolve_device"]

@@ -42,7 +42,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from algorithms.common.checkpoints import latest_checkpoint, load_weights, read_plain
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import PolicyEnvs, TrainedPolicy
-from algorithms.common.trainer import Trainer, resolve_device
+from algorithms.common.trainer import Trainer, add_run_arguments, configs_from_args
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.relabel import GaifoRoundCallback
@@ -295,28 +295,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     Bad input (unknown world or rig, a --set key or value, a missing, empty, undecodable, blank, still or
     featureless demo) exits 2 with one line on stderr, before the RAE or anything else is trained.
     """
-    from algorithms.common.rae import RAEConfig, load_or_train_rae
-    from core.config import ConfigError, parse_overrides, split_prefixed
+    from algorithms.common.rae import load_or_train_rae
+    from core.config import ConfigError
     from envs.demos import DemoError, check_demo, load_demo
     from envs.registry import get_rig, get_world
 
     parser = argparse.ArgumentParser(prog="python -m algorithms.gaifo.train", description=__doc__.split("\n")[0])
     parser.add_argument("worlds", nargs="+", help="training world ids, e.g. voila/Road-01-v0 voila/Road-02-v0")
     parser.add_argument("--demo", action="append", required=True, help="demonstration video (repeatable)")
-    parser.add_argument("--out", required=True, help="run folder (resumes if it holds checkpoints)")
     parser.add_argument("--rig", default=None, help="imitator rig (default: each world's imitator rig)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--rae-cpu", action="store_true", help="use RAEConfig.cpu() (small conv, 64 px)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="GaifoConfig override, e.g. --set total_steps=20000 (prefix rae. for the RAE)")
-    parser.add_argument("--no-progress", action="store_true")
+    add_run_arguments(parser, "GaifoConfig", "total_steps=20000")
     args = parser.parse_args(argv)
 
     try:
-        gaifo_overrides, rae_overrides = split_prefixed(parse_overrides(args.set, "total_steps=20000"), "rae")
-        config = GaifoConfig().apply(gaifo_overrides)
-        resolve_device("device", config.device)  # CUDA asked for and absent: refused before any training
-        rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae_overrides)
+        config, rae_config = configs_from_args(args, GaifoConfig, "total_steps=20000")
         for world in args.worlds:
             get_world(world)
             if args.rig is not None:

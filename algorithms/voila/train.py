@@ -28,7 +28,7 @@ import numpy as np
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import PolicyEnvs, TrainedPolicy
 from algorithms.common.reward_api import RewardFunction
-from algorithms.common.trainer import Trainer, resolve_device
+from algorithms.common.trainer import Trainer, add_run_arguments, configs_from_args
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.reward import VoilaReward
 
@@ -125,29 +125,21 @@ def train_voila(
 
 # ------------------------------------------------------------------------------------------------ CLI
 def main(argv: list[str] | None = None) -> int:
-    from algorithms.common.rae import RAEConfig, load_or_train_rae
-    from core.config import ConfigError, parse_overrides, split_prefixed
+    from algorithms.common.rae import load_or_train_rae
+    from core.config import ConfigError
 
     parser = argparse.ArgumentParser(prog="python -m algorithms.voila.train", description=__doc__.split("\n")[0])
     parser.add_argument("--worlds", nargs="+", default=["voila/Road-01-v0", "voila/Road-02-v0"])
     parser.add_argument("--rig", default=None, help="imitator rig (default: the world's imitator rig)")
     parser.add_argument("--demo-rig", default=None, help="demonstrator rig (default: the imitator's = matched)")
     parser.add_argument("--demo-seed", type=int, default=0)
-    parser.add_argument("--out", required=True, help="run folder (re-run to resume)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="VoilaConfig override, e.g. --set total_steps=2000 (repeatable; prefix rae. for the RAE)")
-    parser.add_argument("--rae-cpu", action="store_true", help="start from RAEConfig.cpu() (small conv, 64 px)")
     parser.add_argument("--eval-episodes", type=int, default=0, help="evaluate on each training world after")
-    parser.add_argument("--no-progress", action="store_true")
+    add_run_arguments(parser, "VoilaConfig", "total_steps=2000")
     args = parser.parse_args(argv)
 
     try:
-        voila_overrides, rae_overrides = split_prefixed(parse_overrides(args.set, "total_steps=2000"), "rae")
-        config = VoilaConfig().apply(voila_overrides)
-        rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae_overrides)
+        config, rae_config = configs_from_args(args, VoilaConfig, "total_steps=2000")
         config.check_consistent()
-        resolve_device("device", config.device)  # CUDA asked for and absent: refused before any training
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

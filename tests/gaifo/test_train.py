@@ -9,6 +9,7 @@ import torch
 from gaifo_standin import LATENT, LatentLineEnv, expert_latents
 from stable_baselines3 import PPO
 
+from algorithms.common.trainer import META_KEYS
 from algorithms.gaifo import relabel
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, latest_checkpoint, train_gaifo_on_envs
@@ -150,6 +151,7 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
     cfg = _config(total_steps=256)
     model, meta = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, tmp_path, seed=1, progress=False)
     assert meta["selected"] == "best" and meta["best_by"] == "env_return"
+    assert set(META_KEYS) <= set(meta) and json.loads((tmp_path / "meta.json").read_text())["best_step"] == meta["best_step"]
     best = json.loads((tmp_path / "best" / "meta.json").read_text())
     assert best["best_step"] == meta["best_step"] and np.isfinite(best["best_return"])
     header = (tmp_path / "logs" / "progress.csv").read_text().splitlines()[0].split(",")

@@ -7,8 +7,8 @@ from algorithms.common.reward_api import RewardFunction
 from algorithms.voila import survival
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.controls import permutation_seed, shuffled_frames
-from algorithms.voila.survival import SurvivalReward
 from algorithms.voila.reward import VoilaReward
+from algorithms.voila.survival import SurvivalReward
 
 from .synthetic import sift_config
 

@@ -8,6 +8,7 @@ import torch
 
 from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.rae import RAEConfig, collect_frames, load_or_train_rae
+from algorithms.common.trainer import META_KEYS
 from algorithms.voila.config import VoilaConfig
 from algorithms.voila.train import main, make_training_env, train_voila
 from core.config import ConfigError
@@ -76,6 +77,7 @@ def test_train_checkpoint_resume_and_evaluate(encoder, demo, tmp_path):
     out = tmp_path / "run"
     trained = train_voila(tiny_config(), [WORLD], [demo], encoder, out, seed=0, progress=False)
     assert trained.meta["total_steps"] == 40 and trained.meta["resumed_from_step"] == 0
+    assert set(META_KEYS) <= set(trained.meta) and trained.meta["selected"] == "final"
     for name in ("final/model.zip", "config.json", "meta.json", "selection.json", "logs/episodes.csv",
                  "logs/progress.csv"):
         assert (out / name).exists(), name
@@ -90,6 +92,9 @@ def test_train_checkpoint_resume_and_evaluate(encoder, demo, tmp_path):
     resumed = train_voila(tiny_config(total_steps=60), [WORLD], [demo], encoder, out, seed=0, progress=False)
     assert resumed.meta["resumed_from_step"] == saved[-1] and resumed.meta["total_steps"] == 60
 
+    eval_env = resumed.make_eval_env("voila/Road-03-v0")  # evaluated with the episode cap it trained with
+    assert eval_env.get_wrapper_attr("_max_episode_steps") == 25 and "reward_terms" not in eval_env.reset(seed=0)[1]
+    eval_env.close()
     trajs = evaluate_policy_on_world(resumed.policy_fn, "voila/Road-03-v0", "car", n_episodes=1, seed=0,
                                      make_env=resumed.make_eval_env, max_steps=5)
     assert trajs[0].xy.shape == (trajs[0].length_steps + 1, 2)
