@@ -11,13 +11,15 @@ return (``best_by=disc_return``) is not comparable across rounds because D keeps
 ``algorithms.gaifo.config.BEST_BY``). The choice, the best value and its step are written to
 ``best/meta.json``, ``selection.json`` and ``TrainedPolicy.meta``.
 
-Run folder ``out_dir``: ``config.json``, ``meta.json``, ``selection.json``; ``logs/progress.csv`` (per
+The run lifecycle is :class:`algorithms.common.trainer.Trainer`'s; GAIfO plugs in PPO, the discriminator
+round that rewrites the rollout's rewards, its checkpoint state and the best-return selection
+(:class:`GaifoTrainer`). Run folder ``out_dir``: ``config.json``, ``meta.json``, ``selection.json``; ``logs/progress.csv`` (per
 round: ``gaifo/disc_loss``, ``gaifo/disc_acc_expert``, ``gaifo/disc_acc_agent``, ``gaifo/reward_mean``,
 ``gaifo/absorbing_value`` (mean discounted tail a termination earned), ``gaifo/terminations``,
 ``gaifo/disc_return_mean``, ``gaifo/env_return_mean``, ``gaifo/ep_len_mean``, ``gaifo/best_return`` + SB3's
 PPO stats), ``logs/episodes.csv``, ``logs/tb/`` (TensorBoard); ``checkpoints/`` (common's resumable
 checkpoints, discriminator in ``.extra.pt``); ``best/`` (the selected policy + D), ``final/``. Re-running
-on the same folder resumes from the newest checkpoint.
+on the same folder reloads a finished run, or resumes from the newest checkpoint.
 
     python -m algorithms.gaifo.train voila/Road-01-v0 --demo demo.mp4 --out runs/gaifo --set total_steps=20000
 """
