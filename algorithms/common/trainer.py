@@ -104,7 +104,7 @@ class Trainer:
     config: the algorithm's Config (needs ``total_steps``, ``checkpoint_every_steps``, ``device``).
     out_dir: the run folder; re-running on it resumes. worlds: how the policy sees its worlds (None for
     ready-made envs: then there is no eval env). demos: the demonstrations, for meta only.
-    torch_threads: set torch's thread count for the run (None: leave the process's, e.g. the cell's).
+    torch_threads: set torch's (process-wide) thread count before the run (None: leave it, e.g. as the cell set it).
     algorithm: the name in meta (default ``checkpoint_prefix``). meta_extra: more meta keys from the caller.
     """
 
@@ -221,7 +221,7 @@ class Trainer:
         started = time.perf_counter()
         self.check_config()
         device = resolve_device(f"{self.checkpoint_prefix}.device", self.config.device)
-        if self.torch_threads is not None:
+        if self.torch_threads is not None:  # float sums depend on the thread count: a run's results too
             torch.set_num_threads(self.torch_threads)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         write_json(self.out_dir / "config.json", self.config.to_dict())
@@ -292,12 +292,15 @@ class Trainer:
 
 # -- the trainers' command lines -------------------------------------------------------------------
 def add_run_arguments(parser: Any, section: str, example: str) -> None:
-    """The options every trainer CLI has: ``--out``, ``--seed``, ``--set``, ``--rae-cpu``, ``--no-progress``."""
+    """The options every trainer CLI has: ``--out``, ``--seed``, ``--set``, ``--rae-cpu``, ``--torch-threads``,
+    ``--no-progress``."""
     parser.add_argument("--out", required=True, help="run folder (re-run to resume)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help=f"{section} override, e.g. --set {example} (repeatable; prefix rae. for the RAE)")
     parser.add_argument("--rae-cpu", action="store_true", help="start from RAEConfig.cpu() (small conv, 64 px)")
+    parser.add_argument("--torch-threads", type=int, default=None, metavar="N",
+                        help="torch threads for the run (default: torch's own; the benchmark's cells use 1)")
     parser.add_argument("--no-progress", action="store_true")
 
 
@@ -314,6 +317,8 @@ def configs_from_args(args: Any, config_cls: type, example: str) -> tuple[Any, A
     config = config_cls().apply(own)
     rae_config = (RAEConfig.cpu() if args.rae_cpu else RAEConfig()).apply(rae)
     resolve_device("device", config.device)
+    if args.torch_threads is not None and args.torch_threads < 1:
+        raise ConfigError(f"--torch-threads {args.torch_threads}: must be >= 1 (or left out for torch's default)")
     return config, rae_config
 
 

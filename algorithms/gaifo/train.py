@@ -248,6 +248,7 @@ def train_gaifo(
     seed: int,
     progress: bool = True,
     rig: Any = None,
+    torch_threads: int | None = None,
 ) -> TrainedPolicy:
     """Train GAIfO on ``train_worlds`` against the demonstration videos in ``demo_paths``.
 
@@ -256,7 +257,8 @@ def train_gaifo(
     camera (default: each world's ``imitator_rig``). World assignment: when ``n_envs`` is a multiple of
     the number of worlds, env i runs world ``i % n_worlds`` (exactly balanced); otherwise every env is a
     WorldSwitchEnv drawing a world per episode (as VOILA trains). One discriminator sees the pooled
-    transitions of all demonstrations. Returns the policy with the best on-policy return (see the module docstring).
+    transitions of all demonstrations. torch_threads: torch's thread count for the run (None: leave it).
+    Returns the policy with the best on-policy return (see the module docstring).
     """
     from envs.demos import load_demo
     from envs.registry import get_world
@@ -288,7 +290,7 @@ def train_gaifo(
     pipeline = [demo_pipeline(d, encoder.resolution_px) for d in demos]
     return GaifoTrainer(config, env_fns, expert, encoder.latent_dim, out_dir, seed, time_limits=time_limits,
                         progress=progress, worlds=worlds, train_worlds=train_worlds, demos=demo_paths,
-                        meta_extra={"demo_pipeline": pipeline}).train()
+                        torch_threads=torch_threads, meta_extra={"demo_pipeline": pipeline}).train()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -325,7 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     rig = args.rig or get_world(args.worlds[0]).imitator_rig
     encoder = load_or_train_rae(args.worlds, rig, rae_config, seed=args.seed)
     trained = train_gaifo(config, args.worlds, args.demo, encoder, args.out, args.seed,
-                          progress=not args.no_progress, rig=args.rig)
+                          progress=not args.no_progress, rig=args.rig, torch_threads=args.torch_threads)
     print(json.dumps({k: v for k, v in trained.meta.items() if k != "config"}, indent=2, default=str))
     return 0
 

@@ -154,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     if config.policy_input == "latent":
         encoder = load_or_train_rae(args.worlds, rig, rae_config, seed=args.seed, progress=not args.no_progress)
     trained = train_voila(config, args.worlds, demos, encoder, args.out, args.seed, progress=not args.no_progress,
-                          rig=rig)
+                          rig=rig, torch_threads=args.torch_threads)
     print(json.dumps(trained.meta, indent=2, default=str))
     if args.eval_episodes > 0:
         from scipy.spatial.distance import directed_hausdorff
