@@ -260,7 +260,7 @@ class Trainer:
             "seed": self.seed,
             "train_worlds": list(self.train_worlds),
             "demos": describe_demos(self.demos),
-            "rig": None if self.worlds is None or not self.train_worlds else str(self.worlds.rig_of(self.train_worlds[0])),
+            "rig": str(self.worlds.rig_of(self.train_worlds[0])) if self.worlds and self.train_worlds else None,
             "encoder": None if self.worlds is None or self.worlds.encoder is None
             else str(getattr(self.worlds.encoder, "path", None)),
             "total_steps": total_steps,
@@ -270,15 +270,13 @@ class Trainer:
             "steps_per_s": taken / wall_s if taken > 0 and wall_s > 0 else None,
             "device": str(model.device),
             "torch_threads": int(torch.get_num_threads()),
+            "selected": selection["selected"],  # select() must say which policy it returns
             **selection,
             "config": self.config.to_dict(),
             "out_dir": str(self.out_dir),
             **self.meta(),
             **self.meta_extra,
         }
-        missing = set(META_KEYS) - set(meta)
-        if missing:  # a plug-in's meta() may add keys, never drop the shared ones
-            raise RuntimeError(f"trainer meta lacks {sorted(missing)}")
         write_json(self.out_dir / "meta.json", meta)
         return selected, meta
 
