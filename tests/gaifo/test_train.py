@@ -1,6 +1,7 @@
 """GAIfO loop on the stand-in latent world: relabelling reaches PPO's update; checkpoints resume."""
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ import torch
 from gaifo_standin import LATENT, LatentLineEnv, expert_latents
 from stable_baselines3 import PPO
 
+from algorithms.common.trainer import META_KEYS
 from algorithms.gaifo import relabel
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, latest_checkpoint, train_gaifo_on_envs
@@ -149,6 +151,7 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
     cfg = _config(total_steps=256)
     model, meta = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, tmp_path, seed=1, progress=False)
     assert meta["selected"] == "best" and meta["best_by"] == "env_return"
+    assert set(META_KEYS) <= set(meta) and json.loads((tmp_path / "meta.json").read_text())["best_step"] == meta["best_step"]
     best = json.loads((tmp_path / "best" / "meta.json").read_text())
     assert best["best_step"] == meta["best_step"] and np.isfinite(best["best_return"])
     header = (tmp_path / "logs" / "progress.csv").read_text().splitlines()[0].split(",")
@@ -191,7 +194,9 @@ def test_resume_restores_ppo_and_discriminator_exactly(tmp_path):
     ckpt = latest_checkpoint(tmp_path / "checkpoints")
     assert ckpt.steps == 256  # rollout starts at 128 and 256 were due; keep_last=2 keeps both
     saved = torch.load(ckpt.extra_path, weights_only=False)["extra"]
-    # a budget already reached: load the newest checkpoint, train nothing, write it out as final
+    # killed after that checkpoint, before final/ was written, with its budget already reached: load the
+    # newest checkpoint, train nothing, write it out as final (a complete final/ would be reloaded instead)
+    shutil.rmtree(tmp_path / "final")
     _, meta = train_gaifo_on_envs(_config(total_steps=256), _envs(2), expert, LATENT, tmp_path, seed=3,
                                   progress=False)
     assert meta["resumed_from"] == str(ckpt.model_path) and meta["total_steps"] == 256
@@ -209,8 +214,6 @@ def test_resumed_run_ends_with_the_uninterrupted_run_weights(tmp_path):
     """Issue 13 point 2 for GAIfO: a run killed right after its 128-step checkpoint (episodes of 20 steps
     straddle it) and resumed ends with the very PPO weights, discriminator and selection of a run that
     was never interrupted."""
-    import shutil
-
     torch.set_num_threads(1)
     expert = expert_transitions([expert_latents()])
     full, resumed = tmp_path / "full", tmp_path / "resumed"
