@@ -219,8 +219,9 @@ class CurveResult:
                 f"eval {self.eval_s:6.1f} s")
 
 
-FINAL_MODELS = ("model.zip",)
-"""Final-model files a trainer reloads *instead of* resuming (``train_voila``: ``model.zip``). A stage past
+FINAL_MODELS = ("final/model.zip",)
+"""Final-model files a trainer reloads *instead of* resuming (the shared ``Trainer``: ``final/model.zip``,
+reloaded when it holds at least ``total_steps``). A stage past
 the one that wrote it must resume from the checkpoint (replay buffer, RNGs) instead, so it is moved to
 ``finals/`` first; :func:`_check_resume` fails loudly if a trainer resumed from anything else."""
 
