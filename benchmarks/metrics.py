@@ -33,8 +33,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.spatial.distance import directed_hausdorff
 from scipy.stats import bootstrap, trim_mean
+
+from core.trajectory import hausdorff_m  # noqa: F401  (re-exported: the harness scores through it)
 
 CI_METHOD = "percentile"
 """Bootstrap interval method. Percentile rather than scipy's default BCa: BCa is undefined (NaN plus a
@@ -44,27 +45,6 @@ easy to check by hand (rliable uses percentile intervals too)."""
 N_RESAMPLES = 2000
 RESAMPLE_MODES = ("seeds", "per-world")
 STATISTICS = ("mean", "iqm")
-
-
-def _as_xy(points: np.ndarray, name: str) -> np.ndarray:
-    xy = np.asarray(points, dtype=np.float64)
-    if xy.ndim != 2 or xy.shape[1] != 2 or xy.shape[0] == 0:
-        raise ValueError(f"{name}: expected a non-empty float array [N, 2] of (x_m, y_m), got shape {xy.shape}")
-    if not np.all(np.isfinite(xy)):
-        raise ValueError(f"{name}: trajectory has NaN or infinite points; drop them before scoring")
-    return xy
-
-
-def hausdorff_m(trajectory_xy: np.ndarray, expert_xy: np.ndarray) -> float:
-    """Symmetric Hausdorff distance [m] between two planar paths.
-
-    trajectory_xy: float [N, 2]; expert_xy: float [M, 2], both (x_m, y_m) in the world frame.
-    Returns max(d(A->B), d(B->A)) where d is scipy's directed Hausdorff distance: a policy that stops
-    early is far from the expert's unvisited end (B->A), one that wanders is far from it (A->B).
-    """
-    a = _as_xy(trajectory_xy, "trajectory_xy")
-    b = _as_xy(expert_xy, "expert_xy")
-    return float(max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0]))
 
 
 def bootstrap_ci(values: Sequence[float] | np.ndarray, seed: int = 0, confidence: float = 0.95,

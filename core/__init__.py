@@ -1,4 +1,4 @@
-"""The bottom layer: configuration, errors, the content-keyed cache and atomic writes.
+"""The bottom layer: configuration, errors, the content-keyed cache, atomic writes and the trajectory metric.
 
 ``envs``, ``algorithms`` and ``benchmarks`` all import it; it imports none of them (checked by
 ``tests/test_layers.py``), so the worlds never depend on the learners or the harness.

@@ -157,16 +157,15 @@ def main(argv: list[str] | None = None) -> int:
                           rig=rig, torch_threads=args.torch_threads)
     print(json.dumps(trained.meta, indent=2, default=str))
     if args.eval_episodes > 0:
-        from scipy.spatial.distance import directed_hausdorff
-
         from algorithms.common.evaluation import evaluate_policy_on_world
+        from core.trajectory import hausdorff_m
         from envs.demos import expert_trajectory
 
         for world in args.worlds:
             expert = expert_trajectory(world)
             trajs = evaluate_policy_on_world(trained.policy_fn, world, rig, args.eval_episodes, seed=10_000,
                                              make_env=trained.make_eval_env)
-            dists = [max(directed_hausdorff(t.xy, expert)[0], directed_hausdorff(expert, t.xy)[0]) for t in trajs]
+            dists = [hausdorff_m(t.xy, expert) for t in trajs]
             print(f"{world}: hausdorff_m mean {np.mean(dists):.2f} over {len(dists)} episodes")
     return 0
 

@@ -12,25 +12,22 @@ import numpy as np
 import pytest
 import torch
 from gaifo_standin import LATENT, LatentLineEnv, expert_latents, expert_xy
-from scipy.spatial.distance import directed_hausdorff
 
 from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.policy import sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
+from core.trajectory import hausdorff_m
 
 EPISODE_STEPS = 30
 
-
-def _hausdorff_m(a: np.ndarray, b: np.ndarray) -> float:
-    return max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
 
 
 def _mean_hausdorff(policy_fn) -> float:
     trajs = evaluate_policy_on_world(policy_fn, "standin-line", None, n_episodes=5, seed=100,
                                      make_env=lambda _: LatentLineEnv(EPISODE_STEPS))
     reference = expert_xy(EPISODE_STEPS + 1)
-    return float(np.mean([_hausdorff_m(t.xy, reference) for t in trajs]))
+    return float(np.mean([hausdorff_m(t.xy, reference) for t in trajs]))
 
 
 @pytest.mark.slow

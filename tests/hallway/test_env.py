@@ -6,10 +6,10 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from scipy.spatial.distance import directed_hausdorff
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import envs  # noqa: F401  (registers the worlds)
+from core.trajectory import hausdorff_m
 from envs import registry
 from envs.experts import run_reference
 from envs.hallway.route import signed_area_m2
@@ -47,10 +47,6 @@ def test_expert_completes_a_clockwise_lap_without_collision(world_id):
         env.close()
 
 
-def _hausdorff_m(a, b):
-    return max(directed_hausdorff(a, b)[0], directed_hausdorff(b, a)[0])
-
-
 @pytest.mark.parametrize("world_id", ["voila/Hallway-v0", "voila/Hallway-Perturbed-v0"])
 def test_suboptimal_zigzag_is_collision_free_and_scores_worse_than_another_expert_run(world_id):
     env = gymnasium.make(world_id, rig="robot", resolution=16)
@@ -62,7 +58,7 @@ def test_suboptimal_zigzag_is_collision_free_and_scores_worse_than_another_exper
         route = env.unwrapped.floor.route
         assert max(abs(route.project(p)[1]) for p in zigzag.poses[:, :2]) > 0.45  # it really weaves
         # Table I's context rows: the zig-zag is clearly further from the expert than seed-to-seed spread
-        assert _hausdorff_m(zigzag.poses[:, :2], reference) > 1.5 * _hausdorff_m(other_expert, reference)
+        assert hausdorff_m(zigzag.poses[:, :2], reference) > 1.5 * hausdorff_m(other_expert, reference)
     finally:
         env.close()
 
