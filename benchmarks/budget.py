@@ -37,14 +37,12 @@ import argparse
 import copy
 import dataclasses
 import logging
-import multiprocessing
 import os
 import socket
 import sys
 import time
 import traceback
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -379,23 +377,12 @@ def run_curve(task: CurveTask) -> CurveResult:
 
 def execute(tasks: Sequence[CurveTask], workers: int, on_result: Callable[[CurveResult], None]) -> list[CurveResult]:
     """Runs in ``workers`` spawned processes (one (entry, seed) run each at a time); 1 = in this process."""
-    results: list[CurveResult] = []
-    if workers <= 1:
-        for task in tasks:
-            results.append(run_curve(task))
-            on_result(results[-1])
-        return results
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {pool.submit(run_curve, t): t for t in tasks}
-        for future in as_completed(futures):
-            try:
-                result = future.result()
-            except Exception as err:  # e.g. BrokenProcessPool when a worker is killed
-                t = futures[future]
-                result = CurveResult(t.cell.cell_id, t.domain, "failed", error=f"worker crashed: {err}".splitlines()[0])
-            results.append(result)
-            on_result(result)
-    return results
+    from benchmarks.executors import run_in_processes
+
+    def crashed(task: CurveTask, err: BaseException) -> CurveResult:
+        return CurveResult(task.cell.cell_id, task.domain, "failed", error=f"worker crashed: {err}".splitlines()[0])
+
+    return run_in_processes(run_curve, tasks, workers, on_result, crashed)
 
 
 # -- reading the curves back -------------------------------------------------------------------------

@@ -16,10 +16,13 @@ import multiprocessing
 import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import TypeVar
 
 from benchmarks.cells import CellResult, CellTask, run_cell
 
 BACKENDS = ("local", "ray")
+T = TypeVar("T")
+R = TypeVar("R")
 
 
 class BackendError(RuntimeError):
@@ -36,25 +39,35 @@ def _crashed(task: CellTask, err: BaseException) -> CellResult:
     return CellResult(task.cell_id, "failed", error=f"worker crashed: {type(err).__name__}: {err}".splitlines()[0])
 
 
-def run_local(tasks: Iterable[CellTask], workers: int, on_result: OnResult) -> list[CellResult]:
+def run_in_processes(fn: Callable[[T], R], tasks: Iterable[T], workers: int, on_result: Callable[[R], None],
+                     crashed: Callable[[T, BaseException], R]) -> list[R]:
+    """``fn`` over ``tasks`` in ``workers`` spawned processes (1: in this process), ``on_result`` as each ends.
+
+    A worker that dies (e.g. BrokenProcessPool when it is killed) yields ``crashed(task, err)``, so one lost
+    task never stops the others. Used by the suites (cells) and the budget curves (runs).
+    """
     tasks = list(tasks)
-    results: list[CellResult] = []
+    results: list[R] = []
     if workers <= 1:
         for task in tasks:
-            results.append(run_cell(task))
+            results.append(fn(task))
             on_result(results[-1])
         return results
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-        futures = {pool.submit(run_cell, task): task for task in tasks}
+        futures = {pool.submit(fn, task): task for task in tasks}
         for future in as_completed(futures):
             try:
                 result = future.result()
-            except Exception as err:  # e.g. BrokenProcessPool when a worker is killed
-                result = _crashed(futures[future], err)
+            except Exception as err:
+                result = crashed(futures[future], err)
             results.append(result)
             on_result(result)
     return results
+
+
+def run_local(tasks: Iterable[CellTask], workers: int, on_result: OnResult) -> list[CellResult]:
+    return run_in_processes(run_cell, tasks, workers, on_result, _crashed)
 
 
 def cell_env() -> dict[str, str]:
