@@ -94,7 +94,9 @@ class Config:
         try:
             self.validate()
         except ConfigError as err:
-            raise ConfigError(f"{full}: {err}") from None
+            # name the key once: most validate() messages already start with it
+            message = str(err)
+            raise ConfigError(message if full in message else f"{full}: {message}") from None
 
     def apply(self, overrides: dict[str, Any] | None) -> Config:
         """Apply ``{"a.b": value}`` overrides in order; returns self for chaining."""

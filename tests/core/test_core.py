@@ -38,3 +38,12 @@ def test_write_json_and_text(tmp_path):
     assert (tmp_path / "a.json").read_text() == '{\n  "a": [\n    1,\n    2\n  ],\n  "b": 1\n}\n'
     atomic_write_text(tmp_path / "t.txt", "héllo")
     assert (tmp_path / "t.txt").read_text(encoding="utf-8") == "héllo"
+
+
+@pytest.mark.parametrize("key, value", [("rae.torch_threads", "0"), ("gaifo.device", "tpu"), ("gaifo.gamma", "2")])
+def test_a_bad_override_names_its_key_once(key, value):
+    from benchmarks.config import ExperimentConfig
+
+    with pytest.raises(ConfigError) as err:
+        ExperimentConfig().override(key, value)
+    assert str(err.value).count(key) == 1, str(err.value)
