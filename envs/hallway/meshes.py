@@ -60,15 +60,5 @@ def build_scene(client_id: int, prims: list[builder.Prim] | tuple[builder.Prim, 
         if prim.solid:
             collision = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=prim.size_m,
                                                       physicsClientId=client_id)
-        body = pybullet.createMultiBody(
-            baseMass=0.0, baseCollisionShapeIndex=collision, baseVisualShapeIndex=visual,
-            basePosition=prim.position_m,
-            baseOrientation=pybullet.getQuaternionFromEuler((0.0, 0.0, prim.yaw_rad)),
-            physicsClientId=client_id)
-        if prim.texture not in texture_ids:
-            path = textures.texture_file(prim.texture)
-            texture_ids[prim.texture] = pybullet.loadTexture(str(path), physicsClientId=client_id)
-        pybullet.changeVisualShape(body, -1, textureUniqueId=texture_ids[prim.texture], rgbaColor=(1, 1, 1, 1),
-                                   physicsClientId=client_id)
-        bodies.append(body)
+        bodies.append(builder.static_body(client_id, prim, visual, collision, texture_ids))
     return bodies

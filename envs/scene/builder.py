@@ -73,22 +73,30 @@ def build(client_id: int, prims: list[Prim], texture_path: Callable[[textures.Te
     bodies = []
     for prim in prims:
         vis, col = _visual_and_collision(client_id, prim)
-        body = pybullet.createMultiBody(
-            baseMass=0.0,
-            baseCollisionShapeIndex=col if prim.solid else -1,
-            baseVisualShapeIndex=vis,
-            basePosition=prim.position_m,
-            baseOrientation=pybullet.getQuaternionFromEuler((0.0, 0.0, prim.yaw_rad)),
-            physicsClientId=client_id,
-        )
-        if prim.texture is not None:
-            if prim.texture not in texture_ids:
-                path = texture_path(prim.texture)
-                texture_ids[prim.texture] = pybullet.loadTexture(str(path), physicsClientId=client_id)
-            pybullet.changeVisualShape(body, -1, textureUniqueId=texture_ids[prim.texture],
-                                       rgbaColor=(1, 1, 1, 1), physicsClientId=client_id)
-        bodies.append(body)
+        bodies.append(static_body(client_id, prim, vis, col if prim.solid else -1, texture_ids, texture_path))
     return bodies
+
+
+def static_body(client_id: int, prim: Prim, visual: int, collision: int,
+                texture_ids: dict[textures.TextureSpec, int],
+                texture_path: Callable[[textures.TextureSpec], Path] = textures.texture_file) -> int:
+    """A mass-0 body at ``prim``'s pose from ready shapes (``collision`` -1: none), textured when ``prim`` is.
+
+    ``texture_ids`` caches loaded textures per client across calls (one ``loadTexture`` per texture)."""
+    body = pybullet.createMultiBody(
+        baseMass=0.0,
+        baseCollisionShapeIndex=collision,
+        baseVisualShapeIndex=visual,
+        basePosition=prim.position_m,
+        baseOrientation=pybullet.getQuaternionFromEuler((0.0, 0.0, prim.yaw_rad)),
+        physicsClientId=client_id,
+    )
+    if prim.texture is not None:
+        if prim.texture not in texture_ids:
+            texture_ids[prim.texture] = pybullet.loadTexture(str(texture_path(prim.texture)), physicsClientId=client_id)
+        pybullet.changeVisualShape(body, -1, textureUniqueId=texture_ids[prim.texture], rgbaColor=(1, 1, 1, 1),
+                                   physicsClientId=client_id)
+    return body
 
 
 def new_client() -> int:
