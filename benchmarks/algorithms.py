@@ -60,6 +60,13 @@ class AlgorithmEntry:
     """Its demonstrations are recorded losslessly at the policy camera's resolution (``rae.resolution_px``)
     instead of ``demo.resolution_px``: GAIfO's discriminator compares demo frames with the policy's own
     renders, so both must take the same path (issue 12)."""
+    budget: str | None = "voila"
+    """Whose ``total_steps`` it trains for: ``"voila"`` (SAC learners and the controls), ``"gaifo"``, or
+    None (references: no training)."""
+
+    def train_steps(self, config: Any) -> int:
+        """Environment steps this algorithm trains for under ``config`` (an ExperimentConfig); 0 = none."""
+        return int(getattr(config, self.budget).total_steps) if self.budget else 0
 
 
 # -- learned -----------------------------------------------------------------------------------------
@@ -161,13 +168,13 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
         AlgorithmEntry("voila-shuffled", "control: VOILA on the demonstration's frames in a seeded random order",
                        _train_voila_shuffled, _evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
-                       _evaluate_learned, demo_at_policy_px=True),
+                       _evaluate_learned, demo_at_policy_px=True, budget="gaifo"),
         AlgorithmEntry("expert", "scripted expert from randomised spawns (no training)", train_expert,
-                       evaluate_reference, needs_demo=False, needs_encoder=False),
+                       evaluate_reference, needs_demo=False, needs_encoder=False, budget=None),
         AlgorithmEntry("suboptimal", "zig-zag reference (no training)", train_suboptimal, evaluate_reference,
-                       needs_demo=False, needs_encoder=False),
+                       needs_demo=False, needs_encoder=False, budget=None),
         AlgorithmEntry("random", "random-action reference (no training)", train_random, evaluate_reference,
-                       needs_demo=False, needs_encoder=False),
+                       needs_demo=False, needs_encoder=False, budget=None),
     )
 }
 

@@ -51,6 +51,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from benchmarks.algorithms import get_algorithm
 from benchmarks.config import ExperimentConfig
 from benchmarks.metrics import summarise
 from benchmarks.profiles import (
@@ -488,13 +489,10 @@ def suite_wall_s(suite: Suite, config: ExperimentConfig, voila_steps: int, worke
     packing, the cells are independent)."""
     eval_s = len(suite.eval_worlds) * config.eval.episodes_per_world * costs.episode_steps * costs.eval_s
     cells = []
+    train_s = {"voila": voila_steps * costs.sac_s, "gaifo": GAIFO_STEPS_PER_VOILA_STEP * voila_steps * costs.ppo_s,
+               None: 0.0}
     for cell in suite.cells(config.seeds):
-        if cell.condition == "none":
-            cells.append(eval_s)
-        elif cell.algorithm == "gaifo":
-            cells.append(GAIFO_STEPS_PER_VOILA_STEP * voila_steps * costs.ppo_s + eval_s)
-        else:
-            cells.append(voila_steps * costs.sac_s + eval_s)
+        cells.append(train_s[get_algorithm(cell.algorithm).budget] + eval_s)
     loads = [0.0] * max(1, workers)
     for c in sorted(cells, reverse=True):
         loads[loads.index(min(loads))] += c

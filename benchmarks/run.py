@@ -380,8 +380,7 @@ def list_text(suite_name: str | None, profile_name: str, config: ExperimentConfi
         lines.append(f"  train worlds: {', '.join(suite.train_worlds)}")
         lines.append(f"  eval worlds:  {', '.join(suite.eval_worlds)}")
         for c in cells:
-            steps = {"voila": config.voila.total_steps, "voila-lidar": config.voila.total_steps,
-                     "gaifo": config.gaifo.total_steps}.get(c.algorithm)
+            steps = get_algorithm(c.algorithm).train_steps(config)
             lines.append(f"  {c.id:<34} " + (f"{steps} env steps" if steps else "no training"))
     return "\n".join(lines)
 

@@ -52,6 +52,12 @@ def test_list_shows_grid_and_writes_nothing(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "voila__mismatched__seed0" in out and "gaifo__matched__seed0" in out and "paper" in out
     assert "12 worlds" in out
+    # the controls train on VOILA's budget; only the references have none
+    rows = {line.split()[0]: line.split(None, 1)[1] for line in out.splitlines() if "__seed0" in line}
+    assert rows["survival__mismatched__seed0"] == "60 env steps"
+    assert rows["voila-shuffled__mismatched__seed0"] == "60 env steps"
+    assert rows["gaifo__matched__seed0"] == "600 env steps"
+    assert rows["random__none__seed0"] == "no training"
     assert not (tmp_path / "r").exists()
 
 
