@@ -81,6 +81,11 @@ class GaifoConfig(Config):
     """Steps between the window's latents (k): (z_{t+1-2k}, z_{t+1-k}, z_{t+1}); > 1 sees slower motion."""
     disc_input_norm: bool = True
     """Standardise D's latents by a running mean/std over every expert + agent minibatch (RunningNorm)."""
+    disc_motion_features: bool = False
+    """D sees the window as (z_first, z_{k+1} - z_k for each later slot), differences standardised by their
+    own running mean/std (needs ``disc_input_norm``). The same information as the latents, but a step's change
+    (about a third of a latent's std) is on a unit scale, which a gradient-penalised D can weigh: meant for
+    the policy that crawls at a third of the expert's pace (issue 12)."""
     absorbing: bool = True
     """DAC absorbing states (Kostrikov et al. 2019): a terminated episode (crash, off-road) continues in an
     absorbing state that D judges, so ending an episode pays what D thinks of it, not a fixed 0. Expert
@@ -158,6 +163,8 @@ class GaifoConfig(Config):
         require(self.absorbing_mode in ABSORBING_MODES,
                 f"gaifo.absorbing_mode {self.absorbing_mode!r} unknown; use one of {ABSORBING_MODES}")
         require_device("gaifo.device", self.device)
+        require(not self.disc_motion_features or self.disc_input_norm,
+                "gaifo.disc_motion_features needs gaifo.disc_input_norm=true (differences are standardised)")
         require(self.best_by in BEST_BY, f"gaifo.best_by {self.best_by!r} unknown; use one of {BEST_BY}")
         rollout = self.n_envs * self.n_steps
         require(rollout % self.batch_size == 0,

@@ -6,6 +6,10 @@ transition is a window of ``n_frames`` latents (default 3: ``(z_{t-1}, z_t, z_{t
 state ``(z_t, z_{t-1})`` and the next one, see :mod:`algorithms.gaifo.transitions`), each slot with an
 absorbing-state flag (DAC). Never actions: observation only.
 
+With ``disc_motion_features`` the window enters as its first latent and the differences between its
+latents, each standardised on its own scale (issue 12: the policy crawled, and on the latents' scale one
+step's change is a fraction of a standard deviation).
+
 Inputs are standardised by a running mean/std over every expert and agent minibatch D trains on (as
 imitation's ``RunningNorm``): raw RAE latents have per-dimension std ~0.12, so without it the gradient
 penalty held D's output near constant (mean reward 0.2-0.65 in every latent run of issue 12). The
@@ -95,12 +99,18 @@ class TransitionDiscriminator(nn.Module):
     """MLP over a window: z float [B, n_frames, L] + absorbing flags [B, n_frames] -> logit float [B]."""
 
     def __init__(self, latent_dim: int, n_frames: int = 3, hidden: Sequence[int] = (256, 256),
-                 spectral_norm: bool = False, normalize: bool = True):
+                 spectral_norm: bool = False, normalize: bool = True, motion_features: bool = False):
         super().__init__()
         if latent_dim <= 0:
             raise ValueError(f"latent_dim must be > 0, got {latent_dim}")
+        if motion_features and not normalize:
+            raise ValueError("gaifo.disc_motion_features needs gaifo.disc_input_norm=true (the differences are "
+                             "standardised on their own scale)")
         self.latent_dim, self.n_frames = int(latent_dim), int(n_frames)
         self.norm = RunningNorm(self.latent_dim) if normalize else None
+        # frame differences z_{k+1} - z_k get their own statistics: a step's change is a fraction of a latent's
+        # spread, so on the latents' scale it is nearly invisible to a gradient-penalised D
+        self.delta_norm = RunningNorm(self.latent_dim) if motion_features else None
         layers: list[nn.Module] = []
         width = self.n_frames * (self.latent_dim + 1)
         for size in [*hidden, 1]:
@@ -110,18 +120,33 @@ class TransitionDiscriminator(nn.Module):
             width = size
         self.net = nn.Sequential(*layers[:-1])  # no activation after the logit layer
 
+    @property
+    def motion_features(self) -> bool:
+        return self.delta_norm is not None
+
     def update_norm(self, z: torch.Tensor, absorbing: torch.Tensor) -> None:
-        """Add the real (non-absorbing) latents of a batch to the running statistics."""
+        """Add the real (non-absorbing) latents (and, with motion features, the real frame differences) of a
+        batch to the running statistics."""
         if self.norm is not None:
             self.norm.update(z[~absorbing])
+        if self.delta_norm is not None:
+            real = ~(absorbing[:, 1:] | absorbing[:, :-1])
+            self.delta_norm.update((z[:, 1:] - z[:, :-1])[real])
 
     def features(self, z: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
         """Standardised, flattened input float [B, n_frames * (L + 1)]; absorbing slots are 0 + flag 1."""
         if z.shape[1:] != (self.n_frames, self.latent_dim):
             raise ValueError(f"discriminator expects windows [B, {self.n_frames}, {self.latent_dim}], got "
                              f"{tuple(z.shape)}; use the policy's encoder and gaifo.disc_frames")
-        zn = self.norm(z) if self.norm is not None else z
         flags = absorbing.to(z.dtype)
+        if self.delta_norm is not None:
+            # [z_0, z_1 - z_0, ..., z_{n-1} - z_{n-2}]: the same information, with motion on its own scale; a
+            # difference touching an absorbing slot is 0 (its flags say so)
+            first = self.norm(z[:, :1]) * (1.0 - flags[:, :1]).unsqueeze(-1)
+            real = (1.0 - torch.maximum(flags[:, 1:], flags[:, :-1])).unsqueeze(-1)
+            deltas = self.delta_norm(z[:, 1:] - z[:, :-1]) * real
+            return torch.cat([first.flatten(1), deltas.flatten(1), flags], dim=-1)
+        zn = self.norm(z) if self.norm is not None else z
         zn = zn * (1.0 - flags).unsqueeze(-1)
         return torch.cat([zn.flatten(1), flags], dim=-1)
 
@@ -151,7 +176,8 @@ class DiscriminatorTrainer:
         with torch.random.fork_rng(devices=[]):  # seeded init without touching the global RNG
             torch.manual_seed(seed)
             self.net = TransitionDiscriminator(latent_dim, config.disc_frames, config.disc_net_arch,
-                                               config.spectral_norm, normalize=config.disc_input_norm)
+                                               config.spectral_norm, normalize=config.disc_input_norm,
+                                               motion_features=config.disc_motion_features)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=config.disc_learning_rate)
         self.rng = np.random.default_rng(seed)
         self.expert_z, self.expert_abs = _tensors(expert)

@@ -158,3 +158,48 @@ def test_label_smoothing_bounds_the_logits_of_separable_sets():
     assert spread[0.0] > 2 * optimum, spread
     with pytest.raises(ConfigError, match="disc_label_smoothing"):
         GaifoConfig(disc_label_smoothing=0.5).validate()
+
+
+def _paced(seed: int, n: int, step: float) -> Transitions:
+    """Windows moving ``step`` per frame along a fixed direction from spread-out positions (std 1)."""
+    rng = np.random.default_rng(seed)
+    z = rng.normal(size=(n, LATENT)).astype(np.float32)
+    return _windows(z, step * np.ones(LATENT, np.float32) / np.sqrt(LATENT))
+
+
+def test_motion_features_are_the_first_latent_and_standardised_differences():
+    expert, agent = _paced(0, 300, 0.3), _paced(1, 300, 0.1)
+    cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(32,), disc_motion_features=True)
+    trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
+    trainer.update(agent, n_updates=20)
+    both = Transitions.concat([expert, agent])
+    x = trainer.net.features(torch.as_tensor(both.z), torch.as_tensor(both.absorbing)).detach().numpy()
+    assert x.shape == (600, 3 * LATENT + 3)
+    deltas = x[:, LATENT : 3 * LATENT]
+    assert 0.8 < deltas.std() < 1.2  # raw differences have std ~0.035 here: now on a unit scale
+    # the differences of expert (0.3) and agent (0.1) windows land on opposite sides of their mean
+    assert deltas[:300].mean() > 0.5 and deltas[300:].mean() < -0.5
+    tail = Transitions(expert.z[:2], np.array([[False, False, True], [False, True, True]]))
+    xt = trainer.net.features(torch.as_tensor(tail.z), torch.as_tensor(tail.absorbing)).detach().numpy()
+    assert np.abs(xt[0, LATENT : 2 * LATENT]).max() > 0  # z_1 - z_0: both real
+    np.testing.assert_array_equal(xt[0, 2 * LATENT : 3 * LATENT], 0.0)  # touches the absorbing slot
+    np.testing.assert_array_equal(xt[1, LATENT:3 * LATENT], 0.0)
+    with pytest.raises(ConfigError, match="disc_motion_features"):
+        GaifoConfig(disc_motion_features=True, disc_input_norm=False).validate()
+
+
+def test_motion_features_let_a_penalised_discriminator_tell_pace_apart():
+    """A pace gap of 0.2 per step on positions spread by 1 (the crawling car of issue 12): with the gradient
+    penalty, D on standardised latents barely separates it in 150 updates; on motion features it does."""
+    torch.set_num_threads(1)
+    expert, agent = _paced(0, 400, 0.3), _paced(1, 400, 0.1)
+    test_expert, test_agent = _paced(2, 200, 0.3), _paced(3, 200, 0.1)
+    accuracy = {}
+    for motion in (False, True):
+        cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), disc_learning_rate=1e-3,
+                          disc_motion_features=motion)
+        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
+        trainer.update(agent, n_updates=150)
+        accuracy[motion] = 0.5 * float((trainer.logits(test_expert) > 0).mean() + (trainer.logits(test_agent) < 0).mean())
+    assert accuracy[True] > 0.9, accuracy
+    assert accuracy[True] > accuracy[False] + 0.1, accuracy
