@@ -322,6 +322,8 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         write_experts(suite, config, layout, progress, say)
     if layout.finished_cells():
         report.outputs = redraw(layout.root, suite.figure_algorithms)
+        if suite.after_run is not None:
+            report.outputs += suite.after_run(layout.root, progress)
     report.wall_s = time.perf_counter() - started
     return report
 

@@ -27,7 +27,9 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from benchmarks.worlds import CONDITIONS, EnvsProvider, WorldProvider
 
@@ -97,6 +99,8 @@ class Suite:
     figure_algorithms: tuple[str, ...] = ("voila", "gaifo")
     """Algorithms compared in the per-world bar chart (paper Fig. 4: VOILA vs GAIfO)."""
     provider: WorldProvider = field(default_factory=EnvsProvider, compare=False, repr=False)
+    after_run: Callable[[Path, bool], list[Path]] | None = field(default=None, compare=False, repr=False)
+    """Suite-specific outputs drawn after the summary and figures: (results folder, progress) -> paths written."""
 
     def cells(self, seeds: int) -> list[Cell]:
         """The grid: every entry x seeds 0..seeds-1, entry-major (all seeds of one entry together)."""
@@ -141,16 +145,24 @@ class HeightSweepProvider(EnvsProvider):
             get_rig(world_id, self.condition_rig(world_id, height_condition(height)))
 
 
+def _height_sweep_outputs(root: Path, progress: bool) -> list[Path]:
+    from benchmarks.heights import redraw  # the sweep's diagnostics import the VOILA reward: only when used
+
+    return redraw(root, diagnose=True, progress=progress)
+
+
 def _height_sweep() -> Suite:
     conditions = tuple(height_condition(h) for h in HEIGHT_SWEEP_M)
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
     # both controls at every height (issue 11's rule for every suite): the survival bonus (VOILA's mean F
     # along the expert path) and the 10-match rule both change with the demonstration's height
     return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, both "
-                 "controls; held-out tracks (python -m benchmarks.heights adds diagnostics and the figure)",
+                 "controls; held-out tracks; ends with the reward diagnostics per height and the sweep figure "
+                 "(python -m benchmarks.heights redraws them)",
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
                  learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none")),
-                 figure_algorithms=("voila", "gaifo", *CONTROLS), provider=HeightSweepProvider())
+                 figure_algorithms=("voila", "gaifo", *CONTROLS), provider=HeightSweepProvider(),
+                 after_run=_height_sweep_outputs)
 
 
 SUITES: dict[str, Suite] = {

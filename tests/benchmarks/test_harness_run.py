@@ -219,3 +219,27 @@ def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
     assert os.getpid() not in {m["pid"] for m in metas}  # the cells really ran in Ray workers
     assert {m["cache_root"] for m in metas} == {str(drivers_cache.resolve())}
     _check_complete(report.root, cells=3)
+
+
+def test_a_suites_after_run_outputs_follow_its_figures(standin, tmp_path):
+    """A suite's own outputs (the height sweep's diagnostics and figure) are drawn after the summary."""
+    import dataclasses
+
+    from benchmarks.profiles import resolve_config
+    from benchmarks.run import run_suite
+    from benchmarks.suites import SUITES, get_suite
+
+    seen = []
+
+    def after_run(root: Path, progress: bool) -> list[Path]:
+        seen.append((root, (root / "summary.csv").is_file(), progress))
+        (root / "extra.txt").write_text("drawn")
+        return [root / "extra.txt"]
+
+    suite = SUITES["standin"] = dataclasses.replace(get_suite("standin"), after_run=after_run)
+    report = run_suite(suite, "smoke", resolve_config("smoke"), tmp_path, workers=1, progress=False,
+                       say=lambda _: None)
+    root = tmp_path / "standin" / "smoke"
+    assert seen == [(root, True, False)]
+    assert root / "extra.txt" in report.outputs
+    assert get_suite("height-sweep").after_run is not None
