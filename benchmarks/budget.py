@@ -65,6 +65,7 @@ from benchmarks.profiles import (
 from benchmarks.store import (
     EPISODE_COLUMNS,
     CellLock,
+    Invocation,
     Layout,
     StoreError,
     check_results_dir,
@@ -671,6 +672,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
     started = time.perf_counter()
+    invocation = Invocation(root, workers, profile=profile.name, budgets_steps=list(budgets))
     say = print
     all_budgets = sorted(set(old.get("budgets_steps", [])) | set(budgets))
     write_json(root / "budget.json", {
@@ -697,6 +699,7 @@ def main(argv: list[str] | None = None) -> int:
 
     results = execute(tasks, workers, on_result)
     bar.close()
+    invocation.finish(**{s: sum(r.status == s for r in results) for s in ("ok", "skipped", "busy", "failed")})
     try:
         redraw(root)
         print((root / "suggestion.md").read_text(), end="")

@@ -38,6 +38,7 @@ from benchmarks.figures import expert_key, redraw
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
 from benchmarks.store import (
     CellLock,
+    Invocation,
     Layout,
     StoreError,
     check_results_dir,
@@ -297,6 +298,7 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     """Prepare shared artifacts, run every unfinished cell, then write summary, tables and figures."""
     started = time.perf_counter()
     write_json(layout.experiment_json, experiment_record(suite, profile, config, user_demos))
+    invocation = Invocation(layout.root, workers, backend=backend, suite=suite.name, profile=profile)
     report = RunReport(layout.root)
     grid = suite.cells(config.seeds)
     check_finished_cells(layout, [c.id for c in grid], say)
@@ -325,6 +327,7 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         if suite.after_run is not None:
             report.outputs += suite.after_run(layout.root, progress)
     report.wall_s = time.perf_counter() - started
+    invocation.finish(**{s: sum(r.status == s for r in report.results) for s in ("ok", "skipped", "busy", "failed")})
     return report
 
 

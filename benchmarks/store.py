@@ -11,6 +11,8 @@ Layout under ``RESULTS/<suite>/<profile>/`` (DESIGN.md, "Contracts")::
     runs/.partial/<cell>/  work in progress (checkpoints, logs); never read as a result
     failures/<cell>.txt    the traceback of the last failed attempt (removed when the cell succeeds)
     summary.csv, tables.{md,csv,tex}, figures/*.png
+    invocations.jsonl      one line per run of the suite on this folder (start, end, wall time, workers,
+                           cores, host, commit, cells run): the cost of a run stopped and resumed
 
 Why it is safe: a cell folder appears only by ``os.rename`` of its finished staging folder, which is atomic
 on one filesystem and fails if the target exists, so a reader sees a whole cell or none and a cell is
@@ -400,3 +402,50 @@ def package_versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return versions
+
+
+# -- what each run on a folder cost ------------------------------------------------------------------
+INVOCATIONS = "invocations.jsonl"
+
+
+class Invocation:
+    """One run on a results folder, recorded in ``root/invocations.jsonl`` as it starts and again as it
+    ends (a killed run keeps its start line: ``ended`` null), so a suite stopped and resumed still says
+    what it cost in total (:func:`invocation_totals`)."""
+
+    def __init__(self, root: Path, workers: int, **extra: Any):
+        self.path = Path(root) / INVOCATIONS
+        self.started = time.time()
+        self.record: dict[str, Any] = {
+            "id": f"{int(self.started)}-{os.getpid()}", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "ended": None, "wall_s": None, "workers": int(workers), "cores": os.cpu_count(),
+            "host": socket.gethostname(), "load_avg_start": _load_avg(), "git": git_commit(), **extra}
+        self._write()
+
+    def finish(self, **counts: Any) -> dict[str, Any]:
+        self.record.update(ended=time.strftime("%Y-%m-%dT%H:%M:%S%z"), wall_s=round(time.time() - self.started, 1),
+                           load_avg_end=_load_avg(), **counts)
+        self._write()
+        return self.record
+
+    def _write(self) -> None:
+        lines = [json.loads(line) for line in self.path.read_text().splitlines() if line.strip()] \
+            if self.path.is_file() else []
+        lines = [r for r in lines if r.get("id") != self.record["id"]] + [self.record]
+        atomic_write_text(self.path, "".join(json.dumps(r, sort_keys=True) + "\n" for r in lines))
+
+
+def _load_avg() -> float | None:
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
+def invocation_totals(root: Path) -> dict[str, Any]:
+    """{"runs", "finished", "wall_s" (sum over finished runs), "workers", "cores"} of a results folder."""
+    path = Path(root) / INVOCATIONS
+    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    done = [r for r in records if r.get("wall_s") is not None]
+    return {"runs": len(records), "finished": len(done), "wall_s": float(sum(r["wall_s"] for r in done)),
+            "workers": sorted({r["workers"] for r in records}), "cores": sorted({r["cores"] for r in records})}

@@ -243,3 +243,21 @@ def test_a_suites_after_run_outputs_follow_its_figures(standin, tmp_path):
     assert seen == [(root, True, False)]
     assert root / "extra.txt" in report.outputs
     assert get_suite("height-sweep").after_run is not None
+
+
+def test_every_run_on_a_folder_records_its_cost(standin, tmp_path):
+    """invocations.jsonl: one line per run (a resumed suite says what it cost in total); a killed run keeps
+    its start line."""
+    from benchmarks.store import Invocation, invocation_totals
+
+    assert main(_cli(tmp_path, "--workers", "1")) == 0
+    assert main(_cli(tmp_path, "--workers", "1")) == 0  # everything skipped
+    root = tmp_path / "standin" / "smoke"
+    lines = [json.loads(line) for line in (root / "invocations.jsonl").read_text().splitlines()]
+    assert [(r["ok"], r["skipped"], r["failed"]) for r in lines] == [(3, 0, 0), (0, 3, 0)]
+    assert all(r["workers"] == 1 and r["cores"] == os.cpu_count() and r["wall_s"] > 0 for r in lines)
+    assert lines[0]["git"]["commit"] and lines[0]["suite"] == "standin" and lines[0]["profile"] == "smoke"
+    Invocation(root, workers=2)  # started, never finished (killed)
+    totals = invocation_totals(root)
+    assert totals["runs"] == 3 and totals["finished"] == 2 and totals["workers"] == [1, 2]
+    assert totals["wall_s"] == pytest.approx(lines[0]["wall_s"] + lines[1]["wall_s"])
