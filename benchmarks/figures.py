@@ -290,16 +290,41 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     left.set(xlim=span, xlabel="demonstrator camera height above the imitator's [m]",
              ylabel="Hausdorff to expert, held-out tracks [m]", title="policies (lower is better)")
     left.legend(fontsize=8)
-    diag = diagnostics.sort_values("height_gap_m")
-    for column, style in (("tracking_accuracy", "o-"), ("retrieval_accuracy", "s--"), ("alive_margin", "^:")):
-        if column in diag.columns:
-            right.plot(diag["height_gap_m"], diag[column], style, label=column.replace("_", " "))
-    right.set(xlim=span, ylim=(min(0.0, float(diag.get("alive_margin", pd.Series([0.0])).min())), 1.05),
-              xlabel="demonstrator camera height above the imitator's [m]", ylabel="fraction / density",
-              title="VOILA's reward (diagnostics, training tracks)")
-    right.legend(fontsize=8)
+    reward_by_height(diagnostics, right, span)
     fig.tight_layout()
     return fig
+
+
+REWARD_DIAGNOSTICS_DRAWN = (("tracking_accuracy", "o-"), ("retrieval_accuracy", "s--"), ("alive_margin", "^:"),
+                            ("reward_beats_offset", "d-."))
+"""Diagnostics drawn against the height gap, with their line styles. ``reward_beats_offset``: the share of
+expert poses where the reward on the path beats the reward 0.75 m to the side (0.5 = no lateral signal)."""
+
+
+def reward_by_height(diagnostics: pd.DataFrame, ax=None, span: tuple[float, float] | None = None):
+    """VOILA's reward diagnostics against the demonstrator's height gap [m] (mean over training worlds).
+
+    diagnostics: rows ``height_gap_m`` + columns of :data:`REWARD_DIAGNOSTICS_DRAWN` (missing ones skipped).
+    Draws into ``ax`` (returns it) or, without one, into a new figure (returns the figure)."""
+    fig = None
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(5.5, 4.0))
+    diag = diagnostics.sort_values("height_gap_m")
+    for column, style in REWARD_DIAGNOSTICS_DRAWN:
+        if column in diag.columns:
+            ax.plot(diag["height_gap_m"], diag[column], style, label=column.replace("_", " "))
+    if "reward_beats_offset" in diag.columns:
+        ax.axhline(0.5, color="grey", lw=0.6, linestyle=":")
+    if span is None and len(diag):
+        span = (float(diag["height_gap_m"].min()) - 0.2, float(diag["height_gap_m"].max()) + 0.2)
+    ax.set(xlim=span, ylim=(min(0.0, float(diag.get("alive_margin", pd.Series([0.0])).min())), 1.05),
+           xlabel="demonstrator camera height above the imitator's [m]", ylabel="fraction / density",
+           title="VOILA's reward (diagnostics, training tracks)")
+    ax.legend(fontsize=8)
+    if fig is not None:
+        fig.tight_layout()
+        return fig
+    return ax
 
 
 # -- reading saved results ---------------------------------------------------------------------------

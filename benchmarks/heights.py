@@ -3,6 +3,7 @@
     python -m benchmarks.run --suite height-sweep --profile standard --seeds 3 --workers 2
     python -m benchmarks.heights results/height-sweep/standard            # diagnostics + figure
     python -m benchmarks.heights results/height-sweep/standard --no-diagnostics   # figure from saved ones
+    python -m benchmarks.heights results/height-sweep/standard --profile standard  # before the run: reward only
 
 For every height of :data:`benchmarks.suites.HEIGHT_SWEEP_M` and every training world, VOILA's reward is
 diagnosed (``algorithms.voila.diagnose.diagnose_world``: retrieval, tracking, alive margin, ...) with
@@ -11,7 +12,10 @@ frames per step, run-up, seed) recorded from ``envs.road.sweep_rig(height)`` and
 camera; each result is saved as ``DIR/diagnostics/<condition>__<world>.json`` (computed once, reused) and
 all of them in ``DIR/diagnostics.csv``. Then ``DIR/height_sweep.csv`` (held-out Hausdorff per learner and
 height, seed-level 95% intervals) and ``DIR/figures/height_sweep.png``
-(:func:`benchmarks.figures.height_sweep`).
+(:func:`benchmarks.figures.height_sweep`). A folder with no sweep run yet (no experiment.json) and
+``--profile``: the reward diagnostics alone, with that profile's config, and
+``DIR/figures/reward_by_height.png`` (:func:`benchmarks.figures.reward_by_height`): the reward measured before
+anything is trained on it; the suite reuses them (same reward and demo settings in every profile but smoke).
 """
 
 from __future__ import annotations
@@ -33,8 +37,8 @@ from core.atomic import atomic_write_text, write_json
 IMITATOR_HEIGHT_M = 1.2
 """The car camera's height [m]: the sweep's gap is measured from it."""
 DIAGNOSTIC_COLUMNS = ("retrieval_accuracy", "tracking_accuracy", "alive_margin", "first_frame_within",
-                      "reward_on_path", "reward_offset", "reward_rotated", "density_on", "density_unrelated",
-                      "lost_on_path")
+                      "reward_on_path", "reward_offset", "reward_rotated", "reward_beats_offset", "density_on",
+                      "density_unrelated", "lost_on_path")
 
 
 def sweep_rig_text(height_m: float) -> str:
@@ -125,18 +129,36 @@ def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) 
     return [root / "diagnostics.csv", root / "height_sweep.csv", figure]
 
 
+def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:
+    """Reward diagnostics per height with ``profile``'s config, before any sweep run: diagnostics.csv and
+    figures/reward_by_height.png under ``root``."""
+    from benchmarks.figures import _save, reward_by_height
+    from benchmarks.profiles import resolve_config
+
+    diagnostics = run_diagnostics(Path(root), resolve_config(profile), progress=progress, say=say)
+    figure = _save(reward_by_height(diagnostics_by_height(diagnostics)), Path(root) / "figures" / "reward_by_height.png")
+    return [Path(root) / "diagnostics.csv", figure]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.heights", description=__doc__.split("\n\n")[0])
     parser.add_argument("dir", type=Path, help="the sweep's results folder, e.g. results/height-sweep/standard")
     parser.add_argument("--no-diagnostics", action="store_true", help="draw from saved diagnostics only")
+    parser.add_argument("--profile", default=None,
+                        help="for a folder with no sweep run yet: diagnose the reward with this profile's config")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
-    if not args.dir.is_dir():
-        print(f"error: {args.dir} is not a results folder; pass RESULTS/height-sweep/<profile>", file=sys.stderr)
+    before_run = args.profile is not None and not Layout(args.dir).experiment_json.is_file()
+    if not args.dir.is_dir() and not before_run:
+        print(f"error: {args.dir} is not a results folder; pass RESULTS/height-sweep/<profile> "
+              "(or add --profile P to diagnose the reward before the sweep runs)", file=sys.stderr)
         return 2
     try:
-        written = redraw(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet)
-    except (StoreError, ValueError) as err:
+        if before_run:
+            written = diagnose_only(args.dir, args.profile, progress=not args.quiet)
+        else:
+            written = redraw(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet)
+    except (StoreError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print("\n".join(str(p) for p in written))

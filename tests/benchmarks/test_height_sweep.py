@@ -198,3 +198,26 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
     # ... also with the suite's figure algorithms, which leave no matched / mismatched / none row
     assert figures.redraw(tmp_path, SUITE.figure_algorithms)
     assert (tmp_path / "figures" / "hausdorff_per_world.png").stat().st_size > 5000
+
+
+def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_figure(tmp_path, capsys):
+    """``--profile`` on a folder with no run: diagnose (here: every height already saved, so nothing is
+    computed) and draw figures/reward_by_height.png; without ``--profile`` a missing folder is one line."""
+    from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, height_condition
+    from core.atomic import write_json
+
+    root = tmp_path / "height-sweep" / "standard"
+    for k, height in enumerate(HEIGHT_SWEEP_M):
+        for world in ROAD_TRAIN:
+            write_json(root / "diagnostics" / f"{height_condition(height)}__{world.replace('/', '_')}.json", {
+                "world": world, "height_m": height, "height_gap_m": round(height - 1.2, 6),
+                "tracking_accuracy": 1.0 - 0.2 * k, "retrieval_accuracy": 1.0 - 0.15 * k,
+                "alive_margin": 0.6 - 0.1 * k, "reward_beats_offset": max(0.5, 1.0 - 0.25 * k)})
+    assert heights.main([str(root), "--profile", "standard", "--quiet"]) == 0
+    assert (root / "figures" / "reward_by_height.png").stat().st_size > 5000
+    table = pd.read_csv(root / "diagnostics.csv")
+    assert len(table) == len(HEIGHT_SWEEP_M) * len(ROAD_TRAIN)
+    assert not (root / "experiment.json").exists()  # the sweep itself has not run
+    capsys.readouterr()
+    assert heights.main([str(tmp_path / "nowhere")]) == 2
+    assert "--profile" in capsys.readouterr().err
