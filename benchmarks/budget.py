@@ -313,16 +313,16 @@ def run_curve(task: CurveTask) -> CurveResult:
             ctx.train_dir = train_dir
             _set_seeds(ctx.seed, ct.torch_threads)
             log.info("%s: training to budget %d (resuming from step %d)", ct.cell_id, budget, expected)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             policy = ct.entry.train(ctx)
-            train_s = time.perf_counter() - t0
+            train_s, train_cpu_s = time.perf_counter() - t0, time.process_time() - c0
             meta = dict(getattr(policy, "meta", {}) or {})
             if budget and trained != budget:  # a stage trained now (not a reload of this budget's final model)
                 _check_resume(meta, expected, bid)
             env_steps = int(meta.get("total_steps", 0)) if budget else 0
             write_json(_progress_path(train_dir), {"budget_steps": budget, "env_steps": env_steps})
 
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             frames, trajectories = [], {}
             for wi, world in enumerate(ctx.eval_worlds):
                 seeds = eval_seeds(ctx.seed, world, ctx.config.eval.episodes_per_world)
@@ -330,7 +330,7 @@ def run_curve(task: CurveTask) -> CurveResult:
                 frame = _episodes_frame(ctx, world, wi, seeds, episodes)
                 frames.append(frame)
                 trajectories.update({k: ep.xy for k, ep in zip(frame["trajectory_key"], episodes, strict=True)})
-            eval_s = time.perf_counter() - t0
+            eval_s, eval_cpu_s = time.perf_counter() - t0, time.process_time() - c0
             table = pd.concat(frames, ignore_index=True)
             table["domain"], table["budget_steps"], table["env_steps"] = task.domain, budget, env_steps
 
@@ -350,7 +350,8 @@ def run_curve(task: CurveTask) -> CurveResult:
                 "redone_steps": max(0, int(progress.get("env_steps", 0)) - expected) if budget else 0,
                 "train_worlds": list(ctx.train_worlds), "eval_worlds": list(ctx.eval_worlds),
                 "demo_sha256": ctx.demo_sha256, "rae": ctx.rae_used or None, "trained_meta": meta,
-                "train_s": train_s, "eval_s": eval_s, "eval_steps": int(table["length_steps"].sum()),
+                "train_s": train_s, "eval_s": eval_s, "train_cpu_s": train_cpu_s, "eval_cpu_s": eval_cpu_s,
+                "eval_steps": int(table["length_steps"].sum()),
                 "train_dir": str(train_dir), "host": socket.gethostname(), "pid": os.getpid(),
                 "torch_threads": ct.torch_threads, "finished": time.time(), "git": git_commit(),
                 "packages": package_versions()})
@@ -460,27 +461,35 @@ class StepCosts:
 
 def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = StepCosts()) -> StepCosts:
     """Step costs measured by a curve run (its budget cells' meta.json): seconds per new env step of each
-    stage, and seconds per evaluation step; what a run did not measure keeps ``default``."""
+    stage, and seconds per evaluation step; what a run did not measure keeps ``default``.
+
+    CPU seconds (``train_cpu_s`` / ``eval_cpu_s``, one torch thread per cell) where the cells recorded them:
+    they are what one core of an idle machine spends, whatever else was running; wall seconds (cells from
+    before CPU time was recorded) include the machine's load, so a curve run beside other work reads slow."""
+    learned = [m for m in metas if m["budget_steps"]]
+    cpu = [m for m in learned if "train_cpu_s" in m]
+    chosen, train_key, eval_key = (cpu, "train_cpu_s", "eval_cpu_s") if cpu else (learned, "train_s", "eval_s")
+
     def rate(algorithms: tuple[str, ...]) -> float | None:
         secs = steps = 0.0
-        for m in metas:
-            if m["algorithm"] in algorithms and m["budget_steps"] and m["train_s"] > 0:
+        for m in chosen:
+            if m["algorithm"] in algorithms and m[train_key] > 0:
                 new = m["env_steps"] - m["resumed_from_step"]
                 if new > 0:
-                    secs, steps = secs + m["train_s"], steps + new
+                    secs, steps = secs + m[train_key], steps + new
         return secs / steps if steps else None
 
     sac, ppo = rate(("voila", "survival", "voila-shuffled")), rate(("gaifo",))
-    learned = [m for m in metas if m["budget_steps"]]
-    eval_steps = sum(m.get("eval_steps", 0) for m in learned)
-    eval_s = sum(m["eval_s"] for m in learned) / eval_steps if eval_steps else None
+    eval_steps = sum(m.get("eval_steps", 0) for m in chosen)
+    eval_s = sum(m[eval_key] for m in chosen) / eval_steps if eval_steps else None
     # episode length of the policies a suite would evaluate: road learners at their largest budget
     road = summary[(summary["domain"] == "road") & (summary["budget_steps"] > 0)] if len(summary) else summary
     lengths = road[road["budget_steps"] == road["budget_steps"].max()]["length_steps"] if len(road) else road
     return dataclasses.replace(
         default, sac_s=sac or default.sac_s, ppo_s=ppo or default.ppo_s, eval_s=eval_s or default.eval_s,
         episode_steps=float(lengths.mean()) if len(lengths) else default.episode_steps,
-        source="measured by this curve run" if (sac or ppo or eval_s) else default.source)
+        source=(f"measured by this curve run ({'CPU' if cpu else 'wall'} seconds of {len(chosen)} budget cells)"
+                if (sac or ppo or eval_s) else default.source))
 
 
 def suite_wall_s(suite: Suite, config: ExperimentConfig, voila_steps: int, workers: int = 2,

@@ -172,6 +172,7 @@ def test_tiny_curve_run_end_to_end(curve_root):
         meta = json.loads((cell / "meta.json").read_text())
         assert meta["env_steps"] == b and meta["trained_meta"]["total_steps"] == b
         assert meta["git"]["commit"] and meta["packages"]["stable-baselines3"]
+        assert 0 < meta["train_cpu_s"] and 0 < meta["eval_cpu_s"]  # contention-free costs for the bound
         assert (cell / "manifest.json").is_file()
     second = json.loads((runs / "voila__mismatched__seed0__steps24" / "meta.json").read_text())
     # resumed from its own checkpoint (taken at an episode end before step 12), not from the final model
@@ -184,7 +185,7 @@ def test_tiny_curve_run_end_to_end(curve_root):
     assert {"mean_m", "ci_low_m", "ci_high_m", "env_steps"} <= set(curves.columns)
     assert (root / "figures" / "budget_curves.png").stat().st_size > 5000
     s = json.loads((root / "suggestion.json").read_text())
-    assert s["budgets_tried"] == [12, 24] and s["costs"]["source"] == "measured by this curve run"
+    assert s["budgets_tried"] == [12, 24] and s["costs"]["source"].startswith("measured by this curve run (CPU seconds")
     plan = json.loads((root / "budget.json").read_text())
     assert plan["budgets_steps"] == [12, 24] and plan["checkpoint_every_steps"] == 3
 
@@ -214,3 +215,29 @@ def test_a_resume_from_anything_but_the_newest_checkpoint_fails_loudly():
         budget._check_resume({"resumed_from_step": 40}, 35, "voila__matched__seed0__steps80")  # the final model
     with pytest.raises(RuntimeError, match="FINAL_MODELS"):
         budget._check_resume({"resumed_from": None}, 2048, "g")  # restarted from scratch past a checkpoint
+
+
+def test_measured_costs_prefer_cpu_seconds_and_fall_back_to_wall():
+    """A curve run beside other work reads slow in wall seconds; CPU seconds are what one idle core spends."""
+    def meta(algorithm, steps, resumed, wall, cpu=None, eval_wall=10.0, eval_cpu=None, eval_steps=100):
+        m = {"algorithm": algorithm, "budget_steps": steps, "env_steps": steps, "resumed_from_step": resumed,
+             "train_s": wall, "eval_s": eval_wall, "eval_steps": eval_steps}
+        if cpu is not None:
+            m.update(train_cpu_s=cpu, eval_cpu_s=eval_cpu)
+        return m
+
+    summary = pd.DataFrame({"domain": ["road"] * 2, "budget_steps": [2000, 2000], "length_steps": [100, 140]})
+    wall_only = [meta("voila", 2000, 1000, wall=150.0), meta("gaifo", 20000, 10000, wall=220.0),
+                 meta("random", 0, 0, wall=0.0)]
+    costs = budget.measured_costs(summary, wall_only)
+    assert costs.sac_s == pytest.approx(0.15) and costs.ppo_s == pytest.approx(0.022)
+    assert costs.eval_s == pytest.approx(20.0 / 200) and costs.episode_steps == pytest.approx(120)
+    assert "wall seconds of 2" in costs.source
+    # the same cells with CPU seconds (load from other work: wall 2.4x CPU) plus an older wall-only one
+    with_cpu = [meta("voila", 2000, 1000, wall=150.0, cpu=62.0, eval_cpu=5.0),
+                meta("gaifo", 20000, 10000, wall=220.0, cpu=90.0, eval_cpu=5.0),
+                meta("survival", 1000, 0, wall=999.0)]
+    costs = budget.measured_costs(summary, with_cpu)
+    assert costs.sac_s == pytest.approx(0.062) and costs.ppo_s == pytest.approx(0.009)
+    assert costs.eval_s == pytest.approx(10.0 / 200) and "CPU seconds of 2" in costs.source
+    assert budget.measured_costs(summary.iloc[:0], []).sac_s == budget.StepCosts().sac_s
