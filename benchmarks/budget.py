@@ -442,21 +442,23 @@ def flattening_budget(budgets: Sequence[int], means_m: Sequence[float], abs_tol_
 # -- what a suite costs ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StepCosts:
-    """Measured costs on one core [s per env step]; defaults from README's speed section / FEASIBILITY.md.
+    """Costs on one core [s per env step]; defaults: what the quick curve run of issue 15 measured in CPU
+    seconds (``results/budget-curves/quick/suggestion.json``; one torch thread per cell, 2-core machine).
 
-    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step): 66 ms idle (README step
-    breakdown), 10-12 steps/s under load (profiles.QUICK) -> 0.083 s. ``ppo_s``: GAIfO step (render,
-    encode, PPO + D): 40k steps in about 6 min -> 0.009 s. ``eval_s``: evaluation step (one 64 px render,
-    encode, policy). ``prepare_s``: the driver's serial set-up (demos, RAE, calibration) before any cell.
+    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step, its checkpoints): 109 ms (the
+    speed benchmark's 62 ms idle is a short run without checkpoints). ``ppo_s``: GAIfO step (render, encode,
+    PPO + D): 15 ms. ``eval_s``: evaluation step (one 64 px render, encode, policy, episode resets): 23 ms.
+    ``prepare_s``: the driver's serial set-up (demos, RAE, calibration) before any cell.
     """
 
-    sac_s: float = 0.083
-    ppo_s: float = 0.009
-    eval_s: float = 0.025
-    episode_steps: float = 150.0
-    """Mean evaluation episode length [steps] (road time limit 200; crashes end earlier)."""
+    sac_s: float = 0.109
+    ppo_s: float = 0.015
+    eval_s: float = 0.023
+    episode_steps: float = 173.0
+    """Mean evaluation episode length [steps] of the learners at the curves' largest budget (road time
+    limit 200)."""
     prepare_s: float = 600.0
-    source: str = "defaults (README speed table, profiles.QUICK, FEASIBILITY.md)"
+    source: str = "defaults: the quick budget curves of issue 15 (CPU seconds)"
 
 
 def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = StepCosts()) -> StepCosts:

@@ -83,23 +83,23 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
     "eval.episodes_per_world": 5, "eval.max_steps": 0,
 })
 
-# `standard` (issue 15): the budget the claims are rerun at. Chosen from the learning curves of
-# `python -m benchmarks.budget` (results/budget-curves/<profile>/suggestion.md) as the SMALLER of
-#   (a) where VOILA's road curve flattens (both conditions; no later budget better by > max(1 m, 5%)), and
+# `standard` (issue 15): the budget the claims are rerun at, chosen from the learning curves of
+# `python -m benchmarks.budget --profile quick --seeds 2 --steps 1000,2000,4000[,8000]`
+# (results/budget-curves/quick/, README and suggestion.md there) as the SMALLER of
+#   (a) where VOILA's road curve flattens (both conditions; no later budget better by > max(1 m, 5%)):
+#       matched flattens at 4000 (1000: 58.7 m, 2000: 46.2, 4000: 30.9, 8000: 49.4; 2 seeds), mismatched has
+#       not flattened by 4000 (51.0, 48.3, 43.5 m), so (a) >= 4000; and
 #   (b) the largest budget whose `mismatch` suite (VOILA, GAIfO, both controls, both conditions, references;
-#       5 seeds) runs in about 2 hours on an idle 2-core machine with --workers 2
-#       (benchmarks.budget.largest_budget_within with the measured step costs).
-# PROVISIONAL until the curves are run: the budget below is bound (b) from the step costs measured so far
-# (benchmarks.budget.StepCosts: VOILA trainer 0.083 s/step under load (README/QUICK: 66 ms idle), GAIfO
-# 0.009 s/step, evaluation 0.025 s/step, 150-step episodes, 10 min set-up; this model gives 58 min for the
-# 3-seed quick mismatch run that took about 65 min idle): 40 learned cells + 10 references, 3 episodes on
-# each of 12 tracks, fit 2 h at 1500 SAC / 15,000 PPO steps (1.8 h estimated; 2000 steps: 2.05 h; quick's 4000 would take
-# about 3.0 h). Evaluation is about a third of it. Replace the budget with the suggestion's
-# `standard_voila_steps` and say which bound applied (faster steps from the throughput work raise (b)).
-STANDARD_PROVISIONAL = True
-STANDARD_VOILA_STEPS = 1500
-STANDARD = Profile("standard", "issue 15's rerun budget: the smaller of where VOILA's curve flattens and a 2 h "
-                   f"mismatch suite (PROVISIONAL {STANDARD_VOILA_STEPS} steps until the curves are run)", {
+#       5 seeds, 3 episodes on each of 12 tracks) runs in <= 2 hours on an idle 2-core machine with
+#       --workers 2 (benchmarks.budget.largest_budget_within): 1000 SAC steps (estimated 1.8 h; 1500 would
+#       take 2.1 h) at the step costs the curve run measured in CPU seconds, i.e. what one core spends
+#       whatever else ran (SAC 109 ms, PPO 15 ms, evaluation 23 ms per step, evaluation episodes 173 steps).
+# Bound (b) applied. Evaluation is about 60% of that suite's cost (50 cells x 36 episodes), so the budget is
+# small: VOILA is still improving at 1000 steps, and `quick` (4000) is where the matched curve flattens.
+STANDARD_PROVISIONAL = False
+STANDARD_VOILA_STEPS = 1000
+STANDARD = Profile("standard", "issue 15's rerun budget: the largest whose 5-seed mismatch suite with controls fits "
+                   f"2 h on 2 cores ({STANDARD_VOILA_STEPS} SAC steps; VOILA still improving there)", {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
     "voila.total_steps": STANDARD_VOILA_STEPS,
     "voila.checkpoint_every_steps": 500,

@@ -116,14 +116,14 @@ def test_budget_curves_figure_from_a_synthetic_table():
         budget_curves(_table([np.nan, np.nan, np.nan]).query("algorithm == 'voila'"))
 
 
-def test_standard_profile_is_provisional_and_keeps_the_gaifo_ratio():
+def test_standard_profile_is_the_wall_time_bound_and_keeps_the_gaifo_ratio():
     from benchmarks import profiles
 
     standard = get_profile("standard")
     config = resolve_config(standard)
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
-    assert profiles.STANDARD_PROVISIONAL and "PROVISIONAL" in standard.description
-    # the provisional budget is the 2-hour bound of the default step costs (the profile's comment)
+    assert not profiles.STANDARD_PROVISIONAL
+    # the budget is the 2-hour bound at the measured step costs (the defaults; the profile's comment)
     bound = budget.largest_budget_within(2.0, get_suite("mismatch"), config, 2, budget.StepCosts())
     assert config.voila.total_steps == bound
     # everything but the budget is quick's: profiles scale budgets, never the method
