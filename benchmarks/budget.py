@@ -26,7 +26,7 @@ trajectories, manifest, as :mod:`benchmarks.cells` writes them). The training ru
 finished budgets and resumes a killed run; larger budgets can be added later (smaller ones cannot: the
 run is past them). At the root: ``budget.json`` (plan), ``summary.csv`` (one row per budget x cell x
 world x episode), ``curves.csv`` (seed-level mean and 95% bootstrap interval per budget),
-``figures/budget_curves.png`` and ``suggestion.{json,md}``: where VOILA's curve flattens
+``curves.md`` (the same as one markdown table), ``figures/budget_curves.png`` and ``suggestion.{json,md}``: where VOILA's curve flattens
 (:func:`flattening_budget`) beside the largest budget whose ``mismatch`` suite fits the wall-time bound
 (:func:`largest_budget_within`), and the smaller of the two, the ``standard`` profile's budget.
 """
@@ -418,6 +418,31 @@ def curve_table(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     return table.join(steps, on=["domain", "algorithm", "condition", "budget_steps"])
 
 
+def curves_markdown(table: pd.DataFrame) -> str:
+    """:func:`curve_table` as one markdown table: a row per (domain, algorithm, condition), a column per
+    budget [SAC steps; GAIfO 10x], cells ``mean [95% CI] (n seeds)`` in metres."""
+    budgets = sorted(int(b) for b in set(table["budget_steps"]) if b > 0)
+    lines = ["| domain | entry | " + " | ".join(f"{b} steps" for b in budgets) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in budgets) + " |"]
+    for (domain, algorithm, condition), group in table.groupby(["domain", "algorithm", "condition"], sort=True):
+        by_budget = {int(r.budget_steps): r for r in group.itertuples(index=False)}
+        if set(by_budget) == {0}:  # an untrained reference: one number for every budget
+            r = by_budget[0]
+            cells = [f"{r.mean_m:.1f} ({r.n_seeds})"] * len(budgets)
+        else:
+            cells = []
+            for b in budgets:
+                r = by_budget.get(b)
+                if r is None:
+                    cells.append("")
+                elif r.n_seeds > 1 and np.isfinite(r.ci_low_m):
+                    cells.append(f"{r.mean_m:.1f} [{r.ci_low_m:.1f}, {r.ci_high_m:.1f}] ({r.n_seeds})")
+                else:
+                    cells.append(f"{r.mean_m:.1f} ({r.n_seeds})")
+        lines.append(f"| {domain} | {algorithm} ({condition}) | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def flattening_budget(budgets: Sequence[int], means_m: Sequence[float], abs_tol_m: float = 1.0,
                       rel_tol: float = 0.05) -> int | None:
     """The smallest budget after which the curve stops improving, or None if it never does.
@@ -589,9 +614,11 @@ def redraw(root: Path, seed: int = 0) -> list[Path]:
     metas = [read_json(Layout(root / d).cell(c) / "meta.json") for d in DOMAIN_WORLDS
              for c in Layout(root / d).finished_cells()]
     s = suggestion(table, measured_costs(summary, metas))
-    written = [root / "summary.csv", root / "curves.csv", root / "suggestion.json", root / "suggestion.md"]
+    written = [root / "summary.csv", root / "curves.csv", root / "suggestion.json", root / "suggestion.md",
+               root / "curves.md"]
     atomic_write_text(written[0], summary.to_csv(index=False))
     atomic_write_text(written[1], table.to_csv(index=False))
+    atomic_write_text(written[4], curves_markdown(table))
     write_json(written[2], s)
     atomic_write_text(written[3], suggestion_text(s) + "\n")
     written.append(_save(budget_curves(table, flatten_steps=s["flatten_steps"]), root / "figures" / "budget_curves.png"))

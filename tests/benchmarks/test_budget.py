@@ -241,3 +241,16 @@ def test_measured_costs_prefer_cpu_seconds_and_fall_back_to_wall():
     assert costs.sac_s == pytest.approx(0.062) and costs.ppo_s == pytest.approx(0.009)
     assert costs.eval_s == pytest.approx(10.0 / 200) and "CPU seconds of 2" in costs.source
     assert budget.measured_costs(summary.iloc[:0], []).sac_s == budget.StepCosts().sac_s
+
+
+def test_curves_markdown_has_a_row_per_entry_and_a_column_per_budget():
+    table = _table([60.0, 30.0, 29.8])
+    table.loc[len(table)] = {"domain": "road", "algorithm": "gaifo", "condition": "matched", "budget_steps": 2000,
+                             "mean_m": 40.0, "ci_low_m": np.nan, "ci_high_m": np.nan, "n_seeds": 1, "env_steps": 20000}
+    lines = budget.curves_markdown(table).splitlines()
+    assert lines[0] == "| domain | entry | 2000 steps | 4000 steps | 8000 steps |"
+    rows = {line.split(" | ")[1]: line for line in lines[2:]}
+    assert set(rows) == {"gaifo (matched)", "random (none)", "voila (matched)", "voila (mismatched)"}
+    assert "| 30.0 [28.0, 32.0] (2) |" in rows["voila (matched)"]
+    assert rows["gaifo (matched)"].endswith("| 40.0 (1) |  |  |")  # one seed: no interval; later budgets empty
+    assert rows["random (none)"].count("80.0 (2)") == 3  # the untrained reference in every column
