@@ -116,14 +116,14 @@ def test_budget_curves_figure_from_a_synthetic_table():
         budget_curves(_table([np.nan, np.nan, np.nan]).query("algorithm == 'voila'"))
 
 
-def test_standard_profile_is_provisional_and_keeps_the_gaifo_ratio():
+def test_standard_profile_is_the_wall_time_bound_and_keeps_the_gaifo_ratio():
     from benchmarks import profiles
 
     standard = get_profile("standard")
     config = resolve_config(standard)
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
-    assert profiles.STANDARD_PROVISIONAL and "PROVISIONAL" in standard.description
-    # the provisional budget is the 2-hour bound of the default step costs (the profile's comment)
+    assert not profiles.STANDARD_PROVISIONAL
+    # the budget is the 2-hour bound at the measured step costs (the defaults; the profile's comment)
     bound = budget.largest_budget_within(2.0, get_suite("mismatch"), config, 2, budget.StepCosts())
     assert config.voila.total_steps == bound
     # everything but the budget is quick's: profiles scale budgets, never the method
@@ -241,3 +241,16 @@ def test_measured_costs_prefer_cpu_seconds_and_fall_back_to_wall():
     assert costs.sac_s == pytest.approx(0.062) and costs.ppo_s == pytest.approx(0.009)
     assert costs.eval_s == pytest.approx(10.0 / 200) and "CPU seconds of 2" in costs.source
     assert budget.measured_costs(summary.iloc[:0], []).sac_s == budget.StepCosts().sac_s
+
+
+def test_curves_markdown_has_a_row_per_entry_and_a_column_per_budget():
+    table = _table([60.0, 30.0, 29.8])
+    table.loc[len(table)] = {"domain": "road", "algorithm": "gaifo", "condition": "matched", "budget_steps": 2000,
+                             "mean_m": 40.0, "ci_low_m": np.nan, "ci_high_m": np.nan, "n_seeds": 1, "env_steps": 20000}
+    lines = budget.curves_markdown(table).splitlines()
+    assert lines[0] == "| domain | entry | 2000 steps | 4000 steps | 8000 steps |"
+    rows = {line.split(" | ")[1]: line for line in lines[2:]}
+    assert set(rows) == {"gaifo (matched)", "random (none)", "voila (matched)", "voila (mismatched)"}
+    assert "| 30.0 [28.0, 32.0] (2) |" in rows["voila (matched)"]
+    assert rows["gaifo (matched)"].endswith("| 40.0 (1) |  |  |")  # one seed: no interval; later budgets empty
+    assert rows["random (none)"].count("80.0 (2)") == 3  # the untrained reference in every column
