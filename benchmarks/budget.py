@@ -470,15 +470,15 @@ class StepCosts:
     """Costs on one core [s per env step]; defaults: what the quick curve run of issue 15 measured in CPU
     seconds (``results/budget-curves/quick/suggestion.json``; one torch thread per cell, 2-core machine).
 
-    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step, its checkpoints): 109 ms (the
+    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step, its checkpoints): 117 ms (the
     speed benchmark's 62 ms idle is a short run without checkpoints). ``ppo_s``: GAIfO step (render, encode,
-    PPO + D): 15 ms. ``eval_s``: evaluation step (one 64 px render, encode, policy, episode resets): 23 ms.
+    PPO + D): 15.4 ms. ``eval_s``: evaluation step (one 64 px render, encode, policy, episode resets): 24 ms.
     ``prepare_s``: the driver's serial set-up (demos, RAE, calibration) before any cell.
     """
 
-    sac_s: float = 0.109
-    ppo_s: float = 0.015
-    eval_s: float = 0.023
+    sac_s: float = 0.117
+    ppo_s: float = 0.0154
+    eval_s: float = 0.024
     episode_steps: float = 173.0
     """Mean evaluation episode length [steps] of the learners at the curves' largest budget (road time
     limit 200)."""

@@ -91,9 +91,9 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
 #       not flattened by 4000 (51.0, 48.3, 43.5 m), so (a) >= 4000; and
 #   (b) the largest budget whose `mismatch` suite (VOILA, GAIfO, both controls, both conditions, references;
 #       5 seeds, 3 episodes on each of 12 tracks) runs in <= 2 hours on an idle 2-core machine with
-#       --workers 2 (benchmarks.budget.largest_budget_within): 1000 SAC steps (estimated 1.8 h; 1500 would
-#       take 2.1 h) at the step costs the curve run measured in CPU seconds, i.e. what one core spends
-#       whatever else ran (SAC 109 ms, PPO 15 ms, evaluation 23 ms per step, evaluation episodes 173 steps).
+#       --workers 2 (benchmarks.budget.largest_budget_within): 1000 SAC steps (estimated 1.9 h; 1500 would
+#       take 2.3 h) at the step costs the curve run measured in CPU seconds, i.e. what one core spends
+#       whatever else ran (SAC 117 ms, PPO 15.4 ms, evaluation 24 ms per step, evaluation episodes 173 steps).
 # Bound (b) applied. Evaluation is about 60% of that suite's cost (50 cells x 36 episodes), so the budget is
 # small: VOILA is still improving at 1000 steps, and `quick` (4000) is where the matched curve flattens.
 STANDARD_PROVISIONAL = False
