@@ -96,7 +96,6 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
 #       whatever else ran (SAC 117 ms, PPO 15.4 ms, evaluation 24 ms per step, evaluation episodes 173 steps).
 # Bound (b) applied. Evaluation is about 60% of that suite's cost (50 cells x 36 episodes), so the budget is
 # small: VOILA is still improving at 1000 steps, and `quick` (4000) is where the matched curve flattens.
-STANDARD_PROVISIONAL = False
 STANDARD_VOILA_STEPS = 1000
 STANDARD = Profile("standard", "issue 15's rerun budget: the largest whose 5-seed mismatch suite with controls fits "
                    f"2 h on 2 cores ({STANDARD_VOILA_STEPS} SAC steps; VOILA still improving there)", {

@@ -82,6 +82,10 @@ class RunReport:
     def failed(self) -> list[CellResult]:
         return [r for r in self.results if r.status == "failed"]
 
+    def counts(self) -> dict[str, int]:
+        """Cells per status: ``ok``, ``skipped``, ``busy``, ``failed``."""
+        return {s: sum(r.status == s for r in self.results) for s in ("ok", "skipped", "busy", "failed")}
+
 
 def _torch_threads(config: ExperimentConfig, workers: int) -> int:
     """Torch threads per cell: ``config.torch_threads`` (default 1), whatever ``workers`` is, so that
@@ -327,7 +331,7 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         if suite.after_run is not None:
             report.outputs += suite.after_run(layout.root, progress)
     report.wall_s = time.perf_counter() - started
-    invocation.finish(**{s: sum(r.status == s for r in report.results) for s in ("ok", "skipped", "busy", "failed")})
+    invocation.finish(**report.counts())
     return report
 
 
@@ -453,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     finally:
         shutdown()
-    counts = {s: sum(r.status == s for r in report.results) for s in ("ok", "skipped", "busy", "failed")}
+    counts = report.counts()
     print(f"done in {report.wall_s:.1f} s: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
     if report.outputs:
         print(f"summary: {report.root / 'summary.csv'}\ntables:  {report.root / 'tables.md'}\n"

@@ -429,9 +429,7 @@ class Invocation:
         return self.record
 
     def _write(self) -> None:
-        lines = [json.loads(line) for line in self.path.read_text().splitlines() if line.strip()] \
-            if self.path.is_file() else []
-        lines = [r for r in lines if r.get("id") != self.record["id"]] + [self.record]
+        lines = [r for r in _read_invocations(self.path) if r.get("id") != self.record["id"]] + [self.record]
         atomic_write_text(self.path, "".join(json.dumps(r, sort_keys=True) + "\n" for r in lines))
 
 
@@ -442,10 +440,13 @@ def _load_avg() -> float | None:
         return None
 
 
+def _read_invocations(path: Path) -> list[dict[str, Any]]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
 def invocation_totals(root: Path) -> dict[str, Any]:
     """{"runs", "finished", "wall_s" (sum over finished runs), "workers", "cores"} of a results folder."""
-    path = Path(root) / INVOCATIONS
-    records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    records = _read_invocations(Path(root) / INVOCATIONS)
     done = [r for r in records if r.get("wall_s") is not None]
     return {"runs": len(records), "finished": len(done), "wall_s": float(sum(r["wall_s"] for r in done)),
             "workers": sorted({r["workers"] for r in records}), "cores": sorted({r["cores"] for r in records})}

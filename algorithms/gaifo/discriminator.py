@@ -120,10 +120,6 @@ class TransitionDiscriminator(nn.Module):
             width = size
         self.net = nn.Sequential(*layers[:-1])  # no activation after the logit layer
 
-    @property
-    def motion_features(self) -> bool:
-        return self.delta_norm is not None
-
     def update_norm(self, z: torch.Tensor, absorbing: torch.Tensor) -> None:
         """Add the real (non-absorbing) latents (and, with motion features, the real frame differences) of a
         batch to the running statistics."""

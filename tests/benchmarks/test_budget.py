@@ -117,12 +117,9 @@ def test_budget_curves_figure_from_a_synthetic_table():
 
 
 def test_standard_profile_is_the_wall_time_bound_and_keeps_the_gaifo_ratio():
-    from benchmarks import profiles
-
     standard = get_profile("standard")
     config = resolve_config(standard)
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
-    assert not profiles.STANDARD_PROVISIONAL
     # the budget is the 2-hour bound at the measured step costs (the defaults; the profile's comment)
     bound = budget.largest_budget_within(2.0, get_suite("mismatch"), config, 2, budget.StepCosts())
     assert config.voila.total_steps == bound
