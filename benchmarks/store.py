@@ -5,7 +5,9 @@ Layout under ``RESULTS/<suite>/<profile>/`` (DESIGN.md, "Contracts")::
     experiment.json        resolved config (without seeds) and its hash: a rerun must match it
     runs/<cell>/           one finished cell: config.json, meta.json, metrics.json, episodes.csv,
                            trajectories.npz, log.txt, train/ (the algorithm's own logs) and, written
-                           last, manifest.json (sha256 and size of every other file)
+                           last, manifest.json (sha256 and size of every other file). git carries a
+                           cell without its weights (train/**/*.zip|pt|pth|npz, train/checkpoints/, tb/), so a
+                           folder committed with runs/ resumes on another machine from the cells it holds
     runs/.corrupt/<cell>-<time>/  a finished cell that failed its manifest check, moved aside (never deleted)
     runs/<cell>.lock       a claim: {"pid", "host", "nonce", "started"}; its mtime is a heartbeat
     runs/.partial/<cell>/  work in progress (checkpoints, logs); never read as a result
@@ -55,6 +57,8 @@ MANIFEST_VERSION = 1
 UNHASHED_DIRS = ("train/checkpoints",)
 """Resume points of a cell's training: large (replay buffers) and never read once the cell is committed,
 so the manifest lists them by size only."""
+WEIGHT_SUFFIXES = (".zip", ".pt", ".pth", ".npz")
+"""Under a cell's ``train/``: model weights, discriminator states, replay buffers (several MB each)."""
 
 
 class StoreError(RuntimeError):
@@ -155,6 +159,20 @@ def _hashed(rel: str) -> bool:
     return not any(rel == d or rel.startswith(d + "/") for d in UNHASHED_DIRS)
 
 
+def is_local_only(rel: str) -> bool:
+    """A cell file git does not carry (``.gitignore`` mirrors this rule; tests/benchmarks checks it).
+
+    The weights, resume points and TensorBoard files under ``train/`` are ~20 MB a cell and never read
+    once the cell is committed; everything else (episodes, trajectories, metrics, configs, logs, training
+    curves) is a few tens of kB and is what a results folder committed to git carries to another machine.
+    """
+    if not rel.startswith("train/"):
+        return False
+    folders = rel.split("/")[1:-1]
+    # checkpoints: resume points; tb: TensorBoard event files (logs/progress.csv holds the same curves)
+    return folders[:1] == ["checkpoints"] or "tb" in folders or Path(rel).suffix in WEIGHT_SUFFIXES
+
+
 def write_manifest(folder: Path) -> dict[str, Any]:
     """Write ``folder/manifest.json``: {"version", "files": {relpath: {"bytes", "sha256" | None}}}.
 
@@ -177,6 +195,9 @@ class CellCheck:
     problem: str = ""
     legacy: bool = False
     """True for a cell committed before manifests existed (accepted after a parse check)."""
+    local_only_absent: int = 0
+    """How many of its local-only files (:func:`is_local_only`: weights, resume points) are not here: a cell carried by git (its results
+    are whole and verified; the models stayed on the machine that trained it)."""
 
 
 LEGACY_FILES = ("config.json", "meta.json", "metrics.json", "episodes.csv", "trajectories.npz")
@@ -215,6 +236,10 @@ def _check_legacy(folder: Path) -> CellCheck:
 def verify_cell(folder: Path) -> CellCheck:
     """Check a committed cell against its manifest (sizes first, then sha256 of each hashed file).
 
+    Local-only files (:func:`is_local_only`: weights, resume points) may be absent: git does not carry them, and a results folder
+    committed with its ``runs/`` is resumed on another machine from the cells it holds. Every other file
+    must be there, byte for byte.
+
     Legacy cells (committed before manifests, so without one) are accepted if they pass
     :func:`_check_legacy`: the commit was atomic, so they were whole when written, and rerunning every
     old cell would throw away hours of training; what the parse check cannot see (an edited number) is
@@ -229,8 +254,12 @@ def verify_cell(folder: Path) -> CellCheck:
         files = manifest["files"]
     except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
         return CellCheck(False, f"{MANIFEST} is truncated or corrupt")
+    local_only_absent = 0
     for rel, want in sorted(files.items()):
         target = folder / rel
+        if not target.is_file() and is_local_only(rel):
+            local_only_absent += 1  # not carried by git: the results do not depend on it
+            continue
         if not target.is_file():
             return CellCheck(False, f"{rel} is missing")
         if target.stat().st_size != want["bytes"]:
@@ -241,7 +270,7 @@ def verify_cell(folder: Path) -> CellCheck:
     extra = [r for r in extra if r not in files and _hashed(r)]
     if extra:
         return CellCheck(False, f"{extra[0]} is not in its manifest (added after the commit)")
-    return CellCheck(True)
+    return CellCheck(True, local_only_absent=local_only_absent)
 
 
 def quarantine_cell(layout: Layout, cell_id: str) -> Path:

@@ -70,11 +70,13 @@ def write_noise_video(path: Path, seed: int = 0, n_frames: int = 8, side_px: int
 
 
 def train_line(ctx):
-    """Sleeps (to be killable mid-cell), logs an SB3-style progress.csv, returns its noise level."""
+    """Sleeps (to be killable mid-cell), logs an SB3-style progress.csv and a stand-in model.zip, returns its
+    noise level."""
     time.sleep(float(os.environ.get("STANDIN_SLEEP_S", "0")))
     steps = np.arange(1, 6) * 10
     lines = ["time/total_timesteps,rollout/ep_rew_mean"] + [f"{s},{s / 10 + ctx.seed}" for s in steps]
     (ctx.train_dir / "progress.csv").write_text("\n".join(lines) + "\n")
+    (ctx.train_dir / "model.zip").write_bytes(os.urandom(64))  # "weights": what git does not carry
     demos = [str(p) for p in ctx.demo_path_list()] if ctx.demo_paths else []  # references get none
     (ctx.train_dir / "demos.txt").write_text("\n".join(demos) + "\n")  # what the cell trained on
     return {"noise_m": NOISE_M, "demos": demos, "pid": os.getpid()}

@@ -118,6 +118,25 @@ def test_cells_without_manifest_are_accepted_after_a_parse_check(finished, capsy
     assert (root / "summary.csv").read_text() == summary_before
 
 
+def test_cells_carried_without_their_weights_are_finished(finished, capsys):
+    """What a git clone of a committed results folder holds (no train/ weights) resumes: nothing is redone."""
+    root, summary_before = finished
+    for cell in Layout(root).finished_cells():
+        (root / "runs" / cell / "train" / "model.zip").unlink()
+        check = verify_cell(root / "runs" / cell)
+        assert check.ok and check.local_only_absent == 1
+    assert main(_cli(root.parents[1])) == 0
+    out = capsys.readouterr().out
+    assert out.count("[skip]") == 3 and "[corrupt]" not in out
+    assert (root / "summary.csv").read_text() == summary_before
+    # what is carried is still guarded: a deleted training curve or a weight file of the wrong size is not
+    (root / "runs" / CELL / "train" / "progress.csv").unlink()
+    assert verify_cell(root / "runs" / CELL).problem == "train/progress.csv is missing"
+    other = sorted(Layout(root).finished_cells())[-1]
+    (root / "runs" / other / "train" / "model.zip").write_bytes(b"x")
+    assert "model.zip has 1 bytes" in verify_cell(root / "runs" / other).problem
+
+
 def test_committed_results_without_runs_redraw_from_their_summary(tmp_path):
     """The results/ folders in git have summary.csv but no runs/: tables and bars come from the summary."""
     src = Path(__file__).resolve().parents[2] / "results" / "mismatch" / "quick"
