@@ -33,7 +33,7 @@ discriminator gives nothing"."""
 - ``log_d``: ``log D = -softplus(-l)`` (negative; favours ending episodes early).
 """
 
-BEST_BY = ("env_return", "disc_return")
+BEST_BY = ("env_return", "disc_return", "deterministic_return")
 """Which on-policy return picks the evaluated checkpoint (Karnan et al. 2022, Sec. V: "the policy that
 achieved maximum on-policy returns during training"):
 
@@ -42,6 +42,9 @@ achieved maximum on-policy returns during training"):
 - ``disc_return``: the discriminator-reward return PPO optimises. Not comparable across rounds: as D
   sharpens, the same behaviour earns less, so it tends to pick early policies (on the stand-in world of
   tests/gaifo it chose step ~12k policies with Hausdorff 0.1-1.5 m while the final ones were 0.06-0.11 m).
+- ``deterministic_return``: the task return of the *mean* action (what the harness evaluates), one episode
+  per training world from fixed spawns after each round (:mod:`algorithms.gaifo.selection`). On the road
+  the stochastic on-policy progress kept rising while the mean action crawled (issue 12).
 """
 
 
@@ -123,7 +126,8 @@ class GaifoConfig(Config):
     crash out-earns a whole episode (measured on the road, quick settings: mean absorbing value 29-54
     against per-step rewards of 0.15-0.24; episodes shrank to 11-24 steps)."""
     best_by: str = "env_return"
-    """Return that selects the evaluated checkpoint: ``env_return`` (task reward) or ``disc_return`` (see BEST_BY)."""
+    """Return that selects the evaluated checkpoint: ``env_return`` (task reward), ``disc_return`` or
+    ``deterministic_return`` (see BEST_BY)."""
     max_episode_steps: int | None = None
     """Training episode cap [steps]; None keeps the world's own time limit."""
     checkpoint_every_steps: int = 50_000

@@ -4,11 +4,12 @@ comparison point of Karnan et al. 2022, Sec. V).
 As in the VOILA paper, GAIfO sees the same frozen RAE latent as VOILA (policy input
 ``[z_t, z_{t-1}, a_{t-1}]``, 3x256 MLPs), gets ten times VOILA's environment steps (the harness sets
 ``gaifo.total_steps = 10 * voila.total_steps`` in every profile), and the evaluated policy is the one
-with the best mean on-policy return during training. Which return (``GaifoConfig.best_by``): by default
+with the best mean return during training. Which return (``GaifoConfig.best_by``): by default
 the env's task reward (road: progress along the route), averaged over the episodes that ended during one
 rollout. It is privileged information, but it can only help the baseline; the discriminator-reward
 return (``best_by=disc_return``) is not comparable across rounds because D keeps sharpening (see
-``algorithms.gaifo.config.BEST_BY``). The choice, the best value and its step are written to
+``algorithms.gaifo.config.BEST_BY``); ``deterministic_return`` scores the mean action (what is evaluated)
+by one episode per training world after each round (:mod:`algorithms.gaifo.selection`). The choice, the best value and its step are written to
 ``best/meta.json``, ``selection.json`` and ``TrainedPolicy.meta``.
 
 The run lifecycle is :class:`algorithms.common.trainer.Trainer`'s; GAIfO plugs in PPO, the discriminator
@@ -48,6 +49,7 @@ from algorithms.common.trainer import Trainer, add_run_arguments, configs_from_a
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.relabel import GaifoRoundCallback
+from algorithms.gaifo.selection import DeterministicSelector, selection_seeds
 from algorithms.gaifo.transitions import Transitions, absorbing_tail, episode_windows
 from core.atomic import atomic_path, write_json
 
@@ -67,7 +69,11 @@ class _Bookkeeper(BaseCallback):
 
     def on_round(self, rounds: GaifoRoundCallback) -> None:
         config, state = self.trainer.config, self.trainer.state
-        returns = rounds.round_disc_returns if config.best_by == "disc_return" else rounds.round_env_returns
+        if config.best_by == "deterministic_return":
+            returns = self.trainer.selector.score(self.model)[1]
+            self.logger.record("gaifo/selection_return", float(np.mean(returns)))
+        else:
+            returns = rounds.round_disc_returns if config.best_by == "disc_return" else rounds.round_env_returns
         if not returns:
             return  # no episode finished in this rollout: nothing on-policy to compare
         value = float(np.mean(returns))
@@ -79,8 +85,14 @@ class _Bookkeeper(BaseCallback):
             write_json(best / "meta.json", {
                 "best_by": config.best_by, "best_return": state["best_return"], "best_step": state["best_step"],
                 "episodes_averaged": state["best_episodes"],
-                "selection": "mean return of the episodes that ended in one rollout, under "
-                             + ("the discriminator reward" if config.best_by == "disc_return" else "the env's own reward")})
+                "selection": SELECTION_TEXT[config.best_by]})
+
+
+SELECTION_TEXT = {
+    "env_return": "mean return of the episodes that ended in one rollout, under the env's own reward",
+    "disc_return": "mean return of the episodes that ended in one rollout, under the discriminator reward",
+    "deterministic_return": "mean env return of one deterministic episode per training world, fixed spawns",
+}
 
 
 def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, stride: int = 1,
@@ -123,7 +135,11 @@ class GaifoTrainer(Trainer):
 
     def __init__(self, config: GaifoConfig, env_fns: Sequence[Callable[[], gym.Env]], expert: Transitions,
                  latent_dim: int, out_dir: str | Path, seed: int, ppo_class: type[PPO] = PPO,
-                 time_limits: Sequence[int] | None = None, **kwargs: Any):
+                 time_limits: Sequence[int] | None = None,
+                 selection_env_fns: Sequence[Callable[[], gym.Env]] | None = None,
+                 selection_reset_seeds: Sequence[int] | None = None, **kwargs: Any):
+        """selection_env_fns / selection_reset_seeds: for ``best_by="deterministic_return"``, one eval-env
+        factory per training world and its reset seed (default: the training factories, seeded from ``seed``)."""
         if len(env_fns) != config.n_envs:
             raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
         super().__init__(config, out_dir, seed, **kwargs)
@@ -135,6 +151,10 @@ class GaifoTrainer(Trainer):
         self.disc: DiscriminatorTrainer | None = None
         self.rounds: GaifoRoundCallback | None = None
         self.running_disc_return: np.ndarray | None = None  # each env's D return so far in its episode (resume)
+        self._selection_env_fns = list(selection_env_fns or env_fns)
+        self._selection_seeds = (list(selection_reset_seeds) if selection_reset_seeds is not None else
+                                 selection_seeds(seed, [f"env{i}" for i in range(len(self._selection_env_fns))]))
+        self.selector: DeterministicSelector | None = None
 
     def env_fns(self) -> list[Callable[[], gym.Env]]:
         return self._env_fns
@@ -150,6 +170,8 @@ class GaifoTrainer(Trainer):
                              "as the demonstration")
         self.time_limits = _time_limits(self.config, venv, self.given_time_limits)
         self.disc = DiscriminatorTrainer(self.latent_dim, self.expert, self.config, seed=self.seed)
+        if self.config.best_by == "deterministic_return":
+            self.selector = DeterministicSelector(self._selection_env_fns, self._selection_seeds)
 
     def build_model(self, venv: Any, device: str) -> PPO:
         c = self.config
@@ -189,6 +211,8 @@ class GaifoTrainer(Trainer):
         self.state.update(payload["bookkeeping"])
 
     def select(self, model: PPO) -> tuple[PPO, dict[str, Any]]:
+        if self.selector is not None:
+            self.selector.close()
         if self.state["best_step"] is not None:
             model, selected = load_weights(model, self.out_dir / "best" / "model.zip"), "best"  # final is saved
         else:
@@ -289,6 +313,8 @@ def train_gaifo(
                    for i in range(config.n_envs)]
     pipeline = [demo_pipeline(d, encoder.resolution_px) for d in demos]
     return GaifoTrainer(config, env_fns, expert, encoder.latent_dim, out_dir, seed, time_limits=time_limits,
+                        selection_env_fns=[functools.partial(worlds.make, w) for w in train_worlds],
+                        selection_reset_seeds=selection_seeds(seed, train_worlds),
                         progress=progress, worlds=worlds, train_worlds=train_worlds, demos=demo_paths,
                         torch_threads=torch_threads, meta_extra={"demo_pipeline": pipeline}).train()
 

@@ -232,3 +232,43 @@ def test_resumed_run_ends_with_the_uninterrupted_run_weights(tmp_path):
     db = torch.load(resumed / "final" / "model.disc.pt", weights_only=True)
     assert all(torch.equal(da["disc"]["net"][k], db["disc"]["net"][k]) for k in da["disc"]["net"])
     assert da["bookkeeping"] == db["bookkeeping"]
+
+
+def test_deterministic_selection_keeps_the_best_mean_action_policy_and_resumes_exactly(tmp_path):
+    """best_by=deterministic_return: the kept policy's score is what its mean action earns from the fixed
+    spawns (replayed here), and a run killed after a checkpoint ends with the same selection."""
+    from algorithms.gaifo.selection import DeterministicSelector, selection_seeds
+
+    torch.set_num_threads(1)
+    expert = expert_transitions([expert_latents()])
+    cfg = _config(total_steps=384, best_by="deterministic_return")
+    full, resumed = tmp_path / "full", tmp_path / "resumed"
+    _, meta = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, full, seed=5, progress=False)
+    assert meta["best_by"] == "deterministic_return" and meta["selected"] == "best"
+    header = (full / "logs" / "progress.csv").read_text().splitlines()[0].split(",")
+    assert "gaifo/selection_return" in header
+    best = json.loads((full / "best" / "meta.json").read_text())
+    assert best["episodes_averaged"] == 2 and "deterministic" in best["selection"]
+    replay = DeterministicSelector(_envs(2), selection_seeds(5, ["env0", "env1"]))
+    kept = PPO.load(full / "best" / "model.zip", device="cpu")
+    assert replay.score(kept)[0] == pytest.approx(best["best_return"], abs=1e-9)
+    assert replay.score(kept)[0] == replay.score(kept)[0]  # the same spawns every time
+    replay.close()
+
+    shutil.copytree(full / "checkpoints", resumed / "checkpoints")
+    for path in (resumed / "checkpoints").glob("gaifo_256_steps*"):
+        path.unlink()
+    _, meta2 = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, resumed, seed=5, progress=False)
+    assert meta2["resumed_from"].endswith("gaifo_128_steps.zip")
+    assert (meta2["best_step"], meta2["best_return"]) == (meta["best_step"], meta["best_return"])
+
+
+def test_selection_spawns_are_not_the_harness_evaluation_spawns():
+    from algorithms.gaifo.selection import selection_seeds
+    from benchmarks.cells import eval_seeds
+
+    worlds = ["voila/Road-01-v0", "voila/Road-02-v0"]
+    for seed in range(5):
+        chosen = selection_seeds(seed, worlds)
+        assert len(set(chosen)) == 2 and chosen == selection_seeds(seed, worlds)
+        assert not set(chosen) & {s for w in worlds for s in eval_seeds(seed, w, 50)}
