@@ -369,7 +369,8 @@ def run_suite(suite: Suite, profile: str, config: ExperimentConfig, results_dir:
         shutdown()
 
 
-def list_text(suite_name: str | None, profile_name: str, config: ExperimentConfig | None) -> str:
+def list_text(suite: Suite | None, profile_name: str, config: ExperimentConfig | None) -> str:
+    """Suites and profiles, then the grid ``suite`` would run (after --worlds and --only) on that profile."""
     lines = ["suites:"]
     for s in SUITES.values():
         lines.append(f"  {s.name:<10} {len(s.entries)} entries, train {len(s.train_worlds)} / eval "
@@ -379,8 +380,7 @@ def list_text(suite_name: str | None, profile_name: str, config: ExperimentConfi
         budget = ", ".join(f"{k}={p.settings[k]}" for k in ("seeds", "voila.total_steps", "gaifo.total_steps",
                                                              "eval.episodes_per_world") if k in p.settings)
         lines.append(f"  {p.name:<10} {p.description} ({budget})")
-    if suite_name is not None and config is not None:
-        suite = get_suite(suite_name)
+    if suite is not None and config is not None:
         cells = suite.cells(config.seeds)
         n_ep = config.eval.episodes_per_world
         lines.append(f"grid of {suite.name} on {profile_name}: {len(cells)} cells, each evaluated on "
@@ -434,14 +434,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         profile = get_profile(args.profile)
         config = resolve_config(profile, parse_set(args.overrides), seeds=args.seeds)
-        if args.list:
-            print(list_text(args.suite if args.suite else None, profile.name, config))
-            return 0
         suite = get_suite(args.suite or "mismatch")
         if args.worlds:
             suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
         if args.only:
             suite = only_entries(suite, args.only)
+        if args.list:  # the grid this command would run (no --suite: the suites and profiles only)
+            print(list_text(suite if args.suite else None, profile.name, config))
+            return 0
         workers = args.workers if args.workers is not None else default_workers()
         user_demos = parse_user_demos(args.demos, suite)
         layout = validate_run(suite, profile.name, config, args.results_dir, workers, args.backend, user_demos)

@@ -59,6 +59,12 @@ def test_list_shows_grid_and_writes_nothing(tmp_path, capsys):
     assert rows["gaifo__matched__seed0"] == "600 env steps"
     assert rows["random__none__seed0"] == "no training"
     assert not (tmp_path / "r").exists()
+    # with --only and --worlds it is the grid that command would run
+    assert main(["--list", "--suite", "mismatch", "--profile", "smoke", "--only", "gaifo:matched,random",
+                 "--worlds", "voila/Road-01-v0"]) == 0
+    out = capsys.readouterr().out
+    cells = [line.split()[0] for line in out.splitlines() if "__seed" in line]
+    assert cells == ["gaifo__matched__seed0", "random__none__seed0"] and "1 worlds" in out
 
 
 def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_path, capsys):
