@@ -37,14 +37,19 @@ BEST_BY = ("env_return", "disc_return", "deterministic_return")
 """Which on-policy return picks the evaluated checkpoint (Karnan et al. 2022, Sec. V: "the policy that
 achieved maximum on-policy returns during training"):
 
-- ``env_return`` (default): the env's task reward (road: progress along the route [m]). Privileged, but
-  it can only favour the baseline, so it cannot make VOILA look better than it is.
+- ``env_return``: the env's task reward (road: progress along the route [m]) of the episodes that ended in
+  one rollout: the paper's rule ("maximum on-policy returns"). Privileged, but it can only favour the
+  baseline, so it cannot make VOILA look better than it is.
 - ``disc_return``: the discriminator-reward return PPO optimises. Not comparable across rounds: as D
   sharpens, the same behaviour earns less, so it tends to pick early policies (on the stand-in world of
   tests/gaifo it chose step ~12k policies with Hausdorff 0.1-1.5 m while the final ones were 0.06-0.11 m).
-- ``deterministic_return``: the task return of the *mean* action (what the harness evaluates), one episode
-  per training world from fixed spawns after each round (:mod:`algorithms.gaifo.selection`). On the road
-  the stochastic on-policy progress kept rising while the mean action crawled (issue 12).
+- ``deterministic_return`` (default since session 6): the same task reward, earned by the *mean* action
+  (what the harness evaluates), one episode per training world from fixed spawns after each round
+  (:mod:`algorithms.gaifo.selection`). On the road the stochastic on-policy progress kept rising while the
+  mean action crawled, so ``env_return`` kept worse policies the longer it trained. Measured, matched
+  cameras, training tracks, seeds 0-2 (random 79.4 m): 10k PPO steps 29.5 m (34.4 / 29.9 / 24.3) vs 45.0 m
+  with ``env_return``; 40k steps 34.2 m (48.5 / 29.9 / 24.3) vs 58.0 m (results/gaifo-matched-quick/
+  deterministic-selection/). It costs one episode per training world per round.
 """
 
 
@@ -125,7 +130,7 @@ class GaifoConfig(Config):
     softplus(l_A) > 0 is paid for ever, ``/(1 - gamma)`` = 100x, so unless D drives l_A below about -6 a
     crash out-earns a whole episode (measured on the road, quick settings: mean absorbing value 29-54
     against per-step rewards of 0.15-0.24; episodes shrank to 11-24 steps)."""
-    best_by: str = "env_return"
+    best_by: str = "deterministic_return"
     """Return that selects the evaluated checkpoint: ``env_return`` (task reward), ``disc_return`` or
     ``deterministic_return`` (see BEST_BY)."""
     max_episode_steps: int | None = None

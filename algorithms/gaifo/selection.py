@@ -1,6 +1,6 @@
 """Checkpoint selection by deterministic rollouts (``gaifo.best_by="deterministic_return"``, issue 12).
 
-The default selection (``env_return``) ranks rounds by the *stochastic* on-policy episodes PPO collected,
+The paper's selection (``env_return``) ranks rounds by the *stochastic* on-policy episodes PPO collected,
 but the harness evaluates the *mean* action. Measured on the road (matched cameras, 2 seeds, 10k-40k PPO
 steps): the on-policy progress kept rising while the deterministic policy slowed down and crawled, so the
 kept policy got worse with training (results/gaifo-matched-quick/standard-10k/). This selector scores the

@@ -4,12 +4,13 @@ comparison point of Karnan et al. 2022, Sec. V).
 As in the VOILA paper, GAIfO sees the same frozen RAE latent as VOILA (policy input
 ``[z_t, z_{t-1}, a_{t-1}]``, 3x256 MLPs), gets ten times VOILA's environment steps (the harness sets
 ``gaifo.total_steps = 10 * voila.total_steps`` in every profile), and the evaluated policy is the one
-with the best mean return during training. Which return (``GaifoConfig.best_by``): by default
-the env's task reward (road: progress along the route), averaged over the episodes that ended during one
-rollout. It is privileged information, but it can only help the baseline; the discriminator-reward
-return (``best_by=disc_return``) is not comparable across rounds because D keeps sharpening (see
-``algorithms.gaifo.config.BEST_BY``); ``deterministic_return`` scores the mean action (what is evaluated)
-by one episode per training world after each round (:mod:`algorithms.gaifo.selection`). The choice, the best value and its step are written to
+with the best mean return during training. Which return (``GaifoConfig.best_by``): by default the
+env's task reward (road: progress along the route) of the mean action (what is evaluated), one episode
+per training world after each round (:mod:`algorithms.gaifo.selection`); ``env_return`` is the paper's
+rule, the same reward averaged over the stochastic episodes that ended during one rollout. Both are
+privileged information, but it can only help the baseline; the discriminator-reward return
+(``best_by=disc_return``) is not comparable across rounds because D keeps sharpening (see
+``algorithms.gaifo.config.BEST_BY``). The choice, the best value and its step are written to
 ``best/meta.json``, ``selection.json`` and ``TrainedPolicy.meta``.
 
 The run lifecycle is :class:`algorithms.common.trainer.Trainer`'s; GAIfO plugs in PPO, the discriminator

@@ -41,7 +41,7 @@ def test_train_on_road_then_evaluate(tiny_road_encoder, demos, tmp_path, n_envs)
 
     n_frames = sum(len(load_demo(p).frames) for p in demos)
     assert meta["expert_transitions"] == n_frames - len(demos)  # pairs never cross two videos
-    assert json.loads((out / "meta.json").read_text())["best_by"] == "env_return"
+    assert json.loads((out / "meta.json").read_text())["best_by"] == "deterministic_return"
     assert GaifoConfig.from_dict(json.loads((out / "config.json").read_text())).n_envs == n_envs
     episode_rows = (out / "logs" / "episodes.csv").read_text().splitlines()[1:]
     assert len(episode_rows) >= 96 // 20  # 20-step episodes finished and were logged

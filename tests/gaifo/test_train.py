@@ -150,7 +150,7 @@ def test_run_records_logs_best_selection_and_resumes(tmp_path):
     expert = expert_transitions([expert_latents()])
     cfg = _config(total_steps=256)
     model, meta = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, tmp_path, seed=1, progress=False)
-    assert meta["selected"] == "best" and meta["best_by"] == "env_return"
+    assert meta["selected"] == "best" and meta["best_by"] == "deterministic_return"
     assert set(META_KEYS) <= set(meta) and json.loads((tmp_path / "meta.json").read_text())["best_step"] == meta["best_step"]
     best = json.loads((tmp_path / "best" / "meta.json").read_text())
     assert best["best_step"] == meta["best_step"] and np.isfinite(best["best_return"])
