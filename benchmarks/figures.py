@@ -389,6 +389,38 @@ def _load_experts(path: Path) -> dict[str, np.ndarray]:
                               "delete it to draw no trajectory figures")
 
 
+def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:
+    """The headline in one small panel: per split (training / held-out worlds), one bar per entry.
+
+    table: the ``hausdorff_table`` rows whose world starts with ``all`` and names a split (``all train``,
+    ``all heldout``): mean over seeds of each seed's mean over the split's worlds, 95% CI over seeds.
+    entries: (algorithm, condition) pairs in bar order (default: as they appear); hatched = matched, as in
+    :func:`entry_bars`.
+    """
+    rows = table[table["world"].astype(str).isin([f"all {s}" for s in ("train", "heldout")])]
+    if entries is None:
+        entries = list(dict.fromkeys(zip(rows["algorithm"], rows["condition"], strict=True)))
+    entries = [e for e in entries if ((rows["algorithm"] == e[0]) & (rows["condition"] == e[1])).any()]
+    if not entries:
+        raise ValueError("split_bars: no 'all train' / 'all heldout' rows for the requested entries")
+    splits = [s for s in ("train", "heldout") if (rows["split"] == s).any()]
+    fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(entries) * len(splits), 3.8))
+    width = 0.8 / len(entries)
+    for i, (algorithm, condition) in enumerate(entries):
+        sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("split")
+        mean, yerr = _mean_and_yerr(sel, splits)
+        label = algorithm if condition == "none" else f"{algorithm} ({condition})"
+        ax.bar(np.arange(len(splits)) + (i - (len(entries) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
+               color=_color(algorithm), hatch="//" if condition == "matched" else None, edgecolor="white",
+               label=label)
+    names = {"train": "training worlds", "heldout": "held-out worlds"}
+    ax.set_xticks(np.arange(len(splits)), [names[s] for s in splits])
+    ax.set_ylabel("Hausdorff distance [m]")
+    ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.0, 0.5))
+    fig.tight_layout()
+    return fig
+
+
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
     """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files.
 
@@ -417,6 +449,8 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     suite_entries = read_json(layout.experiment_json).get("entries") if layout.experiment_json.is_file() else None
     entries = [tuple(e) for e in suite_entries] if suite_entries else None  # the suite's own order
     written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
+    if table["world"].astype(str).isin(["all train", "all heldout"]).any():
+        written.append(_save(split_bars(table, entries), layout.figures / "hausdorff_by_split.png"))
 
     experts_npz = layout.root / "experts.npz"
     if experts_npz.is_file() and not from_summary:

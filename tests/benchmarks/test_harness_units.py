@@ -6,7 +6,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from benchmarks.cells import eval_seeds
-from benchmarks.figures import entry_bars, learning_curves, track_bars, trajectory_overlay
+from benchmarks.figures import entry_bars, learning_curves, split_bars, track_bars, trajectory_overlay
 from benchmarks.profiles import PROFILES, resolve_config
 from benchmarks.suites import ROAD_ALL, SUITES, get_suite
 from benchmarks.tables import hausdorff_table, write_tables
@@ -113,6 +113,16 @@ def test_figure_functions_return_figures():
             if type(b).__name__ == "BarContainer"] == ["voila (mismatched)", "gaifo (matched)"]
     with pytest.raises(ValueError, match="no per-world rows"):
         entry_bars(table, [("nope", "none")])
+    fig = split_bars(table)  # the headline: 4 entries x (training, held-out) from the table's split rows
+    bars = [c for c in fig.axes[0].containers if type(c).__name__ == "BarContainer"]
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["training worlds", "held-out worlds"]
+    assert [len(b) for b in bars] == [2, 2, 2, 2]
+    for b, (alg, cond) in zip(bars, [("gaifo", "matched"), ("gaifo", "mismatched"), ("voila", "matched"),
+                                     ("voila", "mismatched")], strict=True):
+        want = table[(table.algorithm == alg) & (table.condition == cond) & (table.world == "all train")].mean_m
+        assert b.get_label() == f"{alg} ({cond})" and b[0].get_height() == pytest.approx(float(want.iloc[0]))
+    with pytest.raises(ValueError, match="no 'all train'"):
+        split_bars(table, [("nope", "none")])
     line = np.stack([np.linspace(0, 10, 5), np.zeros(5)], axis=1)
     fig = trajectory_overlay(line, {"voila (mismatched)": [line + 0.3], "voila-lidar (matched)": [line - 0.2]})
     colors = [ln.get_color() for ln in fig.axes[0].get_lines()]
