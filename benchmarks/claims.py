@@ -285,6 +285,19 @@ def control_claims(subjects: Sequence[Group]) -> tuple[Judge, ...]:
     return tuple(control_claim(s, c) for s in subjects for c in CONTROLS)
 
 
+def reference_claims(learners: Sequence[str], conditions: Sequence[str], splits: Sequence[str],
+                     reference: str = "straight") -> tuple[Judge, ...]:
+    """Each learner beats holding the controls (``straight``: the zero action) on each split (session 6).
+
+    Reported beside the paper's claims, not gating them: a learner that does not beat the zero action has
+    learned nothing the Hausdorff distance can see, whatever it does against random.
+    """
+    return tuple(better(f"ref-{a}-{c}-{w}-{reference}",
+                        f"reference, {c}: {a.upper()} beats holding the controls ({reference}) on {w}",
+                        Group(a, c, w), Group(reference, "none", w))
+                 for a in learners for c in conditions for w in splits)
+
+
 V_MATCHED_TRAIN, V_MATCHED_HELDOUT = Group("voila", "matched", "train"), Group("voila", "matched", "heldout")
 V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT = Group("voila", "mismatched", "train"), Group("voila", "mismatched", "heldout")
 
@@ -311,7 +324,8 @@ ROAD_CLAIMS: tuple[Judge, ...] = (
                       V_MISMATCH_TRAIN, Group("gaifo", "mismatched", "train")), V_MISMATCH_TRAIN),
     controlled(better("4b-5", "Fig. 4b, mismatch: VOILA is better than GAIfO on the held-out tracks",
                       V_MISMATCH_HELDOUT, Group("gaifo", "mismatched", "heldout")), V_MISMATCH_HELDOUT),
-) + control_claims((V_MATCHED_TRAIN, V_MATCHED_HELDOUT, V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT))
+) + control_claims((V_MATCHED_TRAIN, V_MATCHED_HELDOUT, V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT)) + reference_claims(
+    ("voila", "gaifo"), ("matched", "mismatched"), ("train", "heldout"))
 
 HALL = "voila/Hallway-v0"
 PERTURBED, OTHER_FLOOR = "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor-v0"

@@ -120,8 +120,10 @@ def _controls(conditions: tuple[str, ...]) -> tuple[Entry, ...]:
 
 def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
+    # straight (the zero action) last: a suite folder from before it existed resumes with just its cells
     return Suite(name, description, ROAD_TRAIN, ROAD_ALL,
-                 learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none")),
+                 learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none"),
+                                                    Entry("straight", "none")),
                  figure_algorithms=("voila", "gaifo", *CONTROLS))
 
 

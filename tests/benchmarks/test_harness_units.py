@@ -40,7 +40,8 @@ def test_suites_declare_the_papers_grids():
     mismatch = get_suite("mismatch")
     assert mismatch.eval_worlds == ROAD_ALL and mismatch.train_worlds == ROAD_ALL[:2]
     ids = [c.id for c in mismatch.cells(seeds=2)]
-    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 20
+    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 22
+    assert ids[-2:] == ["straight__none__seed0", "straight__none__seed1"]  # last: old folders resume with it
     hallway = {(e.algorithm, e.condition) for e in SUITES["hallway"].entries}
     assert hallway == {("voila", "mismatched"), ("voila-lidar", "matched"), ("voila", "matched"),
                        ("suboptimal", "none"), ("random", "none")} | {
