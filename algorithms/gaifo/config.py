@@ -49,7 +49,9 @@ achieved maximum on-policy returns during training"):
   mean action crawled, so ``env_return`` kept worse policies the longer it trained. Measured, matched
   cameras, training tracks, seeds 0-2 (random 79.4 m): 10k PPO steps 29.5 m (34.4 / 29.9 / 24.3) vs 45.0 m
   with ``env_return``; 40k steps 34.2 m (48.5 / 29.9 / 24.3) vs 58.0 m (results/gaifo-matched-quick/
-  deterministic-selection/). It costs one episode per training world per round.
+  deterministic-selection/); but 4 of 6 cells at 40k kept the untrained step-2048 policy (the zero-ish mean
+  action is hard to beat on these roads: see the ``straight`` reference). It costs one episode per training
+  world per round.
 """
 
 
