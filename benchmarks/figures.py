@@ -117,6 +117,20 @@ def track_bars(table: pd.DataFrame, algorithms: Sequence[str] = ("voila", "gaifo
     return fig
 
 
+def _entry_bar_groups(ax, rows: pd.DataFrame, entries: Sequence[tuple[str, str]], key: str,
+                      groups: Sequence[str]) -> None:
+    """One bar per (algorithm, condition) entry in each group (rows' ``key`` column: a world or a split),
+    95% CI error bars; matched entries hatched so one algorithm's two conditions share a colour."""
+    width = 0.8 / len(entries)
+    for i, (algorithm, condition) in enumerate(entries):
+        sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index(key)
+        mean, yerr = _mean_and_yerr(sel, groups)
+        label = algorithm if condition == "none" else f"{algorithm} ({condition})"
+        ax.bar(np.arange(len(groups)) + (i - (len(entries) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
+               color=_color(algorithm), hatch="//" if condition == "matched" else None, edgecolor="white",
+               label=label)
+
+
 def entry_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:
     """One panel, Table-I style: per world, one bar per (algorithm, condition) entry, 95% CI error bars.
 
@@ -133,15 +147,7 @@ def entry_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
     worlds = list(dict.fromkeys(rows["world"]))
     split = dict(zip(rows["world"], rows["split"], strict=False))
     fig, ax = plt.subplots(figsize=(max(6.0, 1.1 * len(worlds) * max(1, len(entries)) / 3) + 2.0, 3.8))
-    width = 0.8 / len(entries)
-    x = np.arange(len(worlds))
-    for i, (algorithm, condition) in enumerate(entries):
-        sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("world")
-        mean, yerr = _mean_and_yerr(sel, worlds)
-        label = algorithm if condition == "none" else f"{algorithm} ({condition})"
-        ax.bar(x + (i - (len(entries) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
-               color=_color(algorithm), hatch="//" if condition == "matched" else None, edgecolor="white",
-               label=label)
+    _entry_bar_groups(ax, rows, entries, "world", worlds)
     _shade_and_label_worlds(ax, worlds, split, rotation=30)
     ax.set_ylabel("Hausdorff distance [m]")
     ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.0, 0.5))  # outside: bars stay readable
@@ -405,14 +411,7 @@ def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
         raise ValueError("split_bars: no 'all train' / 'all heldout' rows for the requested entries")
     splits = [s for s in ("train", "heldout") if (rows["split"] == s).any()]
     fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(entries) * len(splits), 3.8))
-    width = 0.8 / len(entries)
-    for i, (algorithm, condition) in enumerate(entries):
-        sel = rows[(rows["algorithm"] == algorithm) & (rows["condition"] == condition)].set_index("split")
-        mean, yerr = _mean_and_yerr(sel, splits)
-        label = algorithm if condition == "none" else f"{algorithm} ({condition})"
-        ax.bar(np.arange(len(splits)) + (i - (len(entries) - 1) / 2) * width, mean, width, yerr=yerr, capsize=2,
-               color=_color(algorithm), hatch="//" if condition == "matched" else None, edgecolor="white",
-               label=label)
+    _entry_bar_groups(ax, rows, entries, "split", splits)
     names = {"train": "training worlds", "heldout": "held-out worlds"}
     ax.set_xticks(np.arange(len(splits)), [names[s] for s in splits])
     ax.set_ylabel("Hausdorff distance [m]")

@@ -168,9 +168,9 @@ def is_local_only(rel: str) -> bool:
     """
     if not rel.startswith("train/"):
         return False
-    folders = rel.split("/")[1:-1]
-    # checkpoints: resume points; tb: TensorBoard event files (logs/progress.csv holds the same curves)
-    return folders[:1] == ["checkpoints"] or "tb" in folders or Path(rel).suffix in WEIGHT_SUFFIXES
+    # unhashed: the resume points (train/checkpoints); tb: TensorBoard event files (logs/progress.csv
+    # holds the same curves)
+    return not _hashed(rel) or "tb" in rel.split("/")[1:-1] or Path(rel).suffix in WEIGHT_SUFFIXES
 
 
 def write_manifest(folder: Path) -> dict[str, Any]:
@@ -257,11 +257,11 @@ def verify_cell(folder: Path) -> CellCheck:
     local_only_absent = 0
     for rel, want in sorted(files.items()):
         target = folder / rel
-        if not target.is_file() and is_local_only(rel):
+        if not target.is_file():
+            if not is_local_only(rel):
+                return CellCheck(False, f"{rel} is missing")
             local_only_absent += 1  # not carried by git: the results do not depend on it
             continue
-        if not target.is_file():
-            return CellCheck(False, f"{rel} is missing")
         if target.stat().st_size != want["bytes"]:
             return CellCheck(False, f"{rel} has {target.stat().st_size} bytes, its manifest says {want['bytes']}")
         if want["sha256"] is not None and file_sha256(target) != want["sha256"]:

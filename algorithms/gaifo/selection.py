@@ -43,7 +43,7 @@ class DeterministicSelector:
             raise ValueError(f"DeterministicSelector: {len(env_fns)} env factories for {len(seeds)} seeds; "
                              "pass one seed per factory")
         self._env_fns, self.seeds = list(env_fns), [int(s) for s in seeds]
-        self._envs: list[gym.Env] | None = None
+        self._venvs: list[Any] | None = None
 
     def score(self, model: Any) -> tuple[float, list[float]]:
         """(mean return, per-env returns) of ``model``'s mean action, one whole episode per env."""
@@ -51,11 +51,10 @@ class DeterministicSelector:
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv
 
-        if self._envs is None:
-            self._envs = [Monitor(fn()) for fn in self._env_fns]
+        if self._venvs is None:
+            self._venvs = [DummyVecEnv([lambda fn=fn: Monitor(fn())]) for fn in self._env_fns]
         returns = []
-        for env, seed in zip(self._envs, self.seeds, strict=True):
-            venv = DummyVecEnv([lambda env=env: env])
+        for venv, seed in zip(self._venvs, self.seeds, strict=True):
             venv.seed(seed)  # applied at evaluate_policy's reset: the same spawn every round
             episode_returns, _ = evaluate_policy(model, venv, n_eval_episodes=1, deterministic=True,
                                                  return_episode_rewards=True, warn=False)
@@ -63,6 +62,6 @@ class DeterministicSelector:
         return float(np.mean(returns)), returns
 
     def close(self) -> None:
-        for env in self._envs or []:
-            env.close()
-        self._envs = None
+        for venv in self._venvs or []:
+            venv.close()
+        self._venvs = None
