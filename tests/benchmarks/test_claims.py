@@ -157,6 +157,23 @@ def test_every_road_claim_is_judged_with_control_rows_and_missing_groups_say_no_
     assert claims.NO_DATA in set(judge_claims(partial, claims.ROAD_CLAIMS)["verdict"])
 
 
+def test_learners_are_judged_against_the_straight_reference_without_gating_the_paper_claims():
+    means = {("voila", "matched"): 1.0, ("voila", "mismatched"): 6.0, ("gaifo", "matched"): 3.0,
+             ("gaifo", "mismatched"): 3.0, ("random", "none"): 8.0, ("straight", "none"): 3.0,
+             ("survival", "matched"): 4.0, ("voila-shuffled", "matched"): 4.0}
+    table = judge_claims(_summary(means), claims.ROAD_CLAIMS).set_index("claim")
+    refs = table[table.index.str.startswith("ref-")]
+    assert len(refs) == 8 and set(refs.index) == {f"ref-{a}-{c}-{w}-straight" for a in ("voila", "gaifo")
+                                                  for c in ("matched", "mismatched") for w in ("train", "heldout")}
+    assert refs.loc["ref-voila-matched-train-straight", "verdict"] == claims.REPRODUCED
+    assert refs.loc["ref-voila-mismatched-heldout-straight", "verdict"] == claims.REVERSED
+    assert refs.loc["ref-gaifo-matched-train-straight", "verdict"] == claims.NOT_REPRODUCED
+    assert table.loc["4a-1", "verdict"] == claims.REPRODUCED  # reported beside the paper's claims, not gating
+    without = judge_claims(_summary({k: v for k, v in means.items() if k[0] != "straight"}),
+                           claims.ROAD_CLAIMS).set_index("claim")
+    assert (without.loc[refs.index, "verdict"] == claims.NO_DATA).all()
+
+
 def test_cli_writes_md_and_csv_and_names_a_missing_summary(tmp_path, capsys):
     folder = tmp_path / "mismatch" / "quick"
     folder.mkdir(parents=True)
