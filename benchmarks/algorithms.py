@@ -143,26 +143,12 @@ def evaluate_reference(trained: ReferencePolicy, ctx: CellContext, world_id: str
     env = gymnasium.make(world_id, rig=ctx.imitator_rigs[world_id], resolution=ctx.config.rae.resolution_px)
     try:
         for seed in seeds:  # one env per world: every reset(seed) rebuilds the episode from scratch
-            if trained.kind == "straight":
-                ep = _hold_controls(env, seed, max_steps)
-            else:
-                ep = run_reference(env, trained.kind, seed=seed, max_steps=max_steps)
+            ep = run_reference(env, trained.kind, seed=seed, max_steps=max_steps)
             xy = np.asarray(ep.poses, dtype=np.float64)[:, :2]
             episodes.append(EvalEpisode(xy, bool(ep.collided), int(len(ep.actions))))
     finally:
         env.close()
     return episodes
-
-
-def _hold_controls(env: Any, seed: int, max_steps: int | None) -> Any:
-    """One episode of the zero action: the road's actions *change* (steering, throttle), so zero holds the
-    spawn's controls, straight ahead at cruise throttle. What an untrained policy's mean action does; a
-    learner that does not beat it has learned nothing the metric can see (session 6: it scored 20.5 m on
-    tracks 1-2 from the harness's spawns, ahead of every learner at the standard budget)."""
-    from envs.rollout import rollout
-
-    zero = np.zeros(env.action_space.shape, dtype=np.float32)
-    return rollout(env, lambda obs, info: zero, seed, max_steps=max_steps)
 
 
 # Module-level callables (not lambdas or closures) so a cell pickles by reference into any worker.

@@ -257,11 +257,11 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     """The camera-height sweep (issue 15, part 3): against the demonstrator's height gap [m] above the
     imitator's camera, (left) Hausdorff distance on the held-out tracks per learner with 95% intervals over
     seeds, the ``survival`` control as a band (its interval, per height or one for all), ``voila-shuffled``
-    as a dotted line and ``random`` as a dash; (right) the reward's
+    as a dotted line, ``random`` as a dash and ``straight`` as a dash-dot; (right) the reward's
     tracking and retrieval accuracy and its alive margin (F on path minus F unrelated), mean over the
     training worlds.
 
-    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (random: one row, any gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
+    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (random, straight: one row, any gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
     """
     if scores.empty:
         raise ValueError("height_sweep: no scores")
@@ -291,8 +291,9 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     if len(shuffled):
         left.plot(shuffled["height_gap_m"], shuffled["mean_m"], "x:", color=_color("voila-shuffled"),
                   label="voila-shuffled control")
-    for row in scores[scores["algorithm"] == "random"].itertuples(index=False):
-        left.axhline(row.mean_m, color="black", linestyle="--", lw=1.0, label="random")
+    for reference, style in (("random", "--"), ("straight", "-.")):  # untrained references: one row each
+        for row in scores[scores["algorithm"] == reference].itertuples(index=False):
+            left.axhline(row.mean_m, color="black", linestyle=style, lw=1.0, label=reference)
     left.set(xlim=span, xlabel="demonstrator camera height above the imitator's [m]",
              ylabel="Hausdorff to expert, held-out tracks [m]", title="policies (lower is better)")
     left.legend(fontsize=8)

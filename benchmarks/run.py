@@ -124,7 +124,11 @@ def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
 
 
 def experiment_record(suite: Suite, profile: str, config: ExperimentConfig, user_demos: UserDemos | None = None) -> dict:
+    """What makes a results folder one experiment: suite, profile, config, worlds (and their code), demos."""
+    from envs.demos import code_version
+
     return {"suite": suite.name, "profile": profile, "config_hash": config.content_hash(),
+            "worlds_code": code_version(),
             "config": config.to_dict(), "train_worlds": list(suite.train_worlds),
             "eval_worlds": list(suite.eval_worlds), "entries": [[e.algorithm, e.condition] for e in suite.entries],
             "figure_algorithms": list(suite.figure_algorithms), "user_demos": dict(user_demos or {})}
@@ -141,6 +145,14 @@ def check_same_experiment(layout: Layout, record: dict) -> None:
     old = read_json(layout.experiment_json, fix=EXPERIMENT_FIX)
     if not isinstance(old, dict):
         raise StoreError(f"{layout.experiment_json} is not an experiment record; {EXPERIMENT_FIX}")
+    if "worlds_code" not in old:
+        raise StoreError(f"{layout.root} was made before results recorded the worlds' code (envs source now "
+                         f"{record['worlds_code']}), so its cells may come from other worlds; pass another "
+                         "--results-dir, or delete its experiment.json to accept its cells as they are")
+    if old["worlds_code"] != record["worlds_code"]:
+        raise StoreError(f"{layout.root} holds a run made with other world code (envs source {old['worlds_code']} "
+                         f"vs {record['worlds_code']}); finish it on a commit listed in its invocations.jsonl, "
+                         "or pass another --results-dir")
     for key in ("config_hash", "eval_worlds", "train_worlds"):
         if old.get(key) != record[key]:
             raise StoreError(f"{layout.root} holds a run with a different {key.replace('_', ' ')} "

@@ -118,12 +118,14 @@ def _controls(conditions: tuple[str, ...]) -> tuple[Entry, ...]:
     return tuple(Entry(a, c) for a in CONTROLS for c in conditions)
 
 
+ROAD_REFERENCES = (Entry("expert", "none"), Entry("random", "none"), Entry("straight", "none"))
+"""The road's untrained references: the demonstrator, a random network, and the zero action (driving
+straight ahead, which the road's spawns make fail; a learner must beat all but the expert)."""
+
+
 def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
-    # straight (the zero action) last: a suite folder from before it existed resumes with just its cells
-    return Suite(name, description, ROAD_TRAIN, ROAD_ALL,
-                 learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none"),
-                                                    Entry("straight", "none")),
+    return Suite(name, description, ROAD_TRAIN, ROAD_ALL, learned + _controls(conditions) + ROAD_REFERENCES,
                  figure_algorithms=("voila", "gaifo", *CONTROLS))
 
 
@@ -162,7 +164,7 @@ def _height_sweep() -> Suite:
                  "controls; held-out tracks; ends with the reward diagnostics per height and the sweep figure "
                  "(python -m benchmarks.heights redraws them)",
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
-                 learned + _controls(conditions) + (Entry("expert", "none"), Entry("random", "none")),
+                 learned + _controls(conditions) + ROAD_REFERENCES,
                  figure_algorithms=("voila", "gaifo", *CONTROLS), provider=HeightSweepProvider(),
                  after_run=_height_sweep_outputs)
 

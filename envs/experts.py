@@ -4,6 +4,9 @@
 - ``suboptimal``: the same tracker chasing a sinusoidal lateral offset (a zig-zag along the route).
 - ``random``: a randomly initialised, seeded policy (a small random-weight network over a downsampled frame),
   i.e. what an untrained learner does; it is not uniform noise, so it drives with some consistency.
+- ``straight``: the zero action every step. The road's actions *change* (steering, throttle), so it holds the
+  spawn's controls: straight ahead at cruise, what an untrained policy's mean action does. The road's spawns
+  are drawn so that it fails (``envs.road.env.SPAWN_HEADING_MIN_RAD``).
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import numpy as np
 
 from envs.rollout import image_of, rollout
 
-KINDS = ("expert", "suboptimal", "random")
+KINDS = ("expert", "suboptimal", "random", "straight")
 ZIGZAG_AMPLITUDE_M = 0.8
 """Lateral amplitude of the suboptimal zig-zag [m] (stays inside a 3.5 m lane for a 1.8 m car)."""
 ZIGZAG_WAVELENGTH_M = 30.0
@@ -58,8 +61,11 @@ def run_reference(env: gymnasium.Env, kind: str, seed: int, max_steps: int | Non
         raise ValueError(f"unknown reference kind {kind!r}; use one of {', '.join(KINDS)}")
     base = env.unwrapped
     policy = RandomPolicy(seed) if kind == "random" else None
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
 
     def act(obs, info) -> np.ndarray:
+        if kind == "straight":
+            return zero
         if kind == "expert":
             return base.expert_action(0.0)
         if kind == "suboptimal":

@@ -1,7 +1,10 @@
 """Road-following env: highway-env world model, pybullet egocentric camera (Karnan et al., ICRA 2022, Sec. V-A).
 
 Controls are (steering, throttle) in [-1, 1]; actions change them (the paper's action space). The car
-spawns near the start with a seeded lateral offset and heading error, so driving straight fails.
+spawns near the start with a seeded lateral offset and a heading error of at least
+``SPAWN_HEADING_MIN_RAD``, and an episode ends when the car is off the road or wholly on the oncoming side,
+so driving straight fails from every spawn (the paper: spawns are randomised "so the agent cannot trivially
+solve the task by learning to drive straight without having to steer").
 """
 
 from __future__ import annotations
@@ -18,8 +21,14 @@ from envs.scene.camera import Lighting
 
 SPAWN_LATERAL_M = 0.7
 """Spawn offset from the lane centre is uniform in +-this [m]."""
-SPAWN_HEADING_RAD = 0.12
-"""Spawn heading error is uniform in +-this [rad] (about 7 deg: 12 m of drift over a track if uncorrected)."""
+SPAWN_HEADING_MIN_RAD = 0.05
+SPAWN_HEADING_MAX_RAD = 0.20
+"""Spawn heading error is uniform in [MIN, MAX] rad (3-11 deg), either side. Session 6 measured the old
+law (uniform in +-0.12 rad, so often near 0): holding the controls reached the route end in 53% of the
+evaluation episodes and beat every learner. From at least 0.05 rad the uncorrected drift over a 84-109 m
+route is 4-22 m: into the parked cars or kerb on the right, across the centre line on the left. Measured with
+a simulation-only sweep (12 tracks x 40 spawns): straight ahead reaches the end in 0%, the scripted expert
+in 100%; +-0.25 rad or a wider lateral offset let the expert hit cars parked beside the spawn."""
 LOOKAHEAD_M = 7.0
 """Pure-pursuit look-ahead of the scripted expert [m]."""
 
@@ -52,7 +61,9 @@ class RoadEnv(EgoCameraEnv):
     def _sim_reset(self, rng: np.random.Generator) -> np.ndarray:
         x = self.track.start_x_m + float(rng.uniform(-1.0, 1.0))
         lateral = float(rng.uniform(-SPAWN_LATERAL_M, SPAWN_LATERAL_M))
-        heading = float(rng.uniform(-SPAWN_HEADING_RAD, SPAWN_HEADING_RAD))
+        side = float(rng.uniform(-1.0, 1.0))  # one draw for sign and size: the seed stream keeps its length
+        heading = math.copysign(SPAWN_HEADING_MIN_RAD + abs(side) * (SPAWN_HEADING_MAX_RAD - SPAWN_HEADING_MIN_RAD),
+                                side)
         if self.demonstrator_run_up_m is not None:  # drawn above all the same: the seed stream is unchanged
             x, lateral, heading = self.track.start_x_m - float(self.demonstrator_run_up_m), 0.0, 0.0
         self.sim.spawn(x, lateral, heading, world.CRUISE_SPEED_MPS)
@@ -63,8 +74,15 @@ class RoadEnv(EgoCameraEnv):
 
     def _sim_status(self) -> tuple[bool, bool, bool]:
         position = self.sim.ego.position
-        return (self.sim.collided(), not self.sim.on_road(position),
-                bool(position[0] >= self.track.route_end_x_m))
+        off_its_side = not self.sim.on_road(position) or self._wrong_side(position)
+        return self.sim.collided(), off_its_side, bool(position[0] >= self.track.route_end_x_m)
+
+    def _wrong_side(self, position) -> bool:
+        """Whether the whole car is across the centre line: its centre more than half a lane plus half its width
+        left of the lane centre (reported as ``offroad``, off its side of the road). Without it drifting left
+        was free (the oncoming lane is empty road), which let straight driving finish half of the tracks."""
+        limit_m = self.track.lane_width_m / 2 + world.EgoCar.WIDTH / 2
+        return bool(self.sim.lateral_offset_m(position) > limit_m)
 
     def _sim_pose(self) -> np.ndarray:
         return self.sim.pose()

@@ -97,6 +97,18 @@ def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_pa
     assert main(_cli(tmp_path, "--set", "eval.episodes_per_world=2")) == 2
     assert "different config hash" in capsys.readouterr().err
 
+    # so is other world code (an edited envs/ package: new spawns, new scenes), and a record without it;
+    # the refusal writes nothing
+    record = json.loads((root / "experiment.json").read_text())
+    for stale in ({**record, "worlds_code": "0123456789ab"}, {k: v for k, v in record.items() if k != "worlds_code"}):
+        (root / "experiment.json").write_text(json.dumps(stale))
+        assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 2
+        err = capsys.readouterr().err
+        assert ("other world code (envs source 0123456789ab" in err if "worlds_code" in stale
+                else "before results recorded the worlds' code" in err), err
+        assert json.loads((root / "experiment.json").read_text()) == stale
+        assert (cell / "meta.json").stat().st_mtime_ns == stamp
+
 
 def test_failing_cell_is_recorded_others_kept(standin, tmp_path, capsys):
     assert main(_cli(tmp_path, "--workers", "1", suite="standin-fail")) == 1

@@ -33,7 +33,8 @@ def test_the_suite_lists_its_cells_from_the_height_table():
         assert ("voila", c) in entries and ("gaifo", c) in entries
     for control in ("survival", "voila-shuffled"):  # both controls at every height (issue 11)
         assert [e.condition for e in SUITE.entries if e.algorithm == control] == conditions
-    assert len(SUITE.cells(3)) == 3 * (4 * len(HEIGHT_SWEEP_M) + 2)
+    assert [e.algorithm for e in SUITE.entries if e.condition == "none"] == ["expert", "random", "straight"]
+    assert len(SUITE.cells(3)) == 3 * (4 * len(HEIGHT_SWEEP_M) + 3)
     assert SUITE.train_worlds == ("voila/Road-01-v0", "voila/Road-02-v0")
     assert SUITE.eval_worlds == tuple(f"voila/Road-{i:02d}-v0" for i in range(3, 13))  # held-out only
     assert {SUITE.provider.split(w) for w in SUITE.eval_worlds} == {"heldout"}
@@ -135,6 +136,7 @@ def _summary():
             rows.append(("survival", height_condition(height), "voila/Road-03-v0", "heldout", seed, 40.0 + seed))
         rows.append(("voila-shuffled", "height-1.2m", "voila/Road-03-v0", "heldout", seed, 50.0))
         rows.append(("random", "none", "voila/Road-03-v0", "heldout", seed, 80.0))
+        rows.append(("straight", "none", "voila/Road-03-v0", "heldout", seed, 70.0))
     rows.append(("voila", "height-1.2m", "voila/Road-01-v0", "train", 0, 999.0))  # not held out: ignored
     return pd.DataFrame(rows, columns=["algorithm", "condition", "world", "split", "seed", "hausdorff_m"])
 
@@ -163,7 +165,8 @@ def test_height_sweep_figure_from_a_synthetic_summary():
     assert isinstance(fig, Figure)
     left, right = fig.axes
     labels = [t.get_text() for t in left.get_legend().get_texts()]
-    assert {"voila", "gaifo", "survival control (95%)", "voila-shuffled control", "random"} <= set(labels)
+    assert {"voila", "gaifo", "survival control (95%)", "voila-shuffled control", "random", "straight"} <= set(labels)
+    assert sorted(line.get_ydata()[0] for line in left.get_lines() if line.get_linestyle() in ("--", "-.")) == [70.0, 80.0]
     one_band = scores[~((scores["algorithm"] == "survival") & (scores["height_m"] > 2.0))]
     assert isinstance(height_sweep(one_band, diagnostics), Figure)  # survival at one height: a band for all
     assert "tracking accuracy" in [t.get_text() for t in right.get_legend().get_texts()]
@@ -186,7 +189,7 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
 
     assert main(["--suite", "height-sweep", "--list", "--profile", "standard", "--seeds", "3"]) == 0
     out = capsys.readouterr().out
-    assert "grid of height-sweep on standard: 66 cells" in out and "gaifo__height-4.4m__seed2" in out
+    assert "grid of height-sweep on standard: 69 cells" in out and "gaifo__height-4.4m__seed2" in out
     # the harness's own redraw copes with the sweep's conditions (a published folder: summary.csv only)
     summary = _summary()
     for column, value in (("suite", "height-sweep"), ("profile", "smoke"), ("episode", 0), ("collided", False),

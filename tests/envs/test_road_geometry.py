@@ -98,19 +98,55 @@ def test_expert_drives_start_to_end_in_lane(world_id):
     assert np.max(np.abs(settled[:, 1] - spec.ego_lane_y_m)) < 0.15
 
 
-def test_straight_driving_does_not_solve_a_track():
-    """The seeded spawn heading error makes 'no steering' drift off the lane."""
-    env = gymnasium.make("voila/Road-01-v0", resolution=16)
-    worst = 0.0
-    for seed in range(3):
-        env.reset(seed=seed)
-        for _ in range(200):
-            _, _, terminated, truncated, info = env.step(np.zeros(2, np.float32))
-            worst = max(worst, abs(info["pose"][1] - env.unwrapped.track.ego_lane_y_m))
-            if terminated or truncated:
-                break
-    env.close()
-    assert worst > 2.0
+def _drive_world_model(env, seed: int, steer) -> str:
+    """One episode on the world model alone (the env's documented ``_sim_*`` hooks; no frames rendered):
+    'end', 'collision' or 'offroad'. ``steer(env) -> action`` is called each step."""
+    base = env.unwrapped
+    base.controls = np.asarray(base._sim_reset(np.random.default_rng(seed)), np.float64)
+    for _ in range(300):
+        base.controls = np.clip(base.controls + np.clip(steer(base), -1, 1) * np.asarray(base.control_step), -1, 1)
+        base._sim_step(base.controls.copy(), base.dt_s)
+        collision, offroad, route_done = base._sim_status()
+        if collision or offroad:
+            return "collision" if collision else "offroad"
+        if route_done:
+            return "end"
+    return "time limit"
+
+
+def test_straight_driving_fails_from_every_spawn_and_the_expert_does_not():
+    """The paper randomises spawns 'so the agent cannot trivially solve the task by learning to drive
+    straight'; session 6 measured the old spawns letting the zero action finish half the episodes. Every
+    track, 8 spawns each: holding the controls never reaches the route end, the scripted expert always does."""
+    straight, expert = [], []
+    for index in range(1, 13):
+        env = gymnasium.make(f"voila/Road-{index:02d}-v0", resolution=16)
+        for seed in range(8):
+            straight.append(_drive_world_model(env, seed, lambda base: np.zeros(2)))
+            expert.append(_drive_world_model(env, seed, lambda base: base.expert_action(0.0)))
+        env.close()
+    assert "end" not in straight and {"collision", "offroad"} <= set(straight)  # both sides of the lane
+    assert set(expert) == {"end"}
+
+
+def test_the_whole_car_across_the_centre_line_ends_the_episode(road_env):
+    """Drifting into the (empty) oncoming lane is off the car's side of the road, not free driving."""
+    env = road_env.unwrapped
+    road_env.reset(seed=0)
+    spec = env.track
+    x_clear = next(x for x in np.arange(10.0, spec.length_m - 10.0, 0.5) if not spec.in_intersection(x, 6.0))
+    env.sim.ego.position[:] = [x_clear, spec.ego_lane_y_m + 2.0]  # car straddles the centre line: on
+    env.sim.ego.heading = 0.5  # drifting left
+    ends = []
+    for _ in range(6):
+        _, _, terminated, _, info = road_env.step(np.zeros(2, np.float32))
+        ends.append(terminated)
+        if terminated:
+            break
+    assert ends[0] is False and ends[-1] is True  # not at once: only when wholly across
+    assert info["offroad"] and not info["collision"]
+    lateral_m = info["pose"][1] - spec.ego_lane_y_m
+    assert lateral_m > spec.lane_width_m / 2 + 0.9
 
 
 def test_suboptimal_zigzags_and_random_is_seeded():
@@ -124,5 +160,5 @@ def test_suboptimal_zigzags_and_random_is_seeded():
     env.close()
     np.testing.assert_array_equal(a.actions, b.actions)
     assert not np.allclose(a.actions, c.actions[: len(a.actions)])
-    with pytest.raises(ValueError, match="expert, suboptimal, random"):
+    with pytest.raises(ValueError, match="expert, suboptimal, random, straight"):
         run_reference(env, "perfect", seed=0)
