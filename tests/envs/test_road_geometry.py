@@ -99,10 +99,11 @@ def test_expert_drives_start_to_end_in_lane(world_id):
 
 
 def _drive_world_model(env, seed: int, steer) -> str:
-    """One episode on the world model alone (the env's documented ``_sim_*`` hooks; no frames rendered):
-    'end', 'collision' or 'offroad'. ``steer(env) -> action`` is called each step."""
+    """One episode from the env's own spawn of ``reset(seed)``, then on the world model alone (the env's
+    documented ``_sim_*`` hooks; no frames rendered): 'end', 'collision' or 'offroad'. ``steer(env) ->
+    action`` is called each step."""
+    env.reset(seed=seed)
     base = env.unwrapped
-    base.controls = np.asarray(base._sim_reset(np.random.default_rng(seed)), np.float64)
     for _ in range(300):
         base.controls = np.clip(base.controls + np.clip(steer(base), -1, 1) * np.asarray(base.control_step), -1, 1)
         base._sim_step(base.controls.copy(), base.dt_s)
@@ -117,11 +118,12 @@ def _drive_world_model(env, seed: int, steer) -> str:
 def test_straight_driving_fails_from_every_spawn_and_the_expert_does_not():
     """The paper randomises spawns 'so the agent cannot trivially solve the task by learning to drive
     straight'; session 6 measured the old spawns letting the zero action finish half the episodes. Every
-    track, 8 spawns each: holding the controls never reaches the route end, the scripted expert always does."""
+    track, 10 spawns each (seed 0 is the demonstrator's, whose path is the Hausdorff reference): holding the
+    controls never reaches the route end, the scripted expert always does."""
     straight, expert = [], []
     for index in range(1, 13):
         env = gymnasium.make(f"voila/Road-{index:02d}-v0", resolution=16)
-        for seed in range(8):
+        for seed in (*range(5), *range(1000, 1005)):
             straight.append(_drive_world_model(env, seed, lambda base: np.zeros(2)))
             expert.append(_drive_world_model(env, seed, lambda base: base.expert_action(0.0)))
         env.close()
