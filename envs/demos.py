@@ -364,9 +364,17 @@ def _expert_xy(world_id: str, seed: int) -> np.ndarray:
     # the path does not depend on the camera, so render as little as possible
     env = gymnasium.make(world_id, rig=info.imitator_rig, resolution=16)
     try:
-        return run_reference(env, "expert", seed).poses[:, :2].copy()
+        episode = run_reference(env, "expert", seed)
     finally:
         env.close()
+    if episode.collided or episode.offroad:
+        # a reference path that stops at the spawn makes every Hausdorff distance against it meaningless
+        # (session 7: a spawn law that put the seed-0 car's corner on a parked car gave 3-point references)
+        raise RuntimeError(f"{world_id}: the scripted expert from reset(seed={seed}) "
+                           f"{'collided' if episode.collided else 'left its side of the road'} after "
+                           f"{len(episode.actions)} steps, so it gives no reference path; the world's spawns "
+                           "or its expert are broken (envs/)")
+    return episode.poses[:, :2].copy()
 
 
 def expert_trajectory(world_id: str, seed: int = 0) -> np.ndarray:

@@ -35,6 +35,7 @@ class Episode:
     poses: np.ndarray
     actions: np.ndarray
     collided: bool
+    offroad: bool = False
 
 
 class RandomPolicy:
@@ -74,4 +75,5 @@ def run_reference(env: gymnasium.Env, kind: str, seed: int, max_steps: int | Non
         return policy(image_of(obs))
 
     run = rollout(env, act, seed, max_steps=max_steps, keep_frames=True)
-    return Episode(frames=run.frames, poses=run.poses, actions=run.actions, collided=run.collided)
+    return Episode(frames=run.frames, poses=run.poses, actions=run.actions, collided=run.collided,
+                   offroad=run.offroad)

@@ -74,6 +74,22 @@ def test_expert_trajectory_is_rig_independent_xy():
     np.testing.assert_array_equal(xy, demos.expert_trajectory("voila/Road-01-v0", seed=0))
 
 
+def test_an_expert_that_does_not_finish_gives_no_reference_path(monkeypatch):
+    """A broken spawn law must stop the run, not leave a 3-point Hausdorff reference (session 7)."""
+    from envs.experts import Episode
+
+    stuck = Episode(frames=np.zeros((3, 16, 16, 3), np.uint8), poses=np.zeros((3, 3)),
+                    actions=np.zeros((2, 2), np.float32), collided=True)
+    monkeypatch.setattr(demos, "run_reference", lambda env, kind, seed: stuck)
+    demos._expert_xy.cache_clear()
+    try:
+        with pytest.raises(RuntimeError, match=r"Road-05-v0: the scripted expert from reset\(seed=7\) collided "
+                                               r"after 2 steps"):
+            demos.expert_trajectory("voila/Road-05-v0", seed=7)
+    finally:
+        demos._expert_xy.cache_clear()
+
+
 def test_cli_list_json_and_errors(capsys, tmp_path):
     assert cli(["list", "--json"]) == 0
     rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
