@@ -396,25 +396,30 @@ def _load_experts(path: Path) -> dict[str, np.ndarray]:
                               "delete it to draw no trajectory figures")
 
 
+SPLIT_NAMES = {"train": "training worlds", "heldout": "held-out worlds", "deploy": "deployment worlds"}
+"""The world splits of ``envs.registry.SPLITS`` in their order, as the split figure labels them (session 7:
+the hallway's ``deploy`` split was missing from it)."""
+
+
 def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:
-    """The headline in one small panel: per split (training / held-out worlds), one bar per entry.
+    """The headline in one small panel: per split (training / held-out / deployment worlds), one bar per entry.
 
     table: the ``hausdorff_table`` rows whose world starts with ``all`` and names a split (``all train``,
-    ``all heldout``): mean over seeds of each seed's mean over the split's worlds, 95% CI over seeds.
+    ``all heldout``, ``all deploy``): mean over seeds of each seed's mean over the split's worlds, 95% CI
+    over seeds.
     entries: (algorithm, condition) pairs in bar order (default: as they appear); hatched = matched, as in
     :func:`entry_bars`.
     """
-    rows = table[table["world"].astype(str).isin([f"all {s}" for s in ("train", "heldout")])]
+    rows = table[table["world"].astype(str).isin([f"all {s}" for s in SPLIT_NAMES])]
     if entries is None:
         entries = list(dict.fromkeys(zip(rows["algorithm"], rows["condition"], strict=True)))
     entries = [e for e in entries if ((rows["algorithm"] == e[0]) & (rows["condition"] == e[1])).any()]
     if not entries:
-        raise ValueError("split_bars: no 'all train' / 'all heldout' rows for the requested entries")
-    splits = [s for s in ("train", "heldout") if (rows["split"] == s).any()]
+        raise ValueError("split_bars: no 'all train' / 'all heldout' / 'all deploy' rows for the requested entries")
+    splits = [s for s in SPLIT_NAMES if (rows["split"] == s).any()]
     fig, ax = plt.subplots(figsize=(2.0 + 0.45 * len(entries) * len(splits), 3.8))
     _entry_bar_groups(ax, rows, entries, "split", splits)
-    names = {"train": "training worlds", "heldout": "held-out worlds"}
-    ax.set_xticks(np.arange(len(splits)), [names[s] for s in splits])
+    ax.set_xticks(np.arange(len(splits)), [SPLIT_NAMES[s] for s in splits])
     ax.set_ylabel("Hausdorff distance [m]")
     ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.tight_layout()

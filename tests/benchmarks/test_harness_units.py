@@ -124,6 +124,10 @@ def test_figure_functions_return_figures():
         assert b.get_label() == f"{alg} ({cond})" and b[0].get_height() == pytest.approx(float(want.iloc[0]))
     with pytest.raises(ValueError, match="no 'all train'"):
         split_bars(table, [("nope", "none")])
+    deploy = table.assign(split=table["split"].replace({"heldout": "deploy"}),
+                          world=table["world"].replace({"all heldout": "all deploy"}))
+    labels = [t.get_text() for t in split_bars(deploy).axes[0].get_xticklabels()]
+    assert labels == ["training worlds", "deployment worlds"]  # the hallway's floors
     line = np.stack([np.linspace(0, 10, 5), np.zeros(5)], axis=1)
     fig = trajectory_overlay(line, {"voila (mismatched)": [line + 0.3], "voila-lidar (matched)": [line - 0.2]})
     colors = [ln.get_color() for ln in fig.axes[0].get_lines()]
