@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TypeVar
@@ -39,12 +41,30 @@ def _crashed(task: CellTask, err: BaseException) -> CellResult:
     return CellResult(task.cell_id, "failed", error=f"worker crashed: {type(err).__name__}: {err}".splitlines()[0])
 
 
+PARENT_POLL_S = 1.0
+"""How often a spawned worker checks that the process that started it is still alive [s]."""
+
+
+def _exit_with_parent(parent_pid: int) -> None:
+    """Worker initializer: end this worker when its parent is gone (the driver killed, even by SIGKILL).
+    Without it a killed driver left its workers running their cells to the end, holding the cores (session
+    6). The cell it was running stays unpublished and its lock goes stale, so the next run redoes it."""
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)  # no cleanup: the parent that would collect results is gone
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def run_in_processes(fn: Callable[[T], R], tasks: Iterable[T], workers: int, on_result: Callable[[R], None],
                      crashed: Callable[[T, BaseException], R]) -> list[R]:
     """``fn`` over ``tasks`` in ``workers`` spawned processes (1: in this process), ``on_result`` as each ends.
 
     A worker that dies (e.g. BrokenProcessPool when it is killed) yields ``crashed(task, err)``, so one lost
-    task never stops the others. Used by the suites (cells) and the budget curves (runs).
+    task never stops the others; a worker whose parent dies ends itself (:func:`_exit_with_parent`). Used
+    by the suites (cells) and the budget curves (runs).
     """
     tasks = list(tasks)
     results: list[R] = []
@@ -54,7 +74,8 @@ def run_in_processes(fn: Callable[[T], R], tasks: Iterable[T], workers: int, on_
             on_result(results[-1])
         return results
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_exit_with_parent,
+                             initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(fn, task): task for task in tasks}
         for future in as_completed(futures):
             try:
