@@ -65,17 +65,25 @@ def diagnose_height(world_id: str, height_m: float, config: ExperimentConfig, pr
 
 def run_diagnostics(root: Path, config: ExperimentConfig, heights: Sequence[float] = HEIGHT_SWEEP_M,
                     worlds: Sequence[str] = ROAD_TRAIN, progress: bool = True, say=print) -> pd.DataFrame:
-    """Diagnose every (height, world) not yet saved under ``root/diagnostics/``; returns all as a frame."""
+    """Diagnose every (height, world) not yet saved under ``root/diagnostics/`` with the current worlds
+    (``worlds_code``, the envs package's hash: a saved one from other world code, e.g. the road before session
+    7's spawns, is diagnosed again); returns all as a frame."""
+    from envs.demos import code_version
+
     folder = Path(root) / "diagnostics"
     folder.mkdir(parents=True, exist_ok=True)
+    worlds_code = code_version()
     rows = []
     for height in heights:
         for world in worlds:
             path = folder / f"{height_condition(height)}__{world.replace('/', '_')}.json"
-            if not path.is_file():
-                say(f"diagnosing {world} from a {height:.1f} m camera")
-                write_json(path, diagnose_height(world, height, config, progress=progress))
-            rows.append(read_json(path, fix="delete it to diagnose again"))
+            saved = read_json(path, fix="delete it to diagnose again") if path.is_file() else None
+            if saved is None or saved.get("worlds_code") != worlds_code:
+                why = "" if saved is None else f" again (saved with world code {saved.get('worlds_code')})"
+                say(f"diagnosing {world} from a {height:.1f} m camera{why}")
+                saved = {**diagnose_height(world, height, config, progress=progress), "worlds_code": worlds_code}
+                write_json(path, saved)
+            rows.append(saved)
     table = pd.DataFrame(rows)
     atomic_write_text(Path(root) / "diagnostics.csv", table.to_csv(index=False))
     return table

@@ -208,6 +208,7 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
     computed) and draw figures/reward_by_height.png; without ``--profile`` a missing folder is one line."""
     from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, height_condition
     from core.atomic import write_json
+    from envs.demos import code_version
 
     root = tmp_path / "height-sweep" / "standard"
     for k, height in enumerate(HEIGHT_SWEEP_M):
@@ -215,7 +216,8 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
             write_json(root / "diagnostics" / f"{height_condition(height)}__{world.replace('/', '_')}.json", {
                 "world": world, "height_m": height, "height_gap_m": round(height - 1.2, 6),
                 "tracking_accuracy": 1.0 - 0.2 * k, "retrieval_accuracy": 1.0 - 0.15 * k,
-                "alive_margin": 0.6 - 0.1 * k, "reward_beats_offset": max(0.5, 1.0 - 0.25 * k)})
+                "alive_margin": 0.6 - 0.1 * k, "reward_beats_offset": max(0.5, 1.0 - 0.25 * k),
+                "worlds_code": code_version()})
     assert heights.main([str(root), "--profile", "standard", "--quiet"]) == 0
     assert (root / "figures" / "reward_by_height.png").stat().st_size > 5000
     table = pd.read_csv(root / "diagnostics.csv")
@@ -224,3 +226,31 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
     capsys.readouterr()
     assert heights.main([str(tmp_path / "nowhere")]) == 2
     assert "--profile" in capsys.readouterr().err
+
+
+def test_saved_diagnostics_from_other_world_code_are_diagnosed_again(tmp_path, monkeypatch):
+    """A diagnostics file made on other worlds (the road before its spawns changed) is not reused."""
+    from benchmarks.profiles import resolve_config
+    from core.atomic import write_json
+    from envs.demos import code_version
+
+    calls = []
+
+    def fake(world, height, config, progress=False):
+        calls.append((world, height))
+        return {"world": world, "height_m": height, "height_gap_m": height - 1.2, "tracking_accuracy": 0.5}
+
+    monkeypatch.setattr(heights, "diagnose_height", fake)
+    folder = tmp_path / "diagnostics"
+    current = {"world": "w", "height_m": 1.2, "height_gap_m": 0.0, "tracking_accuracy": 1.0,
+               "worlds_code": code_version()}
+    write_json(folder / "height-1.2m__w.json", current)
+    write_json(folder / "height-2.0m__w.json", {**current, "height_m": 2.0, "worlds_code": "0ld"})
+    write_json(folder / "height-2.8m__w.json", {k: v for k, v in current.items() if k != "worlds_code"})
+    said = []
+    table = heights.run_diagnostics(tmp_path, resolve_config("smoke"), heights=(1.2, 2.0, 2.8), worlds=("w",),
+                                    progress=False, say=said.append)
+    assert calls == [("w", 2.0), ("w", 2.8)]  # the current one is reused, the other two redone
+    assert "again (saved with world code 0ld)" in said[0]
+    assert table["tracking_accuracy"].tolist() == [1.0, 0.5, 0.5]
+    assert set(table["worlds_code"]) == {code_version()}
