@@ -4,7 +4,7 @@ import pytest
 
 from envs.experts import run_reference
 from envs.road.tracks import make_track
-from envs.road.world import DRAG_PER_S, RoadWorld
+from envs.road.world import DRAG_PER_S, EgoCar, RoadWorld
 
 
 def test_lane_centre_has_zero_lateral_offset_and_is_on_road():
@@ -148,7 +148,7 @@ def test_the_whole_car_across_the_centre_line_ends_the_episode(road_env):
     assert ends[0] is False and ends[-1] is True  # not at once: only when wholly across
     assert info["offroad"] and not info["collision"]
     lateral_m = info["pose"][1] - spec.ego_lane_y_m
-    assert lateral_m > spec.lane_width_m / 2 + 0.9
+    assert lateral_m > spec.lane_width_m / 2 + EgoCar.WIDTH / 2
 
 
 def test_suboptimal_zigzags_and_random_is_seeded():
