@@ -140,3 +140,11 @@ def test_figure_functions_return_figures():
     assert fig.axes[0].get_ylabel().startswith("training return (older run")  # no metric column: an old run
     fig = learning_curves(curves.assign(metric="returns/env_return"))
     assert fig.axes[0].get_ylabel().startswith("env return")  # the one curve whose meaning all learners share
+
+
+def test_split_figure_names_every_registry_split_in_its_order():
+    # a split the registry gains must get a label here too, or split_bars silently drops its bars
+    from benchmarks.figures import SPLIT_NAMES
+    from envs.registry import SPLITS
+
+    assert tuple(SPLIT_NAMES) == SPLITS
