@@ -84,8 +84,9 @@ class ExperimentConfig(Config):
         require(self.torch_threads >= 1, f"torch_threads must be >= 1 (threads per cell), got {self.torch_threads}")
 
     def content_hash(self) -> str:
-        """Hash of everything but ``seeds`` (more seeds extend a run; anything else is another run)."""
-        data = self.to_dict()
+        """Hash of everything but ``seeds`` (more seeds extend a run; anything else is another run) and the
+        options added later that hold their old behaviour (:func:`core.config.added_later`)."""
+        data = self.hash_dict()
         data.pop("seeds")
         return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 

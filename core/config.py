@@ -21,6 +21,21 @@ class ConfigError(ValueError):
     """A configuration key or value that cannot be used; the message names the key and the fix."""
 
 
+ADDED_LATER = "added_later"
+"""Field metadata key of :func:`added_later`."""
+
+
+def added_later(default: Any) -> Any:
+    """A field added after results were made, whose ``default`` does what the code did before it existed.
+
+    :meth:`Config.hash_dict` leaves such a field out while it holds that default, so adding an option does
+    not change the content hash of every existing config (which would make every committed results folder
+    refuse to resume, though nothing it measured changed). Set to anything else, it is hashed as usual.
+    Only for immutable defaults (numbers, strings, booleans, tuples).
+    """
+    return dataclasses.field(default=default, metadata={ADDED_LATER: True})
+
+
 def _parse_value(text: str, annotation: Any, key: str) -> Any:
     """Parse ``text`` (from the command line) into ``annotation``'s type."""
     origin = typing.get_origin(annotation)
@@ -107,6 +122,20 @@ class Config:
     # -- serialisation -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+    def hash_dict(self) -> dict[str, Any]:
+        """:meth:`to_dict` without the :func:`added_later` fields that hold their default (what a content hash
+        is taken of: a config from before such a field existed hashes the same)."""
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.metadata.get(ADDED_LATER) and value == f.default:
+                continue
+            if isinstance(value, Config):
+                out[f.name] = value.hash_dict()
+            else:
+                out[f.name] = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else value
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Config:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from core.config import Config, require, require_device
+from core.config import Config, added_later, require, require_device
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
 REWARD_SOURCES = ("discriminator", "ground_truth")
@@ -119,6 +119,11 @@ class GaifoConfig(Config):
     BCE optimum is a logit of +-log((1 - eps) / eps), so D cannot saturate (issue 12: at 97% accuracy the
     reward was flat and gave the crawling policy no gradient toward the expert's pace). Measured, seed 0: 0.2
     gave 69.3 m vs the default's 23.2 m (the policy parked; results/gaifo-matched-quick/screens-seed0/)."""
+    disc_input_noise_std: float = added_later(0.0)
+    """Instance noise: std of Gaussian noise added to D's standardised latent inputs in its updates (not to
+    the reward's inputs), expert and agent alike; 0 = none. A D that separates a single demonstration's
+    windows from every agent window (issue 12: 100% / 93-98% accuracy from the second round) pays every
+    agent step about the same; noise on a unit scale blurs that boundary (Sonderby et al. 2017)."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
     gradient_penalty: float = 1.0
@@ -154,6 +159,8 @@ class GaifoConfig(Config):
         require(0.0 <= self.gae_lambda <= 1.0, f"gaifo.gae_lambda must be in [0, 1], got {self.gae_lambda}")
         require(0.0 <= self.disc_label_smoothing < 0.5,
                 f"gaifo.disc_label_smoothing must be in [0, 0.5), got {self.disc_label_smoothing}")
+        require(self.disc_input_noise_std >= 0,
+                f"gaifo.disc_input_noise_std must be >= 0, got {self.disc_input_noise_std}")
         require(self.gradient_penalty >= 0, f"gaifo.gradient_penalty must be >= 0, got {self.gradient_penalty}")
         require(len(self.net_arch) > 0 and all(h > 0 for h in self.net_arch),
                 f"gaifo.net_arch must be positive layer sizes, got {self.net_arch}")

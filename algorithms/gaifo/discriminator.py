@@ -178,9 +178,20 @@ class DiscriminatorTrainer:
         self.rng = np.random.default_rng(seed)
         self.expert_z, self.expert_abs = _tensors(expert)
 
+    def _noisy(self, x: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
+        """x [B, n_frames * (L + 1)] (:meth:`TransitionDiscriminator.features`) plus instance noise of std
+        ``disc_input_noise_std`` on the latents of real slots; flags and absorbing slots stay exact."""
+        std = self.config.disc_input_noise_std
+        if std == 0:
+            return x
+        n, width = x.shape[0], self.net.n_frames * self.net.latent_dim
+        real = (~absorbing).to(x.dtype).repeat_interleave(self.net.latent_dim, dim=1)  # [B, n_frames * L]
+        noise = torch.as_tensor(self.rng.normal(0.0, std, size=(n, width)), dtype=x.dtype) * real
+        return torch.cat([x[:, :width] + noise, x[:, width:]], dim=1)
+
     def _loss(self, ez: torch.Tensor, ea: torch.Tensor, az: torch.Tensor, aa: torch.Tensor
               ) -> tuple[torch.Tensor, dict[str, float]]:
-        ex, ax = self.net.features(ez, ea), self.net.features(az, aa)
+        ex, ax = self._noisy(self.net.features(ez, ea), ea), self._noisy(self.net.features(az, aa), aa)
         expert_logits, agent_logits = self.net.head(ex), self.net.head(ax)
         eps = self.config.disc_label_smoothing  # targets pulled toward 0.5 by eps: D cannot saturate
         expert_target = EXPERT_LABEL + eps * (AGENT_LABEL - EXPERT_LABEL)

@@ -47,3 +47,29 @@ def test_a_bad_override_names_its_key_once(key, value):
     with pytest.raises(ConfigError) as err:
         ExperimentConfig().override(key, value)
     assert str(err.value).count(key) == 1, str(err.value)
+
+
+def test_an_option_added_later_keeps_old_hashes_while_at_its_default():
+    import dataclasses
+
+    from benchmarks.config import ExperimentConfig
+    from core.config import Config, added_later
+
+    @dataclasses.dataclass
+    class Old(Config):
+        a: int = 1
+
+    @dataclasses.dataclass
+    class New(Config):
+        a: int = 1
+        b: float = added_later(0.0)
+
+    assert New().hash_dict() == Old().hash_dict() == {"a": 1}
+    assert New(b=0.5).hash_dict() == {"a": 1, "b": 0.5}
+    assert New().to_dict() == {"a": 1, "b": 0.0}  # saved configs still name every field
+    config = ExperimentConfig()
+    before = config.content_hash()
+    config.override("gaifo.disc_input_noise_std", "0.5")  # an added_later field
+    assert config.content_hash() != before
+    config.override("gaifo.disc_input_noise_std", "0")
+    assert config.content_hash() == before

@@ -203,3 +203,34 @@ def test_motion_features_let_a_penalised_discriminator_tell_pace_apart():
         accuracy[motion] = 0.5 * float((trainer.logits(test_expert) > 0).mean() + (trainer.logits(test_agent) < 0).mean())
     assert accuracy[True] > 0.9, accuracy
     assert accuracy[True] > accuracy[False] + 0.1, accuracy
+
+
+def test_instance_noise_touches_only_real_latents_and_softens_a_separable_boundary():
+    """``disc_input_noise_std``: Gaussian noise on the standardised latents of real slots in D's updates only
+    (flags and absorbing slots exact, rewards noise-free); on separable sets D still tells them apart, but
+    with smaller held-out logits than without noise."""
+    torch.set_num_threads(1)
+    expert, agent = _sets(0)
+    trainer = DiscriminatorTrainer(LATENT, expert, GaifoConfig(disc_input_noise_std=1.0), seed=0)
+    absorbing = torch.zeros((4000, 3), dtype=torch.bool)
+    absorbing[:, 2] = True
+    x = torch.zeros((4000, 3 * LATENT + 3))
+    x[:, 3 * LATENT + 2] = 1.0
+    noisy = trainer._noisy(x, absorbing).numpy()
+    assert 0.95 < noisy[:, : 2 * LATENT].std() < 1.05 and abs(noisy[:, : 2 * LATENT].mean()) < 0.02
+    np.testing.assert_array_equal(noisy[:, 2 * LATENT :], x[:, 2 * LATENT :].numpy())  # absorbing slot + flags
+    plain = DiscriminatorTrainer(LATENT, expert, GaifoConfig(), seed=0)
+    assert plain._noisy(x, absorbing) is x  # 0 = no noise, no RNG draw
+    test_expert, test_agent = _sets(1, n=200)
+    spread = {}
+    for std in (0.0, 1.0):
+        cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), gradient_penalty=0.0,
+                          disc_learning_rate=1e-3, disc_input_noise_std=std)
+        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
+        trainer.update(agent, n_updates=300)
+        le, la = trainer.logits(test_expert), trainer.logits(test_agent)
+        assert (le > 0).mean() > 0.9 and (la < 0).mean() > 0.9, (std, le.mean(), la.mean())
+        spread[std] = float(np.median(le) - np.median(la))
+    assert spread[1.0] < 0.9 * spread[0.0], spread  # measured 12.0 vs 16.4
+    with pytest.raises(ConfigError, match="disc_input_noise_std"):
+        GaifoConfig(disc_input_noise_std=-0.1).validate()
