@@ -467,23 +467,25 @@ def flattening_budget(budgets: Sequence[int], means_m: Sequence[float], abs_tol_
 # -- what a suite costs ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StepCosts:
-    """Costs on one core [s per env step]; defaults: what the quick curve run of issue 15 measured in CPU
-    seconds (``results/budget-curves/quick/suggestion.json``; one torch thread per cell, 2-core machine).
+    """Costs on one core [s per env step]; defaults: what the quick curve run of session 8 measured in CPU
+    seconds (``results/budget-curves/quick/suggestion.json``, road only, 54 budget cells; one torch thread per
+    cell, 2-core machine).
 
-    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step, its checkpoints): 117 ms (the
-    speed benchmark's 62 ms idle is a short run without checkpoints). ``ppo_s``: GAIfO step (render, encode,
-    PPO + D): 15.4 ms. ``eval_s``: evaluation step (one 64 px render, encode, policy, episode resets): 24 ms.
-    ``prepare_s``: the driver's serial set-up (demos, RAE, calibration) before any cell.
+    ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step, its checkpoints): 45 ms.
+    ``ppo_s``: GAIfO step (render, encode, PPO + D): 4.9 ms. ``eval_s``: evaluation step (one 64 px render,
+    encode, policy, episode resets): 7.8 ms. ``prepare_s``: the driver's serial set-up (demos, RAE,
+    calibration) before any cell. (Session 6's curves on the old spawns read 117 / 15.4 / 24 ms and 173-step
+    episodes.)
     """
 
-    sac_s: float = 0.117
-    ppo_s: float = 0.0154
-    eval_s: float = 0.024
-    episode_steps: float = 173.0
+    sac_s: float = 0.0449
+    ppo_s: float = 0.00486
+    eval_s: float = 0.00784
+    episode_steps: float = 137.6
     """Mean evaluation episode length [steps] of the learners at the curves' largest budget (road time
     limit 200)."""
     prepare_s: float = 600.0
-    source: str = "defaults: the quick budget curves of issue 15 (CPU seconds)"
+    source: str = "defaults: the quick budget curves of session 8 (CPU seconds)"
 
 
 def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = StepCosts()) -> StepCosts:

@@ -84,24 +84,26 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
 })
 
 # `standard` (issue 15): the budget the claims are rerun at, chosen from the learning curves of
-# `python -m benchmarks.budget --profile quick --seeds 2 --steps 1000,2000,4000[,8000]`
-# (results/budget-curves/quick/, README and suggestion.md there) as the SMALLER of
+# `python -m benchmarks.budget --profile quick --seeds 2 --steps 1000,2000,4000,8000 --domains road`
+# (results/budget-curves/quick/, README and suggestion.md there; session 8, on the road as session 7 left it)
+# as the SMALLER of
 #   (a) where VOILA's road curve flattens (both conditions; no later budget better by > max(1 m, 5%)):
-#       matched flattens at 4000 (1000: 58.7 m, 2000: 46.2, 4000: 30.9, 8000: 49.4; 2 seeds), mismatched has
-#       not flattened by 4000 (51.0, 48.3, 43.5 m), so (a) >= 4000; and
+#       matched flattens at 4000 (1000: 56.0 m, 2000: 62.4, 4000: 21.2, 8000: 26.6; 2 seeds), mismatched at
+#       2000 (62.5, 47.9, 52.1, 52.3), so (a) = 4000; and
 #   (b) the largest budget whose `mismatch` suite (VOILA, GAIfO, both controls, both conditions, references;
 #       5 seeds, 3 episodes on each of 12 tracks) runs in <= 2 hours on an idle 2-core machine with
-#       --workers 2 (benchmarks.budget.largest_budget_within): 1000 SAC steps (estimated 1.9 h; 1500 would
-#       take 2.3 h) at the step costs the curve run measured in CPU seconds, i.e. what one core spends
-#       whatever else ran (SAC 117 ms, PPO 15.4 ms, evaluation 24 ms per step, evaluation episodes 173 steps).
-# Bound (b) applied. Evaluation is about 60% of that suite's cost (50 cells x 36 episodes), so the budget is
-# small: VOILA is still improving at 1000 steps, and `quick` (4000) is where the matched curve flattens.
-STANDARD_VOILA_STEPS = 1000
-STANDARD = Profile("standard", "issue 15's rerun budget: the largest whose 5-seed mismatch suite with controls fits "
-                   f"2 h on 2 cores ({STANDARD_VOILA_STEPS} SAC steps; VOILA still improving there)", {
+#       --workers 2 (benchmarks.budget.largest_budget_within): 6000 SAC steps at the step costs the curve run
+#       measured in CPU seconds (benchmarks.budget.StepCosts' defaults).
+# (a) applied: 4000 SAC / 40,000 PPO steps, the quick profile's budgets, so `standard` is `quick` (same
+# config hash). Session 6 had sized it at 1000 steps on the old spawns, where the bound applied (eval
+# episodes of 173 steps at 24 ms, SAC 117 ms per step); those results are in results/archive/.
+STANDARD_FLATTENS_AT_STEPS = 4000
+"""Where VOILA's road curve flattened in the session-8 curves (bound (a) above)."""
+STANDARD_VOILA_STEPS = STANDARD_FLATTENS_AT_STEPS
+STANDARD = Profile("standard", "issue 15's rerun budget: where VOILA's road learning curve flattens, inside the "
+                   f"2-hour bound on 2 cores ({STANDARD_VOILA_STEPS} SAC steps)", {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
     "voila.total_steps": STANDARD_VOILA_STEPS,
-    "voila.checkpoint_every_steps": 500,
     "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS,
 })
 

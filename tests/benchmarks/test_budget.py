@@ -117,17 +117,16 @@ def test_budget_curves_figure_from_a_synthetic_table():
         budget_curves(_table([np.nan, np.nan, np.nan]).query("algorithm == 'voila'"))
 
 
-def test_standard_profile_is_the_wall_time_bound_and_keeps_the_gaifo_ratio():
+def test_standard_profile_is_the_smaller_of_flattening_and_wall_time_bound_and_keeps_the_gaifo_ratio():
+    from benchmarks.profiles import STANDARD_FLATTENS_AT_STEPS
+
     standard = get_profile("standard")
     config = resolve_config(standard)
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
-    # the budget is the 2-hour bound at the measured step costs (the defaults; the profile's comment)
-    # on the suite as it was when the bound was applied (session 5): the `straight` reference came later
-    # (session 6: 5 evaluation-only cells, about 6 min more), and moving the budget would orphan every result
-    suite = get_suite("mismatch")
-    as_bounded = dataclasses.replace(suite, entries=tuple(e for e in suite.entries if e.algorithm != "straight"))
-    bound = budget.largest_budget_within(2.0, as_bounded, config, 2, budget.StepCosts())
-    assert config.voila.total_steps == bound
+    # the 2-hour bound at the measured step costs (StepCosts' defaults) on the whole mismatch suite
+    bound = budget.largest_budget_within(2.0, get_suite("mismatch"), config, 2, budget.StepCosts())
+    assert bound == 6000  # session 8's suggestion.json; a changed suite or cost model changes it
+    assert config.voila.total_steps == min(STANDARD_FLATTENS_AT_STEPS, bound)
     # everything but the budget is quick's: profiles scale budgets, never the method
     quick = resolve_config("quick").to_dict()
     for section in ("rae", "eval", "demo"):
