@@ -30,7 +30,15 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from benchmarks.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.suites import Cell  # noqa: E402
-from benchmarks.tables import collect_summary, hausdorff_table, short_world, write_tables  # noqa: E402
+from benchmarks.tables import (  # noqa: E402
+    collect_summary,
+    endings_table,
+    hausdorff_table,
+    short_world,
+    time_limits,
+    write_endings,
+    write_tables,
+)
 from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
@@ -426,6 +434,20 @@ def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
     return fig
 
 
+def _endings(summary: pd.DataFrame, layout: Layout) -> list[Path]:
+    """``endings.{csv,md}`` of a folder whose worlds are all registered (the time limits come from the
+    registry); none for worlds it does not know (the tests' stand-ins)."""
+    from envs.registry import UnknownWorldError
+
+    record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
+    eval_max_steps = int(record.get("config", {}).get("eval", {}).get("max_steps", 0))
+    try:
+        limits = time_limits(summary, eval_max_steps)
+    except UnknownWorldError:
+        return []
+    return write_endings(endings_table(summary, limits), layout.root)
+
+
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
     """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files.
 
@@ -444,6 +466,7 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
         written.append(layout.summary_csv)
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
+    written += _endings(summary, layout)
 
     if figure_algorithms is None:
         exp = layout.experiment_json

@@ -115,3 +115,67 @@ def write_tables(table: pd.DataFrame, root: Path) -> list[Path]:
                                                       "CI over seeds]; IQM of the per-seed scores; lower is better.",
                                               label="tab:hausdorff"))
     return paths
+
+
+ENDING_COLUMNS = ("algorithm", "condition", "split", "n_episodes", "collided_share", "time_limit_share",
+                  "ended_early_share", "mean_steps")
+""":func:`endings_table` columns; shares are fractions of the row's evaluation episodes."""
+
+
+def time_limits(summary: pd.DataFrame, eval_max_steps: int = 0) -> dict[str, int]:
+    """World -> the step count at which an evaluation episode was cut: the world's registered limit, or
+    ``eval.max_steps`` where that is set and smaller (the config's rule)."""
+    from envs.registry import get_world
+
+    limits = {}
+    for world in dict.fromkeys(summary["world"]):
+        limit = get_world(world).max_episode_steps
+        limits[world] = min(limit, eval_max_steps) if eval_max_steps > 0 else limit
+    return limits
+
+
+def endings_table(summary: pd.DataFrame, limits: dict[str, int]) -> pd.DataFrame:
+    """How the evaluation episodes ended, per (algorithm, condition, split) and overall (``split = "all"``).
+
+    summary: one row per episode (``summary.csv``); limits: world -> time limit [steps]
+    (:func:`time_limits`). An episode **collided**; else ran to the **time limit** (survived the whole
+    episode: on the road, a policy that parks or crawls ends here); else **ended early** (on the road: off
+    its side of the road or at the route's end, which the summary does not tell apart; a low Hausdorff
+    distance says which). Pooled over seeds and worlds: a description of what the policies do, not a
+    test (the Hausdorff tables carry the intervals over seeds).
+    """
+    if summary.empty:
+        return pd.DataFrame(columns=list(ENDING_COLUMNS))
+    frame = summary.assign(
+        collided_share=summary["collided"].astype(bool),
+        time_limit_share=~summary["collided"].astype(bool)
+        & (summary["length_steps"] >= summary["world"].map(limits)))
+    frame["ended_early_share"] = ~(frame["collided_share"] | frame["time_limit_share"])
+    shares = ["collided_share", "time_limit_share", "ended_early_share"]
+
+    def rows(keys: list[str]) -> pd.DataFrame:
+        out = frame.groupby(keys, sort=False).agg(
+            n_episodes=("length_steps", "size"), **{s: (s, "mean") for s in shares},
+            mean_steps=("length_steps", "mean")).reset_index()
+        return out
+
+    per_split, overall = rows(["algorithm", "condition", "split"]), rows(["algorithm", "condition"])
+    overall.insert(2, "split", "all")
+    table = pd.concat([per_split, overall], ignore_index=True)
+    return table.sort_values(["algorithm", "condition"], kind="stable", ignore_index=True)[list(ENDING_COLUMNS)]
+
+
+def write_endings(endings: pd.DataFrame, root: Path) -> list[Path]:
+    """Write ``endings.csv`` (as :func:`endings_table` returns it) and ``endings.md`` (percentages) under
+    ``root``."""
+    root = Path(root)
+    paths = [root / "endings.csv", root / "endings.md"]
+    atomic_write_text(paths[0], endings.to_csv(index=False))
+    shown = endings.assign(**{c: (100 * endings[c]).round(0).astype(int).astype(str) + "%"
+                              for c in ENDING_COLUMNS if c.endswith("_share")},
+                           mean_steps=endings["mean_steps"].round(1))
+    header = ("How the evaluation episodes ended, pooled over seeds and worlds: collided; ran to the time "
+              "limit without a collision (a policy that parks or crawls ends here); or ended early otherwise "
+              "(road: off its side of the road, or the route's end; a low Hausdorff distance says which).\n\n")
+    atomic_write_text(paths[1], header + to_markdown(shown.rename(columns=lambda c: c.replace("_share", ""))))
+    return paths

@@ -148,3 +148,30 @@ def test_split_figure_names_every_registry_split_in_its_order():
     from envs.registry import SPLITS
 
     assert tuple(SPLIT_NAMES) == SPLITS
+
+
+def test_endings_table_counts_collisions_time_limits_and_early_ends_per_split():
+    from benchmarks.tables import endings_table, time_limits
+
+    summary = pd.DataFrame({
+        "algorithm": "voila", "condition": "matched",
+        "world": ["voila/Road-01-v0"] * 4 + ["voila/Road-03-v0"] * 2,
+        "split": ["train"] * 4 + ["heldout"] * 2,
+        "collided": [True, False, False, False, True, False],
+        # the road's limit is 200: a collision on the last step is a collision, not a time limit
+        "length_steps": [200, 200, 150, 40, 10, 200],
+    })
+    limits = time_limits(summary)
+    assert limits == {"voila/Road-01-v0": 200, "voila/Road-03-v0": 200}
+    assert time_limits(summary, eval_max_steps=150)["voila/Road-01-v0"] == 150  # eval.max_steps cuts sooner
+    table = endings_table(summary, limits).set_index("split")
+    assert list(table.index) == ["train", "heldout", "all"]
+    train = table.loc["train"]
+    assert (train.n_episodes, train.collided_share, train.time_limit_share, train.ended_early_share) == (
+        4, 0.25, 0.25, 0.5)
+    assert table.loc["all", "time_limit_share"] == pytest.approx(2 / 6)
+    assert table.loc["all", "mean_steps"] == pytest.approx(800 / 6)
+    shares = table[["collided_share", "time_limit_share", "ended_early_share"]].sum(axis=1)
+    np.testing.assert_allclose(shares, 1.0)
+    # with a 150-step cut the 150-step episode ran to its limit too
+    assert endings_table(summary, time_limits(summary, 150)).set_index("split").loc["train", "time_limit_share"] == 0.5
