@@ -138,21 +138,25 @@ def test_training_standardises_inputs_and_absorbing_slots_are_flagged_zeros():
     assert np.abs(xt[0, :LATENT]).max() > 0  # real slots keep their (standardised) latent
 
 
+def _held_out_logit_spread(min_accuracy: float, **config) -> float:
+    """Median expert logit minus median agent logit on held-out windows of the two separable rules, after 300
+    updates of an unpenalised D with ``config``; asserts D still tells them apart (``min_accuracy``)."""
+    torch.set_num_threads(1)
+    expert, agent = _sets(0)
+    cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), gradient_penalty=0.0, disc_learning_rate=1e-3,
+                      **config)
+    trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
+    trainer.update(agent, n_updates=300)
+    test_expert, test_agent = _sets(1, n=200)
+    le, la = trainer.logits(test_expert), trainer.logits(test_agent)
+    assert (le > 0).mean() > min_accuracy and (la < 0).mean() > min_accuracy, (config, le.mean(), la.mean())
+    return float(np.median(le) - np.median(la))
+
+
 def test_label_smoothing_bounds_the_logits_of_separable_sets():
     """Hard labels let D's logits grow far past the smoothed BCE optimum log((1 - eps) / eps) = 2.2 (eps 0.1);
     smoothed labels keep the held-out logits near it (so the reward cannot saturate), still correctly signed."""
-    torch.set_num_threads(1)
-    expert, agent = _sets(0)
-    test_expert, test_agent = _sets(1, n=200)
-    spread = {}
-    for eps in (0.0, 0.1):
-        cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), gradient_penalty=0.0,
-                          disc_learning_rate=1e-3, disc_label_smoothing=eps)
-        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
-        trainer.update(agent, n_updates=300)
-        le, la = trainer.logits(test_expert), trainer.logits(test_agent)
-        assert (le > 0).mean() > 0.95 and (la < 0).mean() > 0.95, (eps, le.mean(), la.mean())
-        spread[eps] = float(np.median(le) - np.median(la))
+    spread = {eps: _held_out_logit_spread(0.95, disc_label_smoothing=eps) for eps in (0.0, 0.1)}
     optimum = 2 * np.log(0.9 / 0.1)
     assert abs(spread[0.1] - optimum) < 0.25 * optimum, spread
     assert spread[0.0] > 2 * optimum, spread
@@ -221,16 +225,7 @@ def test_instance_noise_touches_only_real_latents_and_softens_a_separable_bounda
     np.testing.assert_array_equal(noisy[:, 2 * LATENT :], x[:, 2 * LATENT :].numpy())  # absorbing slot + flags
     plain = DiscriminatorTrainer(LATENT, expert, GaifoConfig(), seed=0)
     assert plain._noisy(x, absorbing) is x  # 0 = no noise, no RNG draw
-    test_expert, test_agent = _sets(1, n=200)
-    spread = {}
-    for std in (0.0, 1.0):
-        cfg = GaifoConfig(disc_batch_size=64, disc_net_arch=(64, 64), gradient_penalty=0.0,
-                          disc_learning_rate=1e-3, disc_input_noise_std=std)
-        trainer = DiscriminatorTrainer(LATENT, expert, cfg, seed=0)
-        trainer.update(agent, n_updates=300)
-        le, la = trainer.logits(test_expert), trainer.logits(test_agent)
-        assert (le > 0).mean() > 0.9 and (la < 0).mean() > 0.9, (std, le.mean(), la.mean())
-        spread[std] = float(np.median(le) - np.median(la))
+    spread = {std: _held_out_logit_spread(0.9, disc_input_noise_std=std) for std in (0.0, 1.0)}
     assert spread[1.0] < 0.9 * spread[0.0], spread  # measured 12.0 vs 16.4
     with pytest.raises(ConfigError, match="disc_input_noise_std"):
         GaifoConfig(disc_input_noise_std=-0.1).validate()
