@@ -7,7 +7,7 @@
 
 On the training worlds only, every curve entry (:data:`CURVES`: VOILA under both conditions, the
 ``survival`` control and GAIfO on the road, camera VOILA from the human video in the hallway, plus the
-untrained ``random`` reference) is trained **once per seed**; the run stops at each budget, is evaluated
+untrained ``random`` and ``straight`` references) is trained **once per seed**; the run stops at each budget, is evaluated
 there (whole episodes, Hausdorff distance to the expert on the training worlds) and then continues from
 its own resumable checkpoint to the next budget. GAIfO gets ten times each budget's environment steps, as
 in every profile. So the curve is one training run observed at its checkpoints, not a separate run per
@@ -110,6 +110,7 @@ class CurveEntry:
 CURVES: tuple[CurveEntry, ...] = (
     *(CurveEntry("road", a, c) for a in ("voila", "survival", "gaifo") for c in ("matched", "mismatched")),
     CurveEntry("road", "random", "none"),
+    CurveEntry("road", "straight", "none"),  # the zero action: a learner must beat it too (session 7)
     CurveEntry("hallway", "voila", "mismatched"),  # camera VOILA from the human's hand-held video (Table I)
     CurveEntry("hallway", "random", "none"),
 )

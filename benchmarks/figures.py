@@ -50,7 +50,7 @@ def _color(algorithm: str) -> str:
     return COLORS.get(algorithm, "tab:purple")
 
 
-REFERENCE_STYLES = {"random": ("black", "--"), "expert": ("tab:green", ":")}
+REFERENCE_STYLES = {"random": ("black", "--"), "expert": ("tab:green", ":"), "straight": ("0.4", "-.")}
 """Reference policies drawn as a dash across each world's bars: (colour, line style)."""
 
 
