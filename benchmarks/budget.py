@@ -671,7 +671,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from benchmarks.executors import default_workers
-    from benchmarks.run import check_same_experiment, experiment_record, prepare_tasks, validate_suite
+    from benchmarks.run import (
+        check_same_experiment,
+        experiment_record,
+        prepare_tasks,
+        validate_suite,
+        write_experiment_record,
+    )
 
     args = build_parser().parse_args(argv)
     if args.redraw is not None:
@@ -725,7 +731,7 @@ def main(argv: list[str] | None = None) -> int:
     tasks: list[CurveTask] = []
     for domain, suite in suites.items():
         layout = Layout(root / domain)
-        write_json(layout.experiment_json, experiment_record(suite, profile.name, config))
+        write_experiment_record(layout, experiment_record(suite, profile.name, config))
         for ct in prepare_tasks(suite, profile.name, config, layout, workers, not args.quiet, say):
             tasks.append(CurveTask(ct, domain, budgets, every))
     # longest runs first, so the last worker is not left alone with a long one

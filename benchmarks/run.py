@@ -134,6 +134,20 @@ def experiment_record(suite: Suite, profile: str, config: ExperimentConfig, user
             "figure_algorithms": list(suite.figure_algorithms), "user_demos": dict(user_demos or {})}
 
 
+def write_experiment_record(layout: Layout, record: dict) -> None:
+    """Write ``record`` as the folder's ``experiment.json``, keeping the entries an earlier run recorded.
+
+    A run with ``--only`` covers part of the suite; the figures draw the recorded ``entries`` (and
+    ``figure_algorithms``) in their order, so a later ``--only`` run must add to them, not replace them.
+    Call after :func:`check_same_experiment` (same config and worlds)."""
+    old = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
+    merged = dict(record)
+    for key in ("entries", "figure_algorithms"):  # [algorithm, condition] lists / algorithm names
+        items = list(old.get(key) or [])
+        merged[key] = items + [item for item in record[key] if item not in items]
+    write_json(layout.experiment_json, merged)
+
+
 EXPERIMENT_FIX = ("it is rewritten on the next run: delete it, then rerun with the same --profile, --set and "
                   "--demo options (each cell keeps its own config.json)")
 
@@ -313,7 +327,7 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
                   user_demos: UserDemos | None = None) -> RunReport:
     """Prepare shared artifacts, run every unfinished cell, then write summary, tables and figures."""
     started = time.perf_counter()
-    write_json(layout.experiment_json, experiment_record(suite, profile, config, user_demos))
+    write_experiment_record(layout, experiment_record(suite, profile, config, user_demos))
     invocation = Invocation(layout.root, workers, backend=backend, suite=suite.name, profile=profile)
     report = RunReport(layout.root)
     grid = suite.cells(config.seeds)

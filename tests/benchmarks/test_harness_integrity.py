@@ -241,3 +241,16 @@ def test_damaged_experts_npz_is_named_by_figures_and_rewritten_by_a_run(finished
     assert "experts.npz is missing or damaged: rewriting it" in capsys.readouterr().out
     assert figures.main([str(root)]) == 0
     assert (root / "summary.csv").read_text() == summary_before
+
+
+def test_a_later_only_run_adds_to_the_recorded_entries(standin, tmp_path, capsys):
+    # the figures draw experiment.json's entries: running part of the suite must not drop the rest
+    assert main(_cli(tmp_path, "--only", "line-ref")) == 0
+    record = json.loads((tmp_path / "standin" / "smoke" / "experiment.json").read_text())
+    assert record["entries"] == [["line-ref", "none"]]
+    assert main(_cli(tmp_path)) == 0  # the whole suite: the rest added after what was there
+    record = json.loads((tmp_path / "standin" / "smoke" / "experiment.json").read_text())
+    assert record["entries"] == [["line-ref", "none"], ["line", "matched"], ["line", "mismatched"]]
+    assert main(_cli(tmp_path, "--only", "line:matched")) == 0  # nothing left to run; nothing dropped
+    record = json.loads((tmp_path / "standin" / "smoke" / "experiment.json").read_text())
+    assert len(record["entries"]) == 3 and record["figure_algorithms"] == ["line", "line-ref"]
