@@ -1,7 +1,6 @@
 """benchmarks.budget: budget parsing, the flattening rule, the wall-time model, the figure, and one tiny
 end-to-end curve run (smoke profile: real worlds, RAE, VOILA and the random reference) with resume."""
 
-import dataclasses
 import json
 
 import numpy as np
