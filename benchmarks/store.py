@@ -446,7 +446,9 @@ class Invocation:
         self.path = Path(root) / INVOCATIONS
         self.started = time.time()
         self.record: dict[str, Any] = {
-            "id": f"{int(self.started)}-{os.getpid()}", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            # nanoseconds: two runs started by one process within a second (a quick rerun that skips
+            # everything) must not share an id, or the second's start line replaces the first's record
+            "id": f"{time.time_ns()}-{os.getpid()}", "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "ended": None, "wall_s": None, "workers": int(workers), "cores": os.cpu_count(),
             "host": socket.gethostname(), "load_avg_start": _load_avg(), "git": git_commit(), **extra}
         self._write()

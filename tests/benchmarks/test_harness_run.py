@@ -279,3 +279,6 @@ def test_every_run_on_a_folder_records_its_cost(standin, tmp_path):
     totals = invocation_totals(root)
     assert totals["runs"] == 3 and totals["finished"] == 2 and totals["workers"] == [1, 2]
     assert totals["wall_s"] == pytest.approx(lines[0]["wall_s"] + lines[1]["wall_s"])
+    Invocation(root, workers=1)  # two runs started by one process within the same second keep two lines
+    Invocation(root, workers=1)
+    assert invocation_totals(root)["runs"] == 5
