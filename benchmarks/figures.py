@@ -434,18 +434,17 @@ def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
     return fig
 
 
-def _endings(summary: pd.DataFrame, layout: Layout) -> list[Path]:
+def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
     """``endings.{csv,md}`` of a folder whose worlds are all registered (the time limits come from the
-    registry); none for worlds it does not know (the tests' stand-ins)."""
+    registry and ``record``'s ``eval.max_steps``); none for worlds it does not know (the tests' stand-ins)."""
     from envs.registry import UnknownWorldError
 
-    record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
     eval_max_steps = int(record.get("config", {}).get("eval", {}).get("max_steps", 0))
     try:
         limits = time_limits(summary, eval_max_steps)
     except UnknownWorldError:
         return []
-    return write_endings(endings_table(summary, limits), layout.root)
+    return write_endings(endings_table(summary, limits), root)
 
 
 def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
@@ -466,15 +465,15 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
         written.append(layout.summary_csv)
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
-    written += _endings(summary, layout)
+    record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
+    written += _endings(summary, layout.root, record)
 
     if figure_algorithms is None:
-        exp = layout.experiment_json
-        figure_algorithms = read_json(exp).get("figure_algorithms") if exp.is_file() else None
+        figure_algorithms = record.get("figure_algorithms")
     present = list(dict.fromkeys(summary["algorithm"]))
     algorithms = [a for a in (figure_algorithms or present) if a in present] or present
     written.append(_save(track_bars(table, algorithms), layout.figures / "hausdorff_per_world.png"))
-    suite_entries = read_json(layout.experiment_json).get("entries") if layout.experiment_json.is_file() else None
+    suite_entries = record.get("entries")
     entries = [tuple(e) for e in suite_entries] if suite_entries else None  # the suite's own order
     written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
     if table["world"].astype(str).isin(["all train", "all heldout"]).any():

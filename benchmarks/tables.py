@@ -154,10 +154,9 @@ def endings_table(summary: pd.DataFrame, limits: dict[str, int]) -> pd.DataFrame
     shares = ["collided_share", "time_limit_share", "ended_early_share"]
 
     def rows(keys: list[str]) -> pd.DataFrame:
-        out = frame.groupby(keys, sort=False).agg(
+        return frame.groupby(keys, sort=False).agg(
             n_episodes=("length_steps", "size"), **{s: (s, "mean") for s in shares},
             mean_steps=("length_steps", "mean")).reset_index()
-        return out
 
     per_split, overall = rows(["algorithm", "condition", "split"]), rows(["algorithm", "condition"])
     overall.insert(2, "split", "all")
