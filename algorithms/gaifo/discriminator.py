@@ -129,22 +129,29 @@ class TransitionDiscriminator(nn.Module):
             real = ~(absorbing[:, 1:] | absorbing[:, :-1])
             self.delta_norm.update((z[:, 1:] - z[:, :-1])[real])
 
+    def real_slots(self, absorbing: torch.Tensor) -> torch.Tensor:
+        """1 where a slot of :meth:`features`' latent part carries a real latent, 0 where it is zeroed: float
+        [B, n_frames]. Plain: the frame is not absorbing. Motion features: the first frame is not absorbing,
+        and a difference touches no absorbing frame."""
+        flags = absorbing.to(torch.float32)
+        if self.delta_norm is None:
+            return 1.0 - flags
+        return torch.cat([1.0 - flags[:, :1], 1.0 - torch.maximum(flags[:, 1:], flags[:, :-1])], dim=1)
+
     def features(self, z: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
         """Standardised, flattened input float [B, n_frames * (L + 1)]; absorbing slots are 0 + flag 1."""
         if z.shape[1:] != (self.n_frames, self.latent_dim):
             raise ValueError(f"discriminator expects windows [B, {self.n_frames}, {self.latent_dim}], got "
                              f"{tuple(z.shape)}; use the policy's encoder and gaifo.disc_frames")
         flags = absorbing.to(z.dtype)
+        real = self.real_slots(absorbing).to(z.dtype).unsqueeze(-1)  # [B, n_frames, 1]
         if self.delta_norm is not None:
             # [z_0, z_1 - z_0, ..., z_{n-1} - z_{n-2}]: the same information, with motion on its own scale; a
             # difference touching an absorbing slot is 0 (its flags say so)
-            first = self.norm(z[:, :1]) * (1.0 - flags[:, :1]).unsqueeze(-1)
-            real = (1.0 - torch.maximum(flags[:, 1:], flags[:, :-1])).unsqueeze(-1)
-            deltas = self.delta_norm(z[:, 1:] - z[:, :-1]) * real
-            return torch.cat([first.flatten(1), deltas.flatten(1), flags], dim=-1)
-        zn = self.norm(z) if self.norm is not None else z
-        zn = zn * (1.0 - flags).unsqueeze(-1)
-        return torch.cat([zn.flatten(1), flags], dim=-1)
+            slots = torch.cat([self.norm(z[:, :1]), self.delta_norm(z[:, 1:] - z[:, :-1])], dim=1)
+        else:
+            slots = self.norm(z) if self.norm is not None else z
+        return torch.cat([(slots * real).flatten(1), flags], dim=-1)
 
     def head(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x).squeeze(-1)
@@ -180,12 +187,13 @@ class DiscriminatorTrainer:
 
     def _noisy(self, x: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
         """x [B, n_frames * (L + 1)] (:meth:`TransitionDiscriminator.features`) plus instance noise of std
-        ``disc_input_noise_std`` on the latents of real slots; flags and absorbing slots stay exact."""
+        ``disc_input_noise_std`` on the latents of real slots (:meth:`TransitionDiscriminator.real_slots`);
+        flags and zeroed slots stay exact."""
         std = self.config.disc_input_noise_std
         if std == 0:
             return x
         n, width = x.shape[0], self.net.n_frames * self.net.latent_dim
-        real = (~absorbing).to(x.dtype).repeat_interleave(self.net.latent_dim, dim=1)  # [B, n_frames * L]
+        real = self.net.real_slots(absorbing).to(x.dtype).repeat_interleave(self.net.latent_dim, dim=1)
         noise = torch.as_tensor(self.rng.normal(0.0, std, size=(n, width)), dtype=x.dtype) * real
         return torch.cat([x[:, :width] + noise, x[:, width:]], dim=1)
 
