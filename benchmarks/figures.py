@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from benchmarks.encoders import cell_encoders, write_encoders  # noqa: E402
 from benchmarks.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.suites import Cell  # noqa: E402
 from benchmarks.tables import (  # noqa: E402
@@ -467,6 +468,8 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     written += write_tables(table, layout.root)
     record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
     written += _endings(summary, layout.root, record)
+    if not from_summary:
+        written += write_encoders(cell_encoders(layout), layout.root)  # which RAE weights each cell used
 
     if figure_algorithms is None:
         figure_algorithms = record.get("figure_algorithms")

@@ -26,6 +26,7 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from tqdm.auto import tqdm
@@ -33,6 +34,7 @@ from tqdm.auto import tqdm
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
 from benchmarks.cells import CellContext, CellResult, CellTask, quarantine_if_corrupt, run_cell
 from benchmarks.config import ExperimentConfig
+from benchmarks.encoders import cell_encoders, encoder_mix, mix_message, other_encoder_cells, supersede_cell
 from benchmarks.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.figures import expert_key, redraw
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
@@ -205,12 +207,53 @@ def experts_readable(layout: Layout) -> bool:
         return False
 
 
+def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
+                        say: Callable[[str], None]) -> dict[str, Any]:
+    """Train (once, cached) or load the suite's shared RAE; the spec every encoder-using cell must load."""
+    from algorithms.common.rae import load_or_train_rae
+    from benchmarks.store import file_sha256
+    from core.cache import cache_root
+
+    rig = suite.provider.imitator_rig(suite.train_worlds[0])
+    say(f"shared RAE on {len(suite.train_worlds)} training world(s) (trained once, cached)")
+    encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=config.rae_seed, progress=progress)
+    # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
+    return {"world_ids": list(suite.train_worlds), "rig": rig, "seed": config.rae_seed, "key": encoder.path.name,
+            "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
+
+
+def redo_other_encoder_cells(suite: Suite, config: ExperimentConfig, layout: Layout, progress: bool,
+                             say: Callable[[str], None]) -> dict[str, Any] | None:
+    """``--rerun-other-encoder``: move the finished cells that used another shared RAE than this machine's
+    to ``runs/.superseded/`` (one line each) so they rerun. Returns this machine's encoder spec (None when
+    no entry of the suite uses an encoder)."""
+    if not any(get_algorithm(c.algorithm).needs_encoder for c in suite.cells(config.seeds)):
+        return None
+    spec = shared_encoder_spec(suite, config, progress, say)
+    grid = {c.id for c in suite.cells(config.seeds)}
+    encoders = cell_encoders(layout)
+    for cell_id in other_encoder_cells(encoders[encoders["cell"].isin(grid)], spec["sha256"]):
+        lock = CellLock.acquire(layout.lock(cell_id))
+        if lock is None:  # another live run holds it: it is redoing it or will see it
+            continue
+        try:
+            old = encoders.loc[encoders["cell"] == cell_id, "rae_sha256"].iloc[0]
+            dest = supersede_cell(layout, cell_id, old)
+        finally:
+            lock.release()
+        say(f"[encoders] {cell_id}: trained on RAE {old[:8]}..., not this machine's {spec['sha256'][:8]}...; "
+            f"moved to {dest.relative_to(layout.root)} and rerun")
+    return spec
+
+
 def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int,
-                  progress: bool, say: Callable[[str], None], user_demos: UserDemos | None = None) -> list[CellTask]:
+                  progress: bool, say: Callable[[str], None], user_demos: UserDemos | None = None,
+                  encoder_spec: dict[str, Any] | None = None) -> list[CellTask]:
     """Shared artifacts for the unfinished cells, then one task per unfinished cell.
 
     Every demonstration (recorded or ``--demo``) passes :func:`checked_demo_sha256` before any cell
-    trains; its sha256 goes to the cells, which check it again and record it in meta.json.
+    trains; its sha256 goes to the cells, which check it again and record it in meta.json. The shared RAE
+    is ``encoder_spec`` when given (already prepared), else trained or loaded here if a cell needs it.
     """
     user_demos = user_demos or {}
     cells = [c for c in suite.cells(config.seeds) if not layout.is_finished(c.id)]
@@ -250,19 +293,8 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             if path not in demo_sha256:
                 demo_sha256[path] = checked_demo_sha256(path)
 
-    encoder_spec = None
-    if any(entries[c.algorithm].needs_encoder for c in cells):
-        from algorithms.common.rae import load_or_train_rae
-        from benchmarks.store import file_sha256
-        from core.cache import cache_root
-
-        say(f"shared RAE on {len(suite.train_worlds)} training world(s) (trained once, cached)")
-        encoder = load_or_train_rae(list(suite.train_worlds), rigs[suite.train_worlds[0]], config.rae,
-                                    seed=config.rae_seed, progress=progress)
-        # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
-        encoder_spec = {"world_ids": list(suite.train_worlds), "rig": rigs[suite.train_worlds[0]],
-                        "seed": config.rae_seed, "key": encoder.path.name,
-                        "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
+    if encoder_spec is None and any(entries[c.algorithm].needs_encoder for c in cells):
+        encoder_spec = shared_encoder_spec(suite, config, progress, say)
 
     threads = _torch_threads(config, workers)
     return [
@@ -324,19 +356,28 @@ def check_finished_cells(layout: Layout, cell_ids: list[str], say: Callable[[str
 def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int = 1,
                   backend: str = "local", address: str | None = None, progress: bool = True,
                   say: Callable[[str], None] = print, poll_s: float = 2.0,
-                  user_demos: UserDemos | None = None) -> RunReport:
-    """Prepare shared artifacts, run every unfinished cell, then write summary, tables and figures."""
+                  user_demos: UserDemos | None = None, rerun_other_encoder: bool = False) -> RunReport:
+    """Prepare shared artifacts, run every unfinished cell, then write summary, tables and figures.
+
+    Finished cells trained on another shared RAE than this machine's (``benchmarks.encoders``) are named
+    in one line; with ``rerun_other_encoder`` they are moved to ``runs/.superseded/`` and redone.
+    """
     started = time.perf_counter()
     write_experiment_record(layout, experiment_record(suite, profile, config, user_demos))
     invocation = Invocation(layout.root, workers, backend=backend, suite=suite.name, profile=profile)
     report = RunReport(layout.root)
     grid = suite.cells(config.seeds)
     check_finished_cells(layout, [c.id for c in grid], say)
+    encoder_spec = redo_other_encoder_cells(suite, config, layout, progress, say) if rerun_other_encoder else None
     for cell in grid:
         if layout.is_finished(cell.id):
             report.results.append(CellResult(cell.id, "skipped"))
             say(report.results[-1].line())
-    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos)
+    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos, encoder_spec)
+    current = encoder_spec or next((t.context.encoder_spec for t in tasks if t.context.encoder_spec), None)
+    current_sha = current["sha256"] if current else None
+    if note := mix_message(encoder_mix(cell_encoders(layout)), current_sha):
+        say(note)
     say(f"{suite.name}/{profile}: {len(tasks)} of {len(grid)} cells to run on {backend} "
         f"with {workers} worker(s) -> {layout.root}")
     bar = tqdm(total=len(tasks), desc=f"{suite.name}/{profile}", unit="cell", disable=not progress or not tasks)
@@ -356,6 +397,8 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         report.outputs = redraw(layout.root, suite.figure_algorithms)
         if suite.after_run is not None:
             report.outputs += suite.after_run(layout.root, progress)
+        if note := mix_message(encoder_mix(cell_encoders(layout))):
+            say(note)  # again at the end, where it is read
     report.wall_s = time.perf_counter() - started
     invocation.finish(**report.counts())
     return report
@@ -450,6 +493,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "demo-using cell (repeatable; checked, and its sha256 recorded)")
     p.add_argument("--only", default=None, metavar="ALGO[:CONDITION],...",
                    help="run only these entries of the suite, e.g. gaifo:matched,random")
+    p.add_argument("--rerun-other-encoder", action="store_true",
+                   help="redo the finished cells trained on another shared RAE than this machine's (the RAE's "
+                        "weights differ across CPU kinds; the old folders move to runs/.superseded/)")
     p.add_argument("--list", action="store_true", help="show suites, profiles and the grid; run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress bars (one line per cell still printed)")
     return p
@@ -477,7 +523,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         report = run_validated(suite, profile.name, config, layout, workers=workers, backend=args.backend,
-                               address=args.address, progress=not args.quiet, user_demos=user_demos)
+                               address=args.address, progress=not args.quiet, user_demos=user_demos,
+                               rerun_other_encoder=args.rerun_other_encoder)
     except (BadDemoError, StoreError) as err:  # e.g. a recorded demonstration that fails its check
         print(f"error: {err}", file=sys.stderr)
         return 2

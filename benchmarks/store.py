@@ -9,10 +9,12 @@ Layout under ``RESULTS/<suite>/<profile>/`` (DESIGN.md, "Contracts")::
                            cell without its weights (train/**/*.zip|pt|pth|npz, train/checkpoints/, tb/), so a
                            folder committed with runs/ resumes on another machine from the cells it holds
     runs/.corrupt/<cell>-<time>/  a finished cell that failed its manifest check, moved aside (never deleted)
+    runs/.superseded/<cell>-rae-<sha8>-<time>/  a finished cell redone on another shared RAE (benchmarks.encoders)
     runs/<cell>.lock       a claim: {"pid", "host", "nonce", "started"}; its mtime is a heartbeat
     runs/.partial/<cell>/  work in progress (checkpoints, logs); never read as a result
     failures/<cell>.txt    the traceback of the last failed attempt (removed when the cell succeeds)
-    summary.csv, tables.{md,csv,tex}, figures/*.png
+    summary.csv, tables.{md,csv,tex}, endings.{md,csv}, figures/*.png
+    encoders.csv           the shared RAE (key, sha256) each finished cell trained on (benchmarks.encoders)
     invocations.jsonl      one line per run of the suite on this folder (start, end, wall time, workers,
                            cores, host, commit, cells run): the cost of a run stopped and resumed
 
@@ -111,6 +113,10 @@ class Layout:
     @property
     def corrupt(self) -> Path:
         return self.runs / ".corrupt"
+
+    @property
+    def superseded(self) -> Path:
+        return self.runs / ".superseded"
 
     def is_committed(self, cell_id: str) -> bool:
         """A folder for ``cell_id`` exists under ``runs/`` (verified or not)."""

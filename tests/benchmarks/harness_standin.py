@@ -4,7 +4,8 @@ Two straight 10 m "worlds" (one train, one held out) and an algorithm whose roll
 plus seeded lateral noise, so cells take milliseconds (or ``STANDIN_SLEEP_S`` seconds, to be killed mid-way)
 and the Hausdorff numbers are known: on world B the stand-in is offset by ``OFFSET_B_M`` more.
 
-``install()`` registers the suite ``standin`` (and ``standin-fail``, with an algorithm that raises) and the
+``install()`` registers the suite ``standin`` (and ``standin-fail``, with an algorithm that raises, and
+``standin-enc``, whose learner loads the shared encoder) and the
 algorithms in the product's registries of *this* process; cells carry their AlgorithmEntry, whose
 functions live in this module, so spawned and Ray workers import them from here.
 """
@@ -92,6 +93,14 @@ def evaluate_line(trained, ctx, world_id, seeds):
     return episodes
 
 
+def train_line_encoded(ctx):
+    """:func:`train_line` after "loading" the driver's shared encoder: records the spec it was given, as
+    ``CellContext.load_encoder`` does (no weights exist: the tests fake the driver's spec)."""
+    spec = ctx.encoder_spec
+    ctx.rae_used = {"key": spec["key"], "sha256": spec["sha256"], "folder": "standin"}
+    return train_line(ctx)
+
+
 def train_broken(ctx):
     raise RuntimeError("stand-in failure on purpose")
 
@@ -99,6 +108,8 @@ def train_broken(ctx):
 LINE = AlgorithmEntry("line", "stand-in learner", train_line, evaluate_line, needs_demo=True, needs_encoder=False)
 LINE_REF = AlgorithmEntry("line-ref", "stand-in reference", train_line, evaluate_line, needs_demo=False,
                           needs_encoder=False)
+LINE_ENCODED = AlgorithmEntry("line-enc", "stand-in learner on the shared encoder", train_line_encoded,
+                              evaluate_line, needs_demo=False, needs_encoder=True)
 BROKEN = AlgorithmEntry("broken", "always fails", train_broken, evaluate_line, needs_demo=False,
                         needs_encoder=False)
 
@@ -110,16 +121,17 @@ def suite(name: str = "standin", entries=None) -> Suite:
 
 
 def install() -> None:
-    for entry in (LINE, LINE_REF, BROKEN):
+    for entry in (LINE, LINE_REF, LINE_ENCODED, BROKEN):
         ALGORITHMS[entry.name] = entry
     SUITES["standin"] = suite()
     SUITES["standin-fail"] = suite("standin-fail", (Entry("line", "matched"), Entry("broken", "none")))
+    SUITES["standin-enc"] = suite("standin-enc", (Entry("line-enc", "none"), Entry("line-ref", "none")))
 
 
 def uninstall() -> None:
-    for name in ("line", "line-ref", "broken"):
+    for name in ("line", "line-ref", "line-enc", "broken"):
         ALGORITHMS.pop(name, None)
-    for name in ("standin", "standin-fail"):
+    for name in ("standin", "standin-fail", "standin-enc"):
         SUITES.pop(name, None)
 
 

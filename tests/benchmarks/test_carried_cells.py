@@ -36,5 +36,6 @@ def test_gitignore_drops_exactly_the_weights_of_a_committed_cell():
     assert {"train/final/model.zip", "train/checkpoints/state.json", "trajectories.npz"} & {
         r for r in CELL_FILES if is_local_only(r)} == {"train/final/model.zip", "train/checkpoints/state.json"}
     work = ["results/mismatch/standard/runs/.partial/c/config.json", "results/mismatch/standard/runs/c.lock",
-            "results/mismatch/standard/runs/.corrupt/c-1/episodes.csv", "results/mismatch/smoke/summary.csv"]
-    assert _ignored(work) == set(work)  # work in progress, claims, quarantined cells and smoke runs stay local
+            "results/mismatch/standard/runs/.corrupt/c-1/episodes.csv", "results/mismatch/smoke/summary.csv",
+            "results/mismatch/standard/runs/.superseded/c-rae-12345678-1/episodes.csv"]
+    assert _ignored(work) == set(work)  # work in progress, claims, quarantined or superseded cells and smoke runs stay local

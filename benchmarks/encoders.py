@@ -1,0 +1,87 @@
+"""Which shared encoder (RAE weights) each finished cell of a results folder used, and redoing a mix.
+
+The driver trains the shared RAE once per machine from a seeded config and caches it under a content key,
+but its weights are bit-equal only on one CPU kind (:mod:`core.machine`). A suite resumed on another kind
+of machine then trains its new cells on other weights under the same key, and its table would compare
+methods across two encoders without saying so. :func:`encoder_mix` finds that, the driver says it in one
+line, ``encoders.csv`` records it, and ``--rerun-other-encoder`` redoes the cells that used another encoder
+(their folders go to ``runs/.superseded/``, never deleted).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from pathlib import Path
+
+import pandas as pd
+
+from benchmarks.store import Layout, read_json
+from core.atomic import atomic_write_text
+
+ENCODER_COLUMNS = ("cell", "rae_key", "rae_sha256", "rae_cpu")
+"""``encoders.csv``: one row per finished cell that loaded the shared RAE (references load none)."""
+
+
+def cell_encoders(layout: Layout) -> pd.DataFrame:
+    """One row per finished cell with an encoder (columns :data:`ENCODER_COLUMNS`), from its meta.json.
+
+    ``rae_cpu`` is the cell's CPU model (the RAE itself was trained by the driver on the same machine).
+    """
+    rows = []
+    for cell_id in layout.finished_cells():
+        meta_path = layout.cell(cell_id) / "meta.json"
+        if not meta_path.is_file():
+            continue
+        meta = read_json(meta_path, fix=f"rerun cell {cell_id} (move its folder out of runs/)")
+        rae = meta.get("rae") or {}
+        if rae.get("sha256"):
+            rows.append({"cell": cell_id, "rae_key": rae.get("key"), "rae_sha256": rae["sha256"],
+                         "rae_cpu": (meta.get("cpu") or {}).get("model")})
+    return pd.DataFrame(rows, columns=list(ENCODER_COLUMNS))
+
+
+def encoder_mix(encoders: pd.DataFrame) -> dict[str, list[str]]:
+    """sha256 -> the cells that used it, the most used first; one entry when the folder is consistent."""
+    groups = {sha: sorted(group["cell"]) for sha, group in encoders.groupby("rae_sha256")}
+    return dict(sorted(groups.items(), key=lambda item: (-len(item[1]), item[0])))
+
+
+def other_encoder_cells(encoders: pd.DataFrame, sha256: str) -> list[str]:
+    """The cells that used weights other than ``sha256`` (the ones this machine has), sorted."""
+    return sorted(encoders.loc[encoders["rae_sha256"] != sha256, "cell"])
+
+
+def mix_message(mix: dict[str, list[str]], current_sha256: str | None = None) -> str:
+    """One line when the finished cells used more than one shared RAE, or one other than this machine's
+    (``current_sha256``, when the run prepared it); "" otherwise. It names each and how to redo the others."""
+    others = {sha: cells for sha, cells in mix.items() if sha != current_sha256}
+    if len(mix) < 2 and (current_sha256 is None or not others):
+        return ""
+    used = ", ".join(f"{sha[:8]}... ({len(cells)} cell(s), e.g. {cells[0]})" for sha, cells in mix.items())
+    now = f", and this machine's is {current_sha256[:8]}..." if current_sha256 else ""
+    return (f"[encoders] finished cells were trained on {len(mix)} shared RAE(s) of one config: {used}{now} "
+            "(its weights differ across CPU kinds); --rerun-other-encoder redoes the cells of the others on this "
+            "machine's RAE (their folders move to runs/.superseded/)")
+
+
+def supersede_cell(layout: Layout, cell_id: str, sha256: str) -> Path:
+    """Move a finished cell to ``runs/.superseded/<cell>-rae-<sha8>-<UTC time>-<random>/``; never deletes.
+
+    Call it only while holding the cell's lock (as :func:`benchmarks.store.quarantine_cell`).
+    """
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    dest = layout.superseded / f"{cell_id}-rae-{sha256[:8]}-{stamp}-{uuid.uuid4().hex[:6]}"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    os.rename(layout.cell(cell_id), dest)
+    return dest
+
+
+def write_encoders(encoders: pd.DataFrame, root: Path) -> list[Path]:
+    """``encoders.csv`` under ``root`` (nothing when no cell loaded an encoder)."""
+    if encoders.empty:
+        return []
+    path = Path(root) / "encoders.csv"
+    atomic_write_text(path, encoders.to_csv(index=False))
+    return [path]
