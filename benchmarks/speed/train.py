@@ -1,6 +1,9 @@
 """VOILA training throughput against two baselines measured in the same process.
 
-    python -m benchmarks.speed train [--steps 150] [--threads 1] [--learning-starts 50] [--world voila/Road-01-v0] [--json]
+    python -m benchmarks.speed train [--steps 150] [--threads 1] [--learning-starts 50] [--world voila/Road-01-v0]
+                                     [--rig RIG] [--json]
+
+``--rig`` defaults to the world's imitator rig (``car`` on roads, ``robot`` in the hallway).
 
 Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x 256 nets, batch 256):
 
@@ -118,12 +121,16 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--world", default="voila/Road-01-v0")
     parser.add_argument("--steps", type=int, default=150, help="env steps per timed run (after learning starts)")
     parser.add_argument("--learning-starts", type=int, default=50)
+    parser.add_argument("--rig", default=None, help="the imitator's rig (default: the world's, from the registry)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave torch's default)")
     parser.add_argument("--json", action="store_true", help="print one JSON object (steps/s, ratios) instead")
     args = parser.parse_args(argv)
     quiet = args.json
     if args.threads:
         torch.set_num_threads(args.threads)
+    from envs import registry
+
+    rig = args.rig or registry.get_world(args.world).imitator_rig
 
     config = VoilaConfig(total_steps=args.learning_starts + args.steps, learning_starts=args.learning_starts,
                          checkpoint_every_steps=10 * (args.learning_starts + args.steps))
@@ -133,13 +140,13 @@ def main(argv: list[str]) -> int:
               f"reward {config.reward.detector} {config.reward.resolution_px}px, SAC {config.net_arch} "
               f"batch {config.batch_size}")
     t_start = time.perf_counter()
-    encoder = load_or_train_rae([args.world], "car", rae_config, seed=0, progress=False)
-    demo = cached_demo(args.world, "car", resolution=config.reward.resolution_px)
+    encoder = load_or_train_rae([args.world], rig, rae_config, seed=0, progress=False)
+    demo = cached_demo(args.world, rig, resolution=config.reward.resolution_px)
     obs_dim = 2 * encoder.latent_dim + 2
     _stage("encoder and demonstration ready", t_start, quiet)
 
     # -- component costs ------------------------------------------------------------------------
-    env = gymnasium.make(args.world, rig="car", resolution=encoder.resolution_px,
+    env = gymnasium.make(args.world, rig=rig, resolution=encoder.resolution_px,
                          reward_resolution=config.reward.resolution_px)
     rng = np.random.default_rng(0)
     obs, info = env.reset(seed=0)
@@ -181,7 +188,7 @@ def main(argv: list[str]) -> int:
     # -- plain SAC on the same env (world, camera, encoder), zero reward ----------------------------
     from algorithms.common.policy import make_policy_env
 
-    same_env = make_policy_env(args.world, "car", encoder=encoder, reward_fn=ZeroReward(),
+    same_env = make_policy_env(args.world, rig, encoder=encoder, reward_fn=ZeroReward(),
                                max_episode_steps=config.max_episode_steps)
     same = SAC("MlpPolicy", same_env, **sac_kwargs)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -193,7 +200,7 @@ def main(argv: list[str]) -> int:
     # -- the real VOILA trainer -------------------------------------------------------------------
     with tempfile.TemporaryDirectory() as out:
         t0, c0 = time.perf_counter(), time.process_time()
-        trained = train_voila(config, [args.world], [demo], encoder, out, seed=0, progress=False, rig="car")
+        trained = train_voila(config, [args.world], [demo], encoder, out, seed=0, progress=False, rig=rig)
         total_s, total_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         with open(os.path.join(out, "logs", "episodes.csv")) as f:
             n_episodes = max(0, sum(1 for _ in f) - 1)  # rows after the header: episodes that ended
