@@ -11,7 +11,8 @@ the demonstration the suite trains on (the run's ``experiment.json``: reward con
 frames per step, run-up, seed) recorded from ``envs.road.sweep_rig(height)`` and the imitator's car
 camera; each result is saved as ``DIR/diagnostics/<condition>__<world>.json`` (computed once, reused) and
 all of them in ``DIR/diagnostics.csv``. Then ``DIR/height_sweep.csv`` (held-out Hausdorff per learner and
-height, seed-level 95% intervals) and ``DIR/figures/height_sweep.png``
+height, seed-level 95% intervals), ``DIR/height_differences.{csv,md}`` (each learner minus each control and
+reference per height, with its interval and verdict: :func:`height_differences`) and ``DIR/figures/height_sweep.png``
 (:func:`benchmarks.figures.height_sweep`). A folder with no sweep run yet (no experiment.json) and
 ``--profile``: the reward diagnostics alone, with that profile's config, and
 ``DIR/figures/reward_by_height.png`` (:func:`benchmarks.figures.reward_by_height`): the reward measured before
@@ -29,7 +30,7 @@ from typing import Any
 import pandas as pd
 
 from benchmarks.config import ExperimentConfig
-from benchmarks.metrics import summarise
+from benchmarks.metrics import difference_interval, seed_scores, summarise
 from benchmarks.store import Layout, StoreError, read_json
 from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_height_m, height_condition
 from core.atomic import atomic_write_text, write_json
@@ -114,6 +115,55 @@ def height_scores(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) 
     return table
 
 
+SWEEP_LEARNERS = ("voila", "gaifo")
+SWEEP_COMPARISONS = ("survival", "voila-shuffled", "straight", "random")
+"""What each learner is judged against at every height: the controls (same height's demonstration) and the
+references (condition ``none``, the same cells at every height)."""
+
+
+def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
+    """Per height, learner (:data:`SWEEP_LEARNERS`) and comparison (:data:`SWEEP_COMPARISONS`): the learner's
+    mean Hausdorff on ``split`` minus the comparison's, with its 95% seed-bootstrap interval
+    (:func:`benchmarks.metrics.difference_interval`) and ``verdict``: "better" when the interval is below 0
+    (closer to the expert), "worse" above 0, else "not distinguishable". Pairs with a missing side are left out."""
+    rows = summary[summary["split"] == split]
+    groups = {key: seed_scores(frame) for key, frame in rows.groupby(["algorithm", "condition"])}
+    out = []
+    for height in HEIGHT_SWEEP_M:
+        condition = height_condition(height)
+        for learner in SWEEP_LEARNERS:
+            if (learner, condition) not in groups:
+                continue
+            for against in SWEEP_COMPARISONS:
+                other = (against, condition) if (against, condition) in groups else (against, "none")
+                if other not in groups:
+                    continue
+                diff, low, high = difference_interval(groups[(learner, condition)], groups[other], seed=seed)
+                verdict = "better" if high < 0 else "worse" if low > 0 else "not distinguishable"
+                out.append({"height_m": height, "height_gap_m": round(height - IMITATOR_HEIGHT_M, 6),
+                            "learner": learner, "against": against, "diff_m": diff, "ci_low_m": low,
+                            "ci_high_m": high, "verdict": verdict})
+    return pd.DataFrame(out, columns=["height_m", "height_gap_m", "learner", "against", "diff_m", "ci_low_m",
+                                      "ci_high_m", "verdict"])
+
+
+def differences_markdown(differences: pd.DataFrame) -> str:
+    """One row per (height, learner), one column per comparison: ``diff [low, high]`` in metres, bold where the
+    learner is decisively better (negative: closer to the expert path)."""
+    def cell(r) -> str:
+        text = f"{r.diff_m:+.1f} [{r.ci_low_m:+.1f}, {r.ci_high_m:+.1f}]"
+        return f"**{text}**" if r.verdict == "better" else text
+
+    frame = differences.assign(text=differences.apply(cell, axis=1) if len(differences) else [])
+    against = [a for a in SWEEP_COMPARISONS if a in set(frame["against"])]
+    lines = ["| height [m] | learner | " + " | ".join(f"- {a} [m]" for a in against) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in against) + " |"]
+    for (height, learner), group in frame.groupby(["height_m", "learner"], sort=True):
+        texts = dict(zip(group["against"], group["text"], strict=True))
+        lines.append(f"| {height:.1f} | {learner} | " + " | ".join(texts.get(a, "") for a in against) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
     """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
     from benchmarks.figures import _save, height_sweep
@@ -133,8 +183,12 @@ def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) 
         raise StoreError(f"{root}: no diagnostics under {root / 'diagnostics'}; run without --no-diagnostics")
     scores = height_scores(summary)
     atomic_write_text(root / "height_sweep.csv", scores.to_csv(index=False))
+    differences = height_differences(summary)
+    atomic_write_text(root / "height_differences.csv", differences.to_csv(index=False))
+    atomic_write_text(root / "height_differences.md", differences_markdown(differences))
     figure = _save(height_sweep(scores, diagnostics_by_height(diagnostics)), root / "figures" / "height_sweep.png")
-    return [root / "diagnostics.csv", root / "height_sweep.csv", figure]
+    return [root / "diagnostics.csv", root / "height_sweep.csv", root / "height_differences.csv",
+            root / "height_differences.md", figure]
 
 
 def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:

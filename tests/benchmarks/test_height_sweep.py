@@ -154,6 +154,20 @@ def test_height_scores_hand_computed():
         heights.height_scores(_summary(), split="deploy")
 
 
+def test_height_differences_judge_each_learner_against_controls_and_references_per_height():
+    table = heights.height_differences(_summary()).set_index(["height_m", "learner", "against"])
+    # Road-03 is the only world survival has: voila 28 / 32 there against survival 40 / 41
+    row = table.loc[(1.2, "voila", "survival")]
+    assert row["diff_m"] == pytest.approx(-10.5) and row["verdict"] == "better"
+    assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([-13.0, -8.0])
+    assert table.loc[(2.8, "voila", "survival"), "verdict"] == "worse"  # 46 m against 40.5 m
+    assert table.loc[(1.2, "voila", "random"), "diff_m"] == pytest.approx(-50.0)  # references: condition none
+    assert table.loc[(2.8, "gaifo", "straight"), "diff_m"] == pytest.approx(76.0 - 70.0)
+    assert (2.8, "voila", "voila-shuffled") not in table.index  # no shuffled cells at 2.8 m: left out
+    text = heights.differences_markdown(table.reset_index())
+    assert "| 1.2 | voila | **-10.5 [-13.0, -8.0]** |" in text and "- voila-shuffled [m]" in text
+
+
 def test_height_sweep_figure_from_a_synthetic_summary():
     scores = heights.height_scores(_summary())
     diagnostics = heights.diagnostics_by_height(pd.DataFrame({
