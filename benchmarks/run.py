@@ -236,8 +236,11 @@ def redo_other_encoder_cells(suite: Suite, config: ExperimentConfig, layout: Lay
         lock = CellLock.acquire(layout.lock(cell_id))
         if lock is None:  # another live run holds it: it is redoing it or will see it
             continue
-        try:
-            old = encoders.loc[encoders["cell"] == cell_id, "rae_sha256"].iloc[0]
+        try:  # read again under the lock: another run may have redone it since
+            meta = layout.cell(cell_id) / "meta.json"
+            old = (read_json(meta).get("rae") or {}).get("sha256") if meta.is_file() else None
+            if old is None or old == spec["sha256"]:
+                continue
             dest = supersede_cell(layout, cell_id, old)
         finally:
             lock.release()
