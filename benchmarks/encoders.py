@@ -10,18 +10,24 @@ line, ``encoders.csv`` records it, and ``--rerun-other-encoder`` redoes the cell
 
 from __future__ import annotations
 
-import os
-import time
-import uuid
 from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.store import Layout, read_json
+from benchmarks.store import Layout, move_cell_aside, read_json
 from core.atomic import atomic_write_text
 
 ENCODER_COLUMNS = ("cell", "rae_key", "rae_sha256", "rae_cpu")
 """``encoders.csv``: one row per finished cell that loaded the shared RAE (references load none)."""
+
+
+def cell_encoder(layout: Layout, cell_id: str) -> tuple[dict, dict]:
+    """(the ``rae`` entry, the ``cpu`` entry) of a finished cell's meta.json; empty dicts where it has none."""
+    meta_path = layout.cell(cell_id) / "meta.json"
+    if not meta_path.is_file():
+        return {}, {}
+    meta = read_json(meta_path, fix=f"rerun cell {cell_id} (move its folder out of runs/)")
+    return meta.get("rae") or {}, meta.get("cpu") or {}
 
 
 def cell_encoders(layout: Layout) -> pd.DataFrame:
@@ -31,14 +37,10 @@ def cell_encoders(layout: Layout) -> pd.DataFrame:
     """
     rows = []
     for cell_id in layout.finished_cells():
-        meta_path = layout.cell(cell_id) / "meta.json"
-        if not meta_path.is_file():
-            continue
-        meta = read_json(meta_path, fix=f"rerun cell {cell_id} (move its folder out of runs/)")
-        rae = meta.get("rae") or {}
+        rae, cpu = cell_encoder(layout, cell_id)
         if rae.get("sha256"):
             rows.append({"cell": cell_id, "rae_key": rae.get("key"), "rae_sha256": rae["sha256"],
-                         "rae_cpu": (meta.get("cpu") or {}).get("model")})
+                         "rae_cpu": cpu.get("model")})
     return pd.DataFrame(rows, columns=list(ENCODER_COLUMNS))
 
 
@@ -67,15 +69,9 @@ def mix_message(mix: dict[str, list[str]], current_sha256: str | None = None) ->
 
 
 def supersede_cell(layout: Layout, cell_id: str, sha256: str) -> Path:
-    """Move a finished cell to ``runs/.superseded/<cell>-rae-<sha8>-<UTC time>-<random>/``; never deletes.
-
-    Call it only while holding the cell's lock (as :func:`benchmarks.store.quarantine_cell`).
-    """
-    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    dest = layout.superseded / f"{cell_id}-rae-{sha256[:8]}-{stamp}-{uuid.uuid4().hex[:6]}"
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    os.rename(layout.cell(cell_id), dest)
-    return dest
+    """:func:`benchmarks.store.move_cell_aside` to ``runs/.superseded/<cell>-rae-<sha8>-...`` (a cell redone on
+    another encoder); call it only while holding the cell's lock."""
+    return move_cell_aside(layout, cell_id, layout.superseded, tag=f"rae-{sha256[:8]}")
 
 
 def write_encoders(encoders: pd.DataFrame, root: Path) -> list[Path]:

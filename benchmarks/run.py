@@ -34,7 +34,14 @@ from tqdm.auto import tqdm
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
 from benchmarks.cells import CellContext, CellResult, CellTask, quarantine_if_corrupt, run_cell
 from benchmarks.config import ExperimentConfig
-from benchmarks.encoders import cell_encoders, encoder_mix, mix_message, other_encoder_cells, supersede_cell
+from benchmarks.encoders import (
+    cell_encoder,
+    cell_encoders,
+    encoder_mix,
+    mix_message,
+    other_encoder_cells,
+    supersede_cell,
+)
 from benchmarks.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.figures import expert_key, redraw
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
@@ -227,18 +234,17 @@ def redo_other_encoder_cells(suite: Suite, config: ExperimentConfig, layout: Lay
     """``--rerun-other-encoder``: move the finished cells that used another shared RAE than this machine's
     to ``runs/.superseded/`` (one line each) so they rerun. Returns this machine's encoder spec (None when
     no entry of the suite uses an encoder)."""
-    if not any(get_algorithm(c.algorithm).needs_encoder for c in suite.cells(config.seeds)):
+    grid = suite.cells(config.seeds)
+    if not any(get_algorithm(c.algorithm).needs_encoder for c in grid):
         return None
     spec = shared_encoder_spec(suite, config, progress, say)
-    grid = {c.id for c in suite.cells(config.seeds)}
     encoders = cell_encoders(layout)
-    for cell_id in other_encoder_cells(encoders[encoders["cell"].isin(grid)], spec["sha256"]):
+    for cell_id in other_encoder_cells(encoders[encoders["cell"].isin({c.id for c in grid})], spec["sha256"]):
         lock = CellLock.acquire(layout.lock(cell_id))
         if lock is None:  # another live run holds it: it is redoing it or will see it
             continue
         try:  # read again under the lock: another run may have redone it since
-            meta = layout.cell(cell_id) / "meta.json"
-            old = (read_json(meta).get("rae") or {}).get("sha256") if meta.is_file() else None
+            old = cell_encoder(layout, cell_id)[0].get("sha256")
             if old is None or old == spec["sha256"]:
                 continue
             dest = supersede_cell(layout, cell_id, old)

@@ -279,17 +279,22 @@ def verify_cell(folder: Path) -> CellCheck:
     return CellCheck(True, local_only_absent=local_only_absent)
 
 
-def quarantine_cell(layout: Layout, cell_id: str) -> Path:
-    """Move a committed cell aside to ``runs/.corrupt/<cell>-<UTC time>-<random>/``; never deletes.
+def move_cell_aside(layout: Layout, cell_id: str, under: Path, tag: str = "") -> Path:
+    """Move a committed cell to ``under/<cell>[-<tag>]-<UTC time>-<random>/``; never deletes.
 
     Call it only while holding the cell's :class:`CellLock`, so a cell another run has just redone is
     never the one moved.
     """
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-    dest = layout.corrupt / f"{cell_id}-{stamp}-{uuid.uuid4().hex[:6]}"
+    dest = under / "-".join(p for p in (cell_id, tag, stamp, uuid.uuid4().hex[:6]) if p)
     dest.parent.mkdir(parents=True, exist_ok=True)
     os.rename(layout.cell(cell_id), dest)
     return dest
+
+
+def quarantine_cell(layout: Layout, cell_id: str) -> Path:
+    """:func:`move_cell_aside` to ``runs/.corrupt/`` (a cell that failed its manifest check)."""
+    return move_cell_aside(layout, cell_id, layout.corrupt)
 
 
 def commit_cell(staging: Path, final: Path) -> bool:
