@@ -15,12 +15,18 @@ more time per step). Each learner runs ``--repeats`` times, interleaved with PPO
 ``target_ratio``, ``loadavg_1min``, and the same by this process's CPU time: ``cpu_steps_per_s``,
 ``ratio_vs_*_cpu``, which other jobs on a shared machine disturb far less) instead of the table.
 
-    python -m benchmarks.speed gaifo [--env both|same|dummy] [--steps 8192] [--same-env-steps 2048] [--json]
+    python -m benchmarks.speed gaifo [--env both|same|dummy] [--steps 8192] [--same-env-steps 2048]
+                                     [--profile NAME] [--json]
+
+``--profile`` (e.g. ``paper``) gives the same-env comparison that profile's RAE (architecture, resolution,
+latent; its training cut to 50 steps, which does not change a step's cost) and prints last what one GAIfO
+cell of the profile would take on one core: its PPO steps over GAIfO's same-env CPU steps/s.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import json
 import os
@@ -117,7 +123,13 @@ def _same_env_setup(args: argparse.Namespace):
 
     cfg = _config(args, args.same_env_steps)
     rig = get_world(args.world).imitator_rig
-    rae_config = RAEConfig.cpu(n_frames=256, train_steps=50, batch_size=32)  # as the train benchmark
+    rae_training = dict(n_frames=256, train_steps=50, batch_size=32)  # as the train benchmark
+    if args.profile:
+        from benchmarks.profiles import resolve_config
+
+        rae_config = dataclasses.replace(resolve_config(args.profile).rae, **rae_training)
+    else:
+        rae_config = RAEConfig.cpu(**rae_training)
     encoder = load_or_train_rae([args.world], rig, rae_config, seed=0, progress=False)
     demo = load_demo(cached_demo(args.world, rig, resolution=encoder.resolution_px, lossless=True),
                      resolution=encoder.resolution_px)
@@ -151,8 +163,18 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--n-steps", type=int, default=512)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1, help="torch threads (1 keeps timings stable)")
+    parser.add_argument("--profile", default=None,
+                        help="the same-env run uses this profile's RAE (e.g. paper) and one GAIfO cell of it is "
+                             "estimated; default: the CPU RAE preset")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     args = parser.parse_args(argv)
+    if args.profile and args.env == "dummy":
+        parser.error("--profile sets the same-env run's encoder; use it with --env same or both")
+    profile_steps = None
+    if args.profile:
+        from benchmarks.profiles import resolve_config
+
+        profile_steps = resolve_config(args.profile).gaifo.total_steps
     for name, steps in (("--steps", args.steps), ("--same-env-steps", args.same_env_steps)):
         if steps < args.n_envs * args.n_steps:
             parser.error(f"{name}={steps} is less than one rollout ({args.n_envs} x {args.n_steps}); raise it "
@@ -166,6 +188,8 @@ def main(argv: list[str]) -> int:
         results["dummy_env"] = _measure(args, args.steps, _dummy_setup)
     ratios = {name: r[0] / r[1] for name, r in results.items()}
     cpu_ratios = {name: r[2] / r[3] for name, r in results.items()}
+    # one cell of the profile: its PPO steps at GAIfO's same-env CPU rate (training only, one core)
+    profile_cell_h = profile_steps / results["same_env"][3] / 3600 if profile_steps else None
     if args.json:
         out = {"world": args.world, "n_envs": args.n_envs, "n_steps": args.n_steps, "repeats": args.repeats,
                "steps_per_s": {f"{learner}_{name}": r[i] for name, r in results.items()
@@ -174,7 +198,8 @@ def main(argv: list[str]) -> int:
                                    for i, learner in enumerate(("ppo", "gaifo"))},
                **{f"ratio_vs_{name}": ratio for name, ratio in ratios.items()},
                **{f"ratio_vs_{name}_cpu": ratio for name, ratio in cpu_ratios.items()},
-               "target_ratio": TARGET_RATIO, "loadavg_1min": os.getloadavg()[0]}
+               "target_ratio": TARGET_RATIO, "profile": args.profile, "profile_gaifo_steps": profile_steps,
+               "profile_gaifo_cell_train_h": profile_cell_h, "loadavg_1min": os.getloadavg()[0]}
         print(json.dumps(out))
         return 0
     what = {"same_env": f"{args.world}, same camera + encoder, {args.same_env_steps} steps",
@@ -187,4 +212,8 @@ def main(argv: list[str]) -> int:
         verdict = "meets" if ratio <= TARGET_RATIO else "MISSES"
         print(f"ratio plain PPO ({name.replace('_', ' ')}) / GAIfO steps/s: {ratio:.2f}x ({verdict} target "
               f"<= {TARGET_RATIO:.2f}x; by CPU time {cpu_ratios[name]:.2f}x)")
+    if profile_cell_h is not None:
+        print(f"one GAIfO cell of profile {args.profile!r}: {profile_steps} PPO steps at "
+              f"{results['same_env'][3]:.1f} steps/s (CPU) = {profile_cell_h:.1f} h of training on one core "
+              "(evaluation not included)")
     return 0

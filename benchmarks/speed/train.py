@@ -1,9 +1,14 @@
 """VOILA training throughput against two baselines measured in the same process.
 
     python -m benchmarks.speed train [--steps 150] [--threads 1] [--learning-starts 50] [--world voila/Road-01-v0]
-                                     [--rig RIG] [--json]
+                                     [--rig RIG] [--profile NAME] [--json]
 
 ``--rig`` defaults to the world's imitator rig (``car`` on roads, ``robot`` in the hallway).
+``--profile`` (e.g. ``paper``) takes the profile's RAE architecture, resolution and latent, its reward
+detector and resolution and its SAC settings (only the RAE's training is cut to 50 steps: its weights do
+not change what a step costs), and prints last what one VOILA cell of that profile would take on one core:
+the profile's SAC steps times the measured learning-phase step. Without it: VoilaConfig's defaults and the
+CPU RAE preset.
 
 Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x 256 nets, batch 256):
 
@@ -26,6 +31,7 @@ a machine shared with other jobs disturbs far less than wall time), so a script 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import tempfile
@@ -123,6 +129,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--learning-starts", type=int, default=50)
     parser.add_argument("--rig", default=None, help="the imitator's rig (default: the world's, from the registry)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (0: leave torch's default)")
+    parser.add_argument("--profile", default=None,
+                        help="take the RAE, reward and SAC settings from this profile (e.g. paper) and estimate "
+                             "one VOILA cell of it; default: VoilaConfig defaults, CPU RAE preset")
     parser.add_argument("--json", action="store_true", help="print one JSON object (steps/s, ratios) instead")
     args = parser.parse_args(argv)
     quiet = args.json
@@ -132,9 +141,22 @@ def main(argv: list[str]) -> int:
 
     rig = args.rig or registry.get_world(args.world).imitator_rig
 
-    config = VoilaConfig(total_steps=args.learning_starts + args.steps, learning_starts=args.learning_starts,
-                         checkpoint_every_steps=10 * (args.learning_starts + args.steps))
-    rae_config = RAEConfig.cpu(n_frames=256, train_steps=50, batch_size=32)
+    timed_steps = args.learning_starts + args.steps
+    run_length = dict(total_steps=timed_steps, learning_starts=args.learning_starts,
+                      checkpoint_every_steps=10 * timed_steps)
+    # the RAE is trained only as far as it must be to exist: its weights do not change a step's cost
+    rae_training = dict(n_frames=256, train_steps=50, batch_size=32)
+    if args.profile:
+        from benchmarks.profiles import resolve_config
+
+        profile_config = resolve_config(args.profile)
+        profile_steps = profile_config.voila.total_steps
+        config = dataclasses.replace(profile_config.voila, **run_length)
+        rae_config = dataclasses.replace(profile_config.rae, **rae_training)
+    else:
+        profile_steps = None
+        config = VoilaConfig(**run_length)
+        rae_config = RAEConfig.cpu(**rae_training)
     if not quiet:
         print(f"setup: RAE {rae_config.arch} {rae_config.resolution_px}px latent {rae_config.latent_dim}, "
               f"reward {config.reward.detector} {config.reward.resolution_px}px, SAC {config.net_arch} "
@@ -221,6 +243,8 @@ def main(argv: list[str]) -> int:
     # CPU time of this process (one torch thread, no subprocesses): on a machine shared with other jobs
     # it counts the work done, not the waiting for a core, so the ratio does not drift with the load
     ratio_same_cpu = (config.total_steps / same_env_cpu_s) / (config.total_steps / total_cpu_s)
+    # one cell of the profile: its SAC steps at this run's learning-phase step (training only, one core)
+    profile_cell_h = profile_steps * step_ms / 3.6e6 if profile_steps else None
     if args.json:
         print(json.dumps({
             "world": args.world, "steps": config.total_steps, "learning_starts": config.learning_starts,
@@ -236,6 +260,11 @@ def main(argv: list[str]) -> int:
                             "sac_gradient": grad_ms, "episode_resets": reset_ms, "rest": rest_ms},
             "per_reset_ms": {"env": env_reset_ms, "reward_full_search": reward_reset_ms},
             "voila_episodes": n_episodes + 1,
+            "rae": {"arch": rae_config.arch, "resolution_px": rae_config.resolution_px,
+                    "latent_dim": rae_config.latent_dim},
+            "reward": {"detector": config.reward.detector, "resolution_px": config.reward.resolution_px},
+            "profile": args.profile, "profile_voila_steps": profile_steps,
+            "profile_voila_cell_train_h": profile_cell_h,
             "loadavg_1min": os.getloadavg()[0],
         }))
         return 0
@@ -264,4 +293,7 @@ def main(argv: list[str]) -> int:
     print(f"ratio plain SAC (dummy env) / VOILA trainer steps/s: {ratio_dummy:.2f}x")
     print(f"ratio plain SAC (same env) / VOILA trainer steps/s: {ratio_same:.2f}x (target <= 1.25x; "
           f"by CPU time {ratio_same_cpu:.2f}x)")
+    if profile_cell_h is not None:
+        print(f"one VOILA cell of profile {args.profile!r}: {profile_steps} SAC steps x {step_ms:.0f} ms = "
+              f"{profile_cell_h:.1f} h of training on one core (evaluation not included)")
     return 0

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from benchmarks.speed import gaifo
 
 
@@ -24,3 +26,30 @@ def test_gaifo_refuses_fewer_steps_than_one_rollout(capsys):
     except SystemExit as exit_:
         assert exit_.code == 2
     assert "less than one rollout" in capsys.readouterr().err
+
+
+def test_gaifo_profile_needs_the_same_env_run(capsys):
+    try:
+        gaifo.main(["--env", "dummy", "--steps", "256", "--n-envs", "1", "--n-steps", "256", "--profile", "paper"])
+    except SystemExit as exit_:
+        assert exit_.code == 2
+    assert "--profile sets the same-env run's encoder" in capsys.readouterr().err
+
+
+def test_train_profile_takes_the_profiles_encoder_and_reward_and_estimates_its_cell(capsys):
+    """``speed train --profile smoke``: the smoke profile's 16-d latent and reward, and a cell estimate that is
+    the profile's SAC steps times the measured learning-phase step."""
+    from benchmarks.profiles import resolve_config
+    from benchmarks.speed import train
+
+    code = train.main(["--profile", "smoke", "--steps", "10", "--learning-starts", "10", "--json"])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    smoke = resolve_config("smoke")
+    assert out["rae"] == {"arch": smoke.rae.arch, "resolution_px": smoke.rae.resolution_px,
+                          "latent_dim": smoke.rae.latent_dim}
+    assert out["reward"] == {"detector": smoke.voila.reward.detector,
+                             "resolution_px": smoke.voila.reward.resolution_px}
+    assert out["profile_voila_steps"] == smoke.voila.total_steps
+    step_ms = sum(out["per_step_ms"].values())  # the parts add up to the learning-phase step by construction
+    assert out["profile_voila_cell_train_h"] == pytest.approx(smoke.voila.total_steps * step_ms / 3.6e6)
