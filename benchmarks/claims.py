@@ -25,6 +25,9 @@ Operational definitions (decided once, here, before any result was read):
   demonstration*), whatever it does against random.
 
     python -m benchmarks.claims results/mismatch/quick results/hallway/quick --out results/claims
+
+With ``--out``, also VOILA minus each control, GAIfO and reference per condition and split, with intervals
+and verdicts (:func:`voila_differences`): ``OUT_differences.csv`` and the figure ``OUT_differences.png``.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.differences import learner_differences
 from benchmarks.metrics import (
     SeedScores,
     difference_interval,
@@ -361,13 +365,26 @@ def claims_for(summary: pd.DataFrame) -> tuple[Judge, ...]:
     return HALLWAY_CLAIMS if HALL in worlds else ROAD_CLAIMS
 
 
+DIFFERENCE_COMPARISONS = ("survival", "voila-shuffled", "gaifo", "straight", "random")
+"""What VOILA is set against in ``OUT_differences``: both controls, GAIfO, and the untrained references."""
+
+
+def voila_differences(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """VOILA minus each of :data:`DIFFERENCE_COMPARISONS` per condition, on each split the suite has (road:
+    train, heldout; hallway: train, deploy): :func:`benchmarks.differences.learner_differences`."""
+    splits = [s for s in ("train", "heldout", "deploy") if s in set(summary["split"])]
+    return learner_differences(summary, ("voila",), DIFFERENCE_COMPARISONS, splits, seed=seed)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.claims",
                                      description="Verdicts on the paper's claims from results folders.")
     parser.add_argument("dirs", nargs="+", type=Path, help="results folders with summary.csv, e.g. results/mismatch/quick")
-    parser.add_argument("--out", type=Path, default=None, help="write OUT.md and OUT.csv (default: print)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="write OUT.md and OUT.csv, and VOILA against its controls and references as "
+                             "OUT_differences.csv and OUT_differences.png (default: print the verdicts)")
     args = parser.parse_args(argv)
-    tables = []
+    tables, differences = [], []
     for folder in args.dirs:
         path = folder / "summary.csv"
         if not path.is_file():
@@ -377,6 +394,8 @@ def main(argv: list[str] | None = None) -> int:
         summary = pd.read_csv(path)
         table = judge_claims(summary, claims_for(summary))
         tables.append(table.assign(source=str(folder)))
+        differences.append(voila_differences(summary).assign(panel=f"{folder.parent.name}/{folder.name}",
+                                                             source=str(folder)))
     result = pd.concat(tables, ignore_index=True)
     markdown = to_markdown(result[["claim", "paper", "measured", "verdict"]])
     if args.out is None:
@@ -385,6 +404,13 @@ def main(argv: list[str] | None = None) -> int:
         atomic_write_text(args.out.with_suffix(".md"), markdown)
         atomic_write_text(args.out.with_suffix(".csv"), result.to_csv(index=False))
         print(args.out.with_suffix(".md"))
+        table = pd.concat(differences, ignore_index=True)
+        stem = args.out.with_name(args.out.name + "_differences")
+        atomic_write_text(stem.with_suffix(".csv"), table.to_csv(index=False))
+        if len(table):
+            from benchmarks.figures import _save, difference_forest
+
+            print(_save(difference_forest(table), stem.with_suffix(".png")))
     return 0
 
 

@@ -311,6 +311,45 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     return fig
 
 
+VERDICT_COLORS = {"better": "tab:green", "worse": "tab:red", "not distinguishable": "0.45"}
+
+
+def difference_forest(differences: pd.DataFrame) -> Figure:
+    """The learner against its controls and references, one panel per ``panel`` value (e.g. one suite):
+    each row a difference learner - other [m] (negative: closer to the expert path) with its 95% interval
+    over seeds, coloured by verdict (green: better, red: worse, grey: not distinguishable), grouped by
+    where (split or world) and condition, a line at 0.
+
+    differences: rows of :func:`benchmarks.differences.learner_differences` plus a ``panel`` column."""
+    if differences.empty:
+        raise ValueError("difference_forest: no differences")
+    panels = list(dict.fromkeys(differences["panel"]))
+    n_rows = max(int((differences["panel"] == p).sum()) for p in panels)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.0 * len(panels), 1.4 + 0.26 * n_rows), squeeze=False)
+    for ax, panel in zip(axes[0], panels, strict=True):
+        rows = differences[differences["panel"] == panel].reset_index(drop=True)
+        y = np.arange(len(rows))[::-1]  # first row on top
+        for yi, r in zip(y, rows.itertuples(index=False), strict=True):
+            color = VERDICT_COLORS.get(r.verdict, "0.45")
+            low, high = (r.ci_low_m, r.ci_high_m) if np.isfinite([r.ci_low_m, r.ci_high_m]).all() else (r.diff_m,) * 2
+            ax.plot([low, high], [yi, yi], color=color, lw=2.0)
+            ax.plot([r.diff_m], [yi], "o", color=color, ms=5)
+        groups = [f"{short_world(r.where) if '/' in r.where else r.where}, {r.condition}"
+                  for r in rows.itertuples(index=False)]
+        for yi, (before, after) in zip(y[1:], zip(groups[:-1], groups[1:], strict=True), strict=True):
+            if before != after:  # a rule between (where, condition) groups
+                ax.axhline(yi + 0.5, color="0.85", lw=0.8)
+        ax.set_yticks(y, [f"{g}: {r.learner} - {r.against}" for g, r in zip(groups, rows.itertuples(index=False),
+                                                                            strict=True)], fontsize=8)
+        ax.axvline(0.0, color="black", lw=0.8)
+        ax.set(xlabel="learner - other, Hausdorff to the expert [m] (< 0: learner closer)", title=panel)
+        ax.set_ylim(-0.7, len(rows) - 0.3)
+    handles = [plt.Line2D([], [], color=c, marker="o", lw=2, label=v) for v, c in VERDICT_COLORS.items()]
+    fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    return fig
+
+
 REWARD_DIAGNOSTICS_DRAWN = (("tracking_accuracy", "o-"), ("retrieval_accuracy", "s--"), ("alive_margin", "^:"),
                             ("reward_beats_offset", "d-."))
 """Diagnostics drawn against the height gap, with their line styles. ``reward_beats_offset``: the share of

@@ -30,7 +30,8 @@ from typing import Any
 import pandas as pd
 
 from benchmarks.config import ExperimentConfig
-from benchmarks.metrics import difference_interval, seed_scores, summarise
+from benchmarks.differences import learner_differences
+from benchmarks.metrics import summarise
 from benchmarks.store import Layout, StoreError, read_json
 from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_height_m, height_condition
 from core.atomic import atomic_write_text, write_json
@@ -123,28 +124,20 @@ references (condition ``none``, the same cells at every height)."""
 
 def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
     """Per height, learner (:data:`SWEEP_LEARNERS`) and comparison (:data:`SWEEP_COMPARISONS`): the learner's
-    mean Hausdorff on ``split`` minus the comparison's, with its 95% seed-bootstrap interval
-    (:func:`benchmarks.metrics.difference_interval`) and ``verdict``: "better" when the interval is below 0
-    (closer to the expert), "worse" above 0, else "not distinguishable". Pairs with a missing side are left out."""
-    rows = summary[summary["split"] == split]
-    groups = {key: seed_scores(frame) for key, frame in rows.groupby(["algorithm", "condition"])}
-    out = []
-    for height in HEIGHT_SWEEP_M:
-        condition = height_condition(height)
-        for learner in SWEEP_LEARNERS:
-            if (learner, condition) not in groups:
-                continue
-            for against in SWEEP_COMPARISONS:
-                other = (against, condition) if (against, condition) in groups else (against, "none")
-                if other not in groups:
-                    continue
-                diff, low, high = difference_interval(groups[(learner, condition)], groups[other], seed=seed)
-                verdict = "better" if high < 0 else "worse" if low > 0 else "not distinguishable"
-                out.append({"height_m": height, "height_gap_m": round(height - IMITATOR_HEIGHT_M, 6),
-                            "learner": learner, "against": against, "diff_m": diff, "ci_low_m": low,
-                            "ci_high_m": high, "verdict": verdict})
-    return pd.DataFrame(out, columns=["height_m", "height_gap_m", "learner", "against", "diff_m", "ci_low_m",
-                                      "ci_high_m", "verdict"])
+    mean Hausdorff on ``split`` minus the comparison's, with its 95% seed-bootstrap interval and verdict
+    (:func:`benchmarks.differences.learner_differences`), sorted by height, learner, comparison. Columns
+    ``height_m, height_gap_m, learner, against, diff_m, ci_low_m, ci_high_m, verdict``."""
+    table = learner_differences(summary, SWEEP_LEARNERS, SWEEP_COMPARISONS, [split], seed=seed)
+    heights = {height_condition(h): h for h in HEIGHT_SWEEP_M}
+    table = table[table["condition"].isin(list(heights))].copy()  # the sweep's conditions only
+    table["height_m"] = table["condition"].map(heights)
+    table["height_gap_m"] = (table["height_m"] - IMITATOR_HEIGHT_M).round(6)
+    order = {"learner": {name: i for i, name in enumerate(SWEEP_LEARNERS)},
+             "against": {name: i for i, name in enumerate(SWEEP_COMPARISONS)}}
+    table = table.sort_values(["height_m", "learner", "against"],
+                              key=lambda col: col.map(order[col.name]) if col.name in order else col)
+    return table[["height_m", "height_gap_m", "learner", "against", "diff_m", "ci_low_m", "ci_high_m",
+                  "verdict"]].reset_index(drop=True)
 
 
 def differences_markdown(differences: pd.DataFrame) -> str:

@@ -183,3 +183,26 @@ def test_cli_writes_md_and_csv_and_names_a_missing_summary(tmp_path, capsys):
     assert claims.main([str(folder), "--out", str(tmp_path / "claims")]) == 0
     assert "4a-1" in (tmp_path / "claims.md").read_text()
     assert pd.read_csv(tmp_path / "claims.csv")["source"].iloc[0] == str(folder)
+    differences = pd.read_csv(tmp_path / "claims_differences.csv")  # VOILA against what the folder has
+    assert set(differences["against"]) == {"random"} and set(differences["where"]) == {"train", "heldout"}
+    assert (differences["verdict"] == "better").all() and (differences["panel"] == "mismatch/quick").all()
+    assert (tmp_path / "claims_differences.png").stat().st_size > 0
+
+
+def test_voila_differences_pair_controls_by_condition_and_references_by_none():
+    """VOILA 20 m matched / 40 m mismatched on every world; survival 30 m (both conditions), shuffled 20 m
+    (matched only), straight 25 m: each difference is the construction's, to the bootstrap's scatter."""
+    summary = _summary({("voila", "matched"): 20.0, ("voila", "mismatched"): 40.0, ("survival", "matched"): 30.0,
+                        ("survival", "mismatched"): 30.0, ("voila-shuffled", "matched"): 20.0,
+                        ("straight", "none"): 25.0})
+    table = claims.voila_differences(summary).set_index(["where", "condition", "against"])
+    assert list(table.index.get_level_values("where").unique()) == ["train", "heldout"]
+    for where in ("train", "heldout"):
+        assert table.loc[(where, "matched", "survival"), "diff_m"] == pytest.approx(-10.0, abs=1.0)
+        assert table.loc[(where, "matched", "survival"), "verdict"] == "better"
+        assert table.loc[(where, "mismatched", "survival"), "verdict"] == "worse"  # 40 against 30
+        assert table.loc[(where, "matched", "voila-shuffled"), "verdict"] == "not distinguishable"
+        assert table.loc[(where, "mismatched", "straight"), "diff_m"] == pytest.approx(15.0, abs=1.0)
+        assert (where, "mismatched", "voila-shuffled") not in table.index  # no shuffled run mismatched
+        assert (where, "matched", "gaifo") not in table.index  # not run at all
+    assert (table["n_seeds"] == 5).all()
