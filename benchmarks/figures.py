@@ -342,7 +342,7 @@ def difference_forest(differences: pd.DataFrame) -> Figure:
         ax.set_yticks(y, [f"{g}: {r.learner} - {r.against}" for g, r in zip(groups, rows.itertuples(index=False),
                                                                             strict=True)], fontsize=8)
         ax.axvline(0.0, color="black", lw=0.8)
-        ax.set(xlabel="learner - other, Hausdorff to the expert [m] (< 0: learner closer)", title=panel)
+        ax.set(xlabel="learner - other: Hausdorff to the expert [m]\n(< 0: the learner is closer)", title=panel)
         ax.set_ylim(-0.7, len(rows) - 0.3)
     handles = [plt.Line2D([], [], color=c, marker="o", lw=2, label=v) for v, c in VERDICT_COLORS.items()]
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
