@@ -40,6 +40,7 @@ from benchmarks.store import (
 )
 from core.atomic import atomic_write_text, write_json
 from core.machine import cpu_description
+from core.numerics import kernel_settings
 
 
 class SharedArtifactError(RuntimeError):
@@ -287,7 +288,7 @@ def run_cell(task: CellTask) -> CellResult:
             "trained_meta": getattr(trained, "meta", {}), "train_s": result.train_s, "eval_s": result.eval_s,
             "wall_s": result.wall_s, "host": result.host, "pid": result.pid, "torch_threads": task.torch_threads,
             "finished": time.time(), "git": git_commit(), "packages": package_versions(),
-            "cache_root": str(_cache_root()), "cpu": cpu_description(),
+            "cache_root": str(_cache_root()), "cpu": cpu_description(), "kernels": kernel_settings(),
         }
         # trainers record their out_dir: name it where it will live once the cell is committed
         text = json.dumps(meta, indent=2, sort_keys=True, default=str).replace(str(staging), str(layout.cell(task.cell_id)))

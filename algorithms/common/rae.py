@@ -35,6 +35,7 @@ from algorithms.common import rae_nets
 from core.cache import cache_root, content_key
 from core.config import Config, require
 from core.machine import cpu_description
+from core.numerics import kernel_settings
 
 RAE_CODE_VERSION = 1  # bump when training or architecture code changes what a config produces
 
@@ -417,7 +418,7 @@ def load_or_train_rae(
             "reconstruction_mse": reconstruction_loss(encoder, decoder, frames[:256]),
             "version": RAE_CODE_VERSION,
             # the weights are bit-equal only on the same CPU kind (core.machine): say which one made them
-            "cpu": cpu_description(),
+            "cpu": cpu_description(), "kernels": kernel_settings(),
             "torch_threads": torch.get_num_threads(),
         }
         (tmp / "meta.json").write_text(json.dumps(meta, indent=2, default=str))
