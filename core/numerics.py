@@ -18,8 +18,10 @@ Not measured: an AVX-512 machine (none was available), so whether the cap makes 
 machine's is open; the harness's ``[encoders]`` check stays the safety net.
 
 The variables act only if set before torch's first operation in a process (the choice is made lazily, at
-the first kernel call; importing torch is fine). Importing ``core`` sets them, and ``envs``,
-``algorithms`` and ``benchmarks`` import ``core`` first, so every entry point of this project is capped.
+the first kernel call; importing torch is fine). Importing ``core`` sets them; ``algorithms`` and
+``benchmarks`` import ``core`` first, and ``envs`` imports it through its registry (its own ``__init__`` is
+left alone on purpose: the envs source hash is the worlds' code version every results folder checks), so
+every entry point of this project is capped (``tests/test_numerics.py`` checks each package).
 A value already in the environment is kept (``ATEN_CPU_CAPABILITY=avx512`` opts out). Only on x86-64:
 the names mean nothing elsewhere.
 """

@@ -7,7 +7,6 @@ Importing ``envs`` registers every world as a gymnasium id (``voila/Road-01-v0``
 import importlib
 import importlib.util
 
-import core  # noqa: F401  (first: caps torch's CPU kernels before any torch operation, core/numerics.py)
 import envs.road  # noqa: F401  (registers road rigs and tracks)
 
 # the hallway package registers itself when imported; guarded so a tree without it still imports
