@@ -12,3 +12,20 @@ Each name is a module ``benchmarks.speed.<name>`` with ``main(argv: list[str]) -
 """
 
 BENCHMARKS = ("envs", "render", "reward", "train", "gaifo", "harness", "resample")
+
+TIMING_RAE_TRAINING = {"n_frames": 256, "train_steps": 50, "batch_size": 32}
+"""The timing runs train their RAE only as far as it must be to exist: its weights do not change a step's cost."""
+
+
+def timing_rae_config(profile: str | None = None):
+    """The RAE the ``train`` and ``gaifo`` timings encode with: ``profile``'s architecture, resolution and
+    latent (the CPU preset without one), trained as :data:`TIMING_RAE_TRAINING` says."""
+    import dataclasses
+
+    from algorithms.common.rae import RAEConfig
+
+    if profile is None:
+        return RAEConfig.cpu(**TIMING_RAE_TRAINING)
+    from benchmarks.profiles import resolve_config
+
+    return dataclasses.replace(resolve_config(profile).rae, **TIMING_RAE_TRAINING)

@@ -26,7 +26,6 @@ cell of the profile would take on one core: its PPO steps over GAIfO's same-env 
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import functools
 import json
 import os
@@ -36,6 +35,8 @@ import time
 import gymnasium as gym
 import numpy as np
 import torch
+
+from benchmarks.speed import timing_rae_config
 
 TARGET_RATIO = 1.30
 DUMMY_EPISODE_STEPS = 200
@@ -116,21 +117,14 @@ def _same_env_setup(args: argparse.Namespace):
     the lossless policy-px demonstration encoded by the same frozen encoder."""
     import envs  # noqa: F401
     from algorithms.common.policy import make_policy_env
-    from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from algorithms.common.rae import load_or_train_rae
     from algorithms.gaifo.train import expert_transitions
     from envs.demos import cached_demo, load_demo
     from envs.registry import get_world
 
     cfg = _config(args, args.same_env_steps)
     rig = get_world(args.world).imitator_rig
-    rae_training = dict(n_frames=256, train_steps=50, batch_size=32)  # as the train benchmark
-    if args.profile:
-        from benchmarks.profiles import resolve_config
-
-        rae_config = dataclasses.replace(resolve_config(args.profile).rae, **rae_training)
-    else:
-        rae_config = RAEConfig.cpu(**rae_training)
-    encoder = load_or_train_rae([args.world], rig, rae_config, seed=0, progress=False)
+    encoder = load_or_train_rae([args.world], rig, timing_rae_config(args.profile), seed=0, progress=False)
     demo = load_demo(cached_demo(args.world, rig, resolution=encoder.resolution_px, lossless=True),
                      resolution=encoder.resolution_px)
     expert = expert_transitions([encoder.encode(demo.frames)], cfg.disc_frames, cfg.disc_frame_stride)

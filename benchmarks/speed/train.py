@@ -40,6 +40,8 @@ import time
 import gymnasium
 import numpy as np
 
+from benchmarks.speed import timing_rae_config
+
 
 class DummyLatentEnv(gymnasium.Env):
     """Random float32 [obs_dim] observations, 100-step episodes: SAC's own cost with nothing else."""
@@ -117,7 +119,7 @@ def main(argv: list[str]) -> int:
     from stable_baselines3 import SAC
 
     import envs  # noqa: F401
-    from algorithms.common.rae import RAEConfig, load_or_train_rae
+    from algorithms.common.rae import load_or_train_rae
     from algorithms.voila.config import VoilaConfig
     from algorithms.voila.reward import VoilaReward
     from algorithms.voila.train import train_voila
@@ -144,19 +146,16 @@ def main(argv: list[str]) -> int:
     timed_steps = args.learning_starts + args.steps
     run_length = dict(total_steps=timed_steps, learning_starts=args.learning_starts,
                       checkpoint_every_steps=10 * timed_steps)
-    # the RAE is trained only as far as it must be to exist: its weights do not change a step's cost
-    rae_training = dict(n_frames=256, train_steps=50, batch_size=32)
+    rae_config = timing_rae_config(args.profile)
     if args.profile:
         from benchmarks.profiles import resolve_config
 
-        profile_config = resolve_config(args.profile)
-        profile_steps = profile_config.voila.total_steps
-        config = dataclasses.replace(profile_config.voila, **run_length)
-        rae_config = dataclasses.replace(profile_config.rae, **rae_training)
+        profile_voila = resolve_config(args.profile).voila
+        profile_steps = profile_voila.total_steps
+        config = dataclasses.replace(profile_voila, **run_length)
     else:
         profile_steps = None
         config = VoilaConfig(**run_length)
-        rae_config = RAEConfig.cpu(**rae_training)
     if not quiet:
         print(f"setup: RAE {rae_config.arch} {rae_config.resolution_px}px latent {rae_config.latent_dim}, "
               f"reward {config.reward.detector} {config.reward.resolution_px}px, SAC {config.net_arch} "
