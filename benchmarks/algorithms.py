@@ -2,8 +2,10 @@
 
 Learned algorithms call the trainers of CONTRACTS.md (``train_voila``, ``train_gaifo``) and evaluate through
 the one shared loop ``algorithms.common.evaluation.evaluate_policy_on_world``; the controls ``survival`` and
-``voila-shuffled`` (issue 11, :mod:`algorithms.voila.controls`) train with ``train_voila`` too; the references (``expert``,
-``suboptimal``, ``random``; paper Table I) need no training and roll out with ``envs.experts.run_reference``.
+``voila-shuffled`` (:mod:`algorithms.voila.controls`) train with ``train_voila`` too. The learned references
+``oracle`` (VOILA's SAC) and ``oracle-ppo`` (GAIfO's PPO) train on the world's own task reward with no
+demonstration: what each learner reaches at the budget when the reward is right. The untrained references
+(``expert``, ``suboptimal``, ``random``, ``straight``; paper Table I) roll out with ``envs.experts.run_reference``.
 Adding an algorithm is one :class:`AlgorithmEntry` in :data:`ALGORITHMS`.
 """
 
@@ -106,6 +108,22 @@ def _train_gaifo(ctx: CellContext) -> Any:
                        ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, progress=ctx.progress)
 
 
+def _train_oracle(ctx: CellContext) -> Any:
+    from algorithms.voila.oracle import train_oracle
+
+    return train_oracle(copy.deepcopy(ctx.config.voila), list(ctx.train_worlds), ctx.load_encoder(), ctx.train_dir,
+                        seed=ctx.seed, progress=ctx.progress)
+
+
+def _train_oracle_ppo(ctx: CellContext) -> Any:
+    from algorithms.gaifo.train import train_gaifo
+
+    config = copy.deepcopy(ctx.config.gaifo)
+    config.override("reward_source", "ground_truth")
+    return train_gaifo(config, list(ctx.train_worlds), [], ctx.load_encoder(), ctx.train_dir, seed=ctx.seed,
+                       progress=ctx.progress)
+
+
 def _evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list[int]) -> list[EvalEpisode]:
     from algorithms.common.evaluation import evaluate_policy_on_world
 
@@ -170,6 +188,12 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
                        _train_voila_shuffled, _evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
                        _evaluate_learned, demo_at_policy_px=True, budget="gaifo"),
+        AlgorithmEntry("oracle", "reference: VOILA's SAC, latent and budget on the world's own task reward "
+                       "(progress along the route) and done events, no demonstration", _train_oracle,
+                       _evaluate_learned, needs_demo=False),
+        AlgorithmEntry("oracle-ppo", "reference: GAIfO's PPO, latent and budget on the world's own task reward "
+                       "(progress along the route), no demonstration", _train_oracle_ppo, _evaluate_learned,
+                       needs_demo=False, budget="gaifo"),
         AlgorithmEntry("expert", "scripted expert from randomised spawns (no training)", train_expert,
                        evaluate_reference, needs_demo=False, needs_encoder=False, budget=None),
         AlgorithmEntry("suboptimal", "zig-zag reference (no training)", train_suboptimal, evaluate_reference,

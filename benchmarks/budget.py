@@ -326,7 +326,7 @@ def run_curve(task: CurveTask) -> CurveResult:
             t0, c0 = time.perf_counter(), time.process_time()
             frames, trajectories = [], {}
             for wi, world in enumerate(ctx.eval_worlds):
-                seeds = eval_seeds(ctx.seed, world, ctx.config.eval.episodes_per_world)
+                seeds = eval_seeds(ctx.seed, world, ctx.config.eval.episodes_per_world, ctx.config.eval.spawns)
                 episodes = ct.entry.evaluate(policy, ctx, world, seeds)
                 frame = _episodes_frame(ctx, world, wi, seeds, episodes)
                 frames.append(frame)

@@ -108,7 +108,7 @@ class CellContext:
         if sha != spec["sha256"]:
             raise SharedArtifactError(f"the RAE in {folder} is not the driver's (model.pt sha256 {sha[:12]}... vs "
                                       f"{spec['sha256'][:12]}...); clear that cache folder and rerun")
-        self.rae_used = {"key": spec["key"], "sha256": sha, "folder": str(folder)}
+        self.rae_used = {"key": spec["key"], "sha256": sha, "folder": str(folder), "seed": spec.get("seed")}
         return FrozenEncoder.load(folder, device=self.config.rae.device)
 
 
@@ -152,10 +152,21 @@ class CellResult:
         return f"[skip]   {self.cell_id:<32} already finished"
 
 
-def eval_seeds(seed: int, world_id: str, n_episodes: int) -> list[int]:
-    """Episode seeds for one world: a function of (seed, world) only, so every algorithm with the same
-    training seed is evaluated from the same spawns."""
-    seq = np.random.SeedSequence([seed, zlib.crc32(world_id.encode())])
+COMMON_SPAWNS_ENTROPY = 0x5EED_E7A1
+"""Entropy of the ``eval.spawns="common"`` list: a constant, so the list is a function of the world only
+(and differs from every training seed's ``per-seed`` list)."""
+
+
+def eval_seeds(seed: int, world_id: str, n_episodes: int, spawns: str = "per-seed") -> list[int]:
+    """Episode seeds (spawns) for one world, ``n_episodes`` of them.
+
+    ``per-seed``: a function of (training seed, world), so every algorithm with the same training seed is
+    evaluated from the same spawns. ``common``: a function of the world only, so every cell of a suite meets
+    the same episodes whatever its seed (``seed`` is ignored)."""
+    if spawns not in ("common", "per-seed"):
+        raise ValueError(f"eval spawns {spawns!r} unknown; use 'common' or 'per-seed'")
+    head = COMMON_SPAWNS_ENTROPY if spawns == "common" else seed
+    seq = np.random.SeedSequence([head, zlib.crc32(world_id.encode())])
     return [int(s) for s in seq.generate_state(n_episodes, dtype=np.uint32)]
 
 
@@ -255,7 +266,7 @@ def run_cell(task: CellTask) -> CellResult:
         bar = tqdm(total=n_ep * len(ctx.eval_worlds), desc=f"eval {task.cell_id}", unit="ep", leave=False,
                    disable=not ctx.progress)
         for wi, world_id in enumerate(ctx.eval_worlds):
-            seeds = eval_seeds(ctx.seed, world_id, n_ep)
+            seeds = eval_seeds(ctx.seed, world_id, n_ep, ctx.config.eval.spawns)
             episodes = task.entry.evaluate(trained, ctx, world_id, seeds)
             if len(episodes) != len(seeds):
                 raise RuntimeError(f"{ctx.algorithm}.evaluate returned {len(episodes)} episodes for "

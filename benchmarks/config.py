@@ -14,7 +14,9 @@ import json
 from algorithms.common.rae import RAEConfig
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.voila.config import VoilaConfig
-from core.config import Config, require
+from core.config import Config, added_later, require
+
+EVAL_SPAWNS = ("common", "per-seed")
 
 
 @dataclasses.dataclass
@@ -25,11 +27,17 @@ class EvalConfig(Config):
     """Episodes per world, each from a randomised spawn (paper: averages of five trials)."""
     max_steps: int = 0
     """Cap on one evaluation episode [steps]; 0 = the world's own time limit."""
+    spawns: str = added_later("per-seed")
+    """Where evaluation episodes start: ``common`` = one fixed list of spawns per world for every cell of the
+    suite, whatever its training seed, so every entry and seed meets the same episodes and differences between
+    entries pair by construction; ``per-seed`` = spawns drawn from the training seed and the world (the
+    protocol of the results made before ``common`` existed: entries of one seed shared spawns, seeds did not)."""
 
     def validate(self) -> None:
         require(self.episodes_per_world >= 1,
                 f"eval.episodes_per_world must be >= 1, got {self.episodes_per_world}")
         require(self.max_steps >= 0, f"eval.max_steps must be >= 0 (0 = the world's limit), got {self.max_steps}")
+        require(self.spawns in EVAL_SPAWNS, f"eval.spawns must be one of {EVAL_SPAWNS}, got {self.spawns!r}")
 
 
 @dataclasses.dataclass
@@ -75,6 +83,11 @@ class ExperimentConfig(Config):
     """Training seeds per (algorithm, condition): cells use seeds 0..seeds-1."""
     rae_seed: int = 0
     """Seed of the shared RAE (frames collected and trained once per run, before cells start)."""
+    encoder_per_seed: bool = added_later(False)
+    """True: training seed s of every encoder-using entry reads the shared RAE drawn with seed ``rae_seed + s``
+    (one draw per seed, shared by every entry of that seed), so intervals over seeds include the encoder's
+    variance while entries of one seed still compare on the same latent. False: one draw (``rae_seed``) for
+    the whole suite (the protocol of the results made before this option existed)."""
     torch_threads: int = 1
     """Torch threads per cell. Never derived from ``--workers``: float sums depend on the thread count, so
     results would depend on the worker count; a different value is a different config hash (folder)."""
@@ -82,6 +95,10 @@ class ExperimentConfig(Config):
     def validate(self) -> None:
         require(self.seeds >= 1, f"seeds must be >= 1, got {self.seeds}")
         require(self.torch_threads >= 1, f"torch_threads must be >= 1 (threads per cell), got {self.torch_threads}")
+
+    def encoder_seed(self, seed: int) -> int:
+        """The seed of the RAE draw that training seed ``seed``'s cells read (see ``encoder_per_seed``)."""
+        return self.rae_seed + seed if self.encoder_per_seed else self.rae_seed
 
     def content_hash(self) -> str:
         """Hash of everything but ``seeds`` (more seeds extend a run; anything else is another run) and the

@@ -17,8 +17,9 @@ import pandas as pd
 from benchmarks.store import Layout, move_cell_aside, read_json
 from core.atomic import atomic_write_text
 
-ENCODER_COLUMNS = ("cell", "rae_key", "rae_sha256", "rae_cpu")
-"""``encoders.csv``: one row per finished cell that loaded the shared RAE (references load none)."""
+ENCODER_COLUMNS = ("cell", "rae_seed", "rae_key", "rae_sha256", "rae_cpu")
+"""``encoders.csv``: one row per finished cell that loaded the shared RAE (references load none). ``rae_seed``
+is the draw's seed (empty for cells made before cells recorded it: their suites used one draw)."""
 
 
 def cell_encoder(layout: Layout, cell_id: str) -> tuple[dict, dict]:
@@ -39,8 +40,8 @@ def cell_encoders(layout: Layout) -> pd.DataFrame:
     for cell_id in layout.finished_cells():
         rae, cpu = cell_encoder(layout, cell_id)
         if rae.get("sha256"):
-            rows.append({"cell": cell_id, "rae_key": rae.get("key"), "rae_sha256": rae["sha256"],
-                         "rae_cpu": cpu.get("model")})
+            rows.append({"cell": cell_id, "rae_seed": rae.get("seed"), "rae_key": rae.get("key"),
+                         "rae_sha256": rae["sha256"], "rae_cpu": cpu.get("model")})
     return pd.DataFrame(rows, columns=list(ENCODER_COLUMNS))
 
 
@@ -48,11 +49,6 @@ def encoder_mix(encoders: pd.DataFrame) -> dict[str, list[str]]:
     """sha256 -> the cells that used it, the most used first; one entry when the folder is consistent."""
     groups = {sha: sorted(group["cell"]) for sha, group in encoders.groupby("rae_sha256")}
     return dict(sorted(groups.items(), key=lambda item: (-len(item[1]), item[0])))
-
-
-def other_encoder_cells(encoders: pd.DataFrame, sha256: str) -> list[str]:
-    """The cells that used weights other than ``sha256`` (the ones this machine has), sorted."""
-    return sorted(encoders.loc[encoders["rae_sha256"] != sha256, "cell"])
 
 
 def mix_message(mix: dict[str, list[str]], current_sha256: str | None = None) -> str:
@@ -66,6 +62,18 @@ def mix_message(mix: dict[str, list[str]], current_sha256: str | None = None) ->
     return (f"[encoders] finished cells were trained on {len(mix)} shared RAE(s) of one config: {used}{now} "
             "(its weights differ across CPU kinds); --rerun-other-encoder redoes the cells of the others on this "
             "machine's RAE (their folders move to runs/.superseded/)")
+
+
+def encoder_notes(encoders: pd.DataFrame, current: dict[str, str] | None = None) -> list[str]:
+    """:func:`mix_message` per RAE draw (cache key): a suite with an encoder per seed uses several draws by
+    design; what must not happen is one draw (key) with several weights. current: key -> this machine's
+    sha256 of that draw, where the run prepared it."""
+    current = current or {}
+    notes = []
+    for key, group in encoders.groupby("rae_key", sort=True, dropna=False):
+        if note := mix_message(encoder_mix(group), current.get(key)):
+            notes.append(note)
+    return notes
 
 
 def supersede_cell(layout: Layout, cell_id: str, sha256: str) -> Path:

@@ -34,14 +34,7 @@ from tqdm.auto import tqdm
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
 from benchmarks.cells import CellContext, CellResult, CellTask, quarantine_if_corrupt, run_cell
 from benchmarks.config import ExperimentConfig
-from benchmarks.encoders import (
-    cell_encoder,
-    cell_encoders,
-    encoder_mix,
-    mix_message,
-    other_encoder_cells,
-    supersede_cell,
-)
+from benchmarks.encoders import cell_encoder, cell_encoders, encoder_notes, supersede_cell
 from benchmarks.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.figures import expert_key, redraw
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
@@ -214,55 +207,75 @@ def experts_readable(layout: Layout) -> bool:
         return False
 
 
+EncoderSpecs = dict[int, dict[str, Any]]
+"""RAE seed -> the spec of that shared draw (:func:`shared_encoder_spec`); one entry unless the config
+draws an encoder per training seed (``encoder_per_seed``)."""
+
+
 def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
-                        say: Callable[[str], None]) -> dict[str, Any]:
-    """Train (once, cached) or load the suite's shared RAE; the spec every encoder-using cell must load."""
+                        say: Callable[[str], None], rae_seed: int | None = None) -> dict[str, Any]:
+    """Train (once, cached) or load one draw of the suite's shared RAE (seed ``rae_seed``, default
+    ``config.rae_seed``); the spec every encoder-using cell of that draw must load."""
     from algorithms.common.rae import load_or_train_rae
     from benchmarks.store import file_sha256
     from core.cache import cache_root
 
+    rae_seed = config.rae_seed if rae_seed is None else rae_seed
     rig = suite.provider.imitator_rig(suite.train_worlds[0])
-    say(f"shared RAE on {len(suite.train_worlds)} training world(s) (trained once, cached)")
-    encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=config.rae_seed, progress=progress)
+    say(f"shared RAE (seed {rae_seed}) on {len(suite.train_worlds)} training world(s) (trained once, cached)")
+    encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=rae_seed, progress=progress)
     # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
-    return {"world_ids": list(suite.train_worlds), "rig": rig, "seed": config.rae_seed, "key": encoder.path.name,
+    return {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
             "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
 
 
+def encoder_specs(suite: Suite, config: ExperimentConfig, cells: list[Any], progress: bool,
+                  say: Callable[[str], None], known: EncoderSpecs | None = None) -> EncoderSpecs:
+    """The RAE draws ``cells`` need (those of encoder-using entries), trained or loaded once each; draws in
+    ``known`` are reused as they are."""
+    specs = dict(known or {})
+    for rae_seed in sorted({config.encoder_seed(c.seed) for c in cells if get_algorithm(c.algorithm).needs_encoder}):
+        if rae_seed not in specs:
+            specs[rae_seed] = shared_encoder_spec(suite, config, progress, say, rae_seed)
+    return specs
+
+
 def redo_other_encoder_cells(suite: Suite, config: ExperimentConfig, layout: Layout, progress: bool,
-                             say: Callable[[str], None]) -> dict[str, Any] | None:
-    """``--rerun-other-encoder``: move the finished cells that used another shared RAE than this machine's
-    to ``runs/.superseded/`` (one line each) so they rerun. Returns this machine's encoder spec (None when
-    no entry of the suite uses an encoder)."""
+                             say: Callable[[str], None]) -> EncoderSpecs:
+    """``--rerun-other-encoder``: move the finished cells that used another RAE than this machine's draw of
+    theirs to ``runs/.superseded/`` (one line each) so they rerun. Returns this machine's encoder specs
+    (empty when no entry of the suite uses an encoder)."""
     grid = suite.cells(config.seeds)
-    if not any(get_algorithm(c.algorithm).needs_encoder for c in grid):
-        return None
-    spec = shared_encoder_spec(suite, config, progress, say)
+    specs = encoder_specs(suite, config, grid, progress, say)
+    want = {c.id: specs[config.encoder_seed(c.seed)]["sha256"] for c in grid
+            if get_algorithm(c.algorithm).needs_encoder}
     encoders = cell_encoders(layout)
-    for cell_id in other_encoder_cells(encoders[encoders["cell"].isin({c.id for c in grid})], spec["sha256"]):
+    for cell_id in sorted(c for c, sha in zip(encoders["cell"], encoders["rae_sha256"], strict=True)
+                          if c in want and sha != want[c]):
         lock = CellLock.acquire(layout.lock(cell_id))
         if lock is None:  # another live run holds it: it is redoing it or will see it
             continue
         try:  # read again under the lock: another run may have redone it since
             old = cell_encoder(layout, cell_id)[0].get("sha256")
-            if old is None or old == spec["sha256"]:
+            if old is None or old == want[cell_id]:
                 continue
             dest = supersede_cell(layout, cell_id, old)
         finally:
             lock.release()
-        say(f"[encoders] {cell_id}: trained on RAE {old[:8]}..., not this machine's {spec['sha256'][:8]}...; "
+        say(f"[encoders] {cell_id}: trained on RAE {old[:8]}..., not this machine's {want[cell_id][:8]}...; "
             f"moved to {dest.relative_to(layout.root)} and rerun")
-    return spec
+    return specs
 
 
 def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int,
                   progress: bool, say: Callable[[str], None], user_demos: UserDemos | None = None,
-                  encoder_spec: dict[str, Any] | None = None) -> list[CellTask]:
+                  encoder_spec: EncoderSpecs | None = None) -> list[CellTask]:
     """Shared artifacts for the unfinished cells, then one task per unfinished cell.
 
     Every demonstration (recorded or ``--demo``) passes :func:`checked_demo_sha256` before any cell
     trains; its sha256 goes to the cells, which check it again and record it in meta.json. The shared RAE
-    is ``encoder_spec`` when given (already prepared), else trained or loaded here if a cell needs it.
+    draws are those of ``encoder_spec`` (already prepared) plus any other draw a cell needs, trained or
+    loaded here (:func:`encoder_specs`).
     """
     user_demos = user_demos or {}
     cells = [c for c in suite.cells(config.seeds) if not layout.is_finished(c.id)]
@@ -302,8 +315,7 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             if path not in demo_sha256:
                 demo_sha256[path] = checked_demo_sha256(path)
 
-    if encoder_spec is None and any(entries[c.algorithm].needs_encoder for c in cells):
-        encoder_spec = shared_encoder_spec(suite, config, progress, say)
+    specs = encoder_specs(suite, config, cells, progress, say, known=encoder_spec)
 
     threads = _torch_threads(config, workers)
     return [
@@ -314,7 +326,8 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             demo_paths=demo_paths.get((c.condition, entries[c.algorithm].demo_at_policy_px), {}),
             demo_sha256={w: demo_sha256[p]
                          for w, p in demo_paths.get((c.condition, entries[c.algorithm].demo_at_policy_px), {}).items()},
-            encoder_spec=encoder_spec if entries[c.algorithm].needs_encoder else None, progress=progress),
+            encoder_spec=specs[config.encoder_seed(c.seed)] if entries[c.algorithm].needs_encoder else None,
+            progress=progress),
             results_root=str(layout.root), torch_threads=threads)
         for c in cells
     ]
@@ -377,15 +390,15 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     report = RunReport(layout.root)
     grid = suite.cells(config.seeds)
     check_finished_cells(layout, [c.id for c in grid], say)
-    encoder_spec = redo_other_encoder_cells(suite, config, layout, progress, say) if rerun_other_encoder else None
+    specs = redo_other_encoder_cells(suite, config, layout, progress, say) if rerun_other_encoder else {}
     for cell in grid:
         if layout.is_finished(cell.id):
             report.results.append(CellResult(cell.id, "skipped"))
             say(report.results[-1].line())
-    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos, encoder_spec)
-    current = encoder_spec or next((t.context.encoder_spec for t in tasks if t.context.encoder_spec), None)
-    current_sha = current["sha256"] if current else None
-    if note := mix_message(encoder_mix(cell_encoders(layout)), current_sha):
+    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos, specs)
+    current = {**{t.context.encoder_spec["key"]: t.context.encoder_spec["sha256"] for t in tasks
+                  if t.context.encoder_spec}, **{s["key"]: s["sha256"] for s in specs.values()}}
+    for note in encoder_notes(cell_encoders(layout), current):
         say(note)
     say(f"{suite.name}/{profile}: {len(tasks)} of {len(grid)} cells to run on {backend} "
         f"with {workers} worker(s) -> {layout.root}")
@@ -406,7 +419,7 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         report.outputs = redraw(layout.root, suite.figure_algorithms)
         if suite.after_run is not None:
             report.outputs += suite.after_run(layout.root, progress)
-        if note := mix_message(encoder_mix(cell_encoders(layout))):
+        for note in encoder_notes(cell_encoders(layout)):
             say(note)  # again at the end, where it is read
     report.wall_s = time.perf_counter() - started
     invocation.finish(**report.counts())

@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.transitions import (
     Transitions,
@@ -48,12 +49,15 @@ class GaifoRoundCallback(BaseCallback):
     each round (the trainer uses it to keep the best checkpoint).
     """
 
-    def __init__(self, disc: DiscriminatorTrainer, latent_dim: int, on_round=None, verbose: int = 0,
-                 time_limits: list[int] | None = None):
-        """time_limits: each env's episode time limit T [steps]; required for ``absorbing_mode="fixed_length"``."""
+    def __init__(self, disc: DiscriminatorTrainer | None, latent_dim: int, on_round=None, verbose: int = 0,
+                 time_limits: list[int] | None = None, config: GaifoConfig | None = None):
+        """time_limits: each env's episode time limit T [steps]; required for ``absorbing_mode="fixed_length"``.
+        disc None: PPO on the world's own reward (``reward_source="ground_truth"``, then ``config`` is given)."""
         super().__init__(verbose)
+        if disc is None and (config is None or config.reward_source != "ground_truth"):
+            raise ValueError("GaifoRoundCallback: a discriminator is needed unless gaifo.reward_source=ground_truth")
         self.disc = disc
-        self.config = disc.config
+        self.config = disc.config if disc is not None else config
         self.fixed_length = self.config.absorbing and self.config.absorbing_mode == "fixed_length"
         if self.fixed_length and time_limits is None:
             raise ValueError("gaifo.absorbing_mode=fixed_length needs each env's time limit; pass time_limits "

@@ -134,15 +134,19 @@ class GaifoTrainer(Trainer):
 
     checkpoint_prefix = "gaifo"
 
-    def __init__(self, config: GaifoConfig, env_fns: Sequence[Callable[[], gym.Env]], expert: Transitions,
+    def __init__(self, config: GaifoConfig, env_fns: Sequence[Callable[[], gym.Env]], expert: Transitions | None,
                  latent_dim: int, out_dir: str | Path, seed: int, ppo_class: type[PPO] = PPO,
                  time_limits: Sequence[int] | None = None,
                  selection_env_fns: Sequence[Callable[[], gym.Env]] | None = None,
                  selection_reset_seeds: Sequence[int] | None = None, **kwargs: Any):
-        """selection_env_fns / selection_reset_seeds: for ``best_by="deterministic_return"``, one eval-env
+        """expert: the demonstration's windows; None only with ``reward_source="ground_truth"`` (no D).
+        selection_env_fns / selection_reset_seeds: for ``best_by="deterministic_return"``, one eval-env
         factory per training world and its reset seed (default: the training factories, seeded from ``seed``)."""
         if len(env_fns) != config.n_envs:
             raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
+        if expert is None and config.reward_source != "ground_truth":
+            raise ValueError("GAIfO needs the demonstration's transitions; only gaifo.reward_source=ground_truth "
+                             "trains without one")
         super().__init__(config, out_dir, seed, **kwargs)
         self._env_fns = list(env_fns)
         self.expert, self.latent_dim, self.ppo_class = expert, int(latent_dim), ppo_class
@@ -170,7 +174,9 @@ class GaifoTrainer(Trainer):
                              f"({2 * self.latent_dim}); wrap the env in LatentHistoryWrapper with the same encoder "
                              "as the demonstration")
         self.time_limits = _time_limits(self.config, venv, self.given_time_limits)
-        self.disc = DiscriminatorTrainer(self.latent_dim, self.expert, self.config, seed=self.seed)
+        # PPO on the world's own reward (ground truth) may come without a demonstration: then there is no D
+        self.disc = (None if self.expert is None
+                     else DiscriminatorTrainer(self.latent_dim, self.expert, self.config, seed=self.seed))
         if self.config.best_by == "deterministic_return":
             self.selector = DeterministicSelector(self._selection_env_fns, self._selection_seeds)
 
@@ -184,7 +190,7 @@ class GaifoTrainer(Trainer):
     def callbacks(self, model: PPO) -> list[BaseCallback]:
         keeper = _Bookkeeper(self)
         self.rounds = GaifoRoundCallback(self.disc, self.latent_dim, on_round=keeper.on_round,
-                                         time_limits=self.time_limits)
+                                         time_limits=self.time_limits, config=self.config)
         if self.running_disc_return is not None:
             self.rounds._running_disc_return = self.running_disc_return
         return [self.rounds, keeper]  # rounds first: it relabels before anything reads the rollout
@@ -192,23 +198,26 @@ class GaifoTrainer(Trainer):
     # checkpoints: saved at a rollout start, right after the PPO update, with D as it was for that rollout
     def extra_state(self) -> dict[str, Any]:
         running = None if self.rounds is None else self.rounds._running_disc_return
-        return {"disc": self.disc.state_dict(), "bookkeeping": dict(self.state),
+        return {"disc": None if self.disc is None else self.disc.state_dict(), "bookkeeping": dict(self.state),
                 "running_disc_return": None if running is None else torch.from_numpy(running.copy())}
 
     def load_extra_state(self, extra: dict[str, Any] | None) -> None:
-        self.disc.load_state_dict(extra["disc"])
+        if self.disc is not None:
+            self.disc.load_state_dict(extra["disc"])
         self.state.update(extra["bookkeeping"])
         running = extra.get("running_disc_return")
         self.running_disc_return = None if running is None else running.numpy().astype(np.float64)
 
     def save_sidecar(self, stem: Path) -> None:
         with atomic_path(stem.with_name(stem.name + ".disc.pt")) as tmp:
-            torch.save({"disc": self.disc.state_dict(), "bookkeeping": dict(self.state)}, tmp)
+            torch.save({"disc": None if self.disc is None else self.disc.state_dict(),
+                        "bookkeeping": dict(self.state)}, tmp)
 
     def load_sidecar(self, stem: Path) -> None:
         path = stem.with_name(stem.name + ".disc.pt")
         payload = read_plain(path, "discriminator", "delete the run folder's final/ to retrain")
-        self.disc.load_state_dict(payload["disc"])
+        if self.disc is not None:
+            self.disc.load_state_dict(payload["disc"])
         self.state.update(payload["bookkeeping"])
 
     def select(self, model: PPO) -> tuple[PPO, dict[str, Any]]:
@@ -222,7 +231,8 @@ class GaifoTrainer(Trainer):
                        "best_step": self.state["best_step"], "selected": selected}
 
     def meta(self) -> dict[str, Any]:
-        return {"expert_transitions": int(len(self.expert)), "latent_dim": self.latent_dim}
+        return {"expert_transitions": 0 if self.expert is None else int(len(self.expert)),
+                "latent_dim": self.latent_dim}
 
 
 def train_gaifo_on_envs(
@@ -283,6 +293,7 @@ def train_gaifo(
     the number of worlds, env i runs world ``i % n_worlds`` (exactly balanced); otherwise every env is a
     WorldSwitchEnv drawing a world per episode (as VOILA trains). One discriminator sees the pooled
     transitions of all demonstrations. torch_threads: torch's thread count for the run (None: leave it).
+    With ``reward_source="ground_truth"`` ``demo_paths`` may be empty (PPO on the world's reward, no D).
     Returns the policy with the best on-policy return (see the module docstring).
     """
     from envs.demos import load_demo
@@ -290,12 +301,15 @@ def train_gaifo(
 
     if not train_worlds:
         raise ValueError("train_gaifo: train_worlds is empty; pass at least one world id, e.g. voila/Road-01-v0")
-    if not demo_paths:
+    ground_truth = config.reward_source == "ground_truth"
+    if not demo_paths and not ground_truth:
         raise ValueError("train_gaifo: demo_paths is empty; record one with `python -m envs record-demo`")
     train_worlds = list(train_worlds)
     demos = [load_demo(p, resolution=encoder.resolution_px) for p in demo_paths]
-    expert = expert_transitions([encoder.encode(d.frames) for d in demos], config.disc_frames,
-                                config.disc_frame_stride, [bool(d.meta.get("collided", False)) for d in demos])
+    # PPO on the world's reward without a demonstration (the oracle) has no discriminator to feed
+    expert = None if not demos else expert_transitions(
+        [encoder.encode(d.frames) for d in demos], config.disc_frames, config.disc_frame_stride,
+        [bool(d.meta.get("collided", False)) for d in demos])
     worlds = PolicyEnvs(rig=rig, encoder=encoder, max_episode_steps=config.max_episode_steps)
 
     def make_switching_env() -> gym.Env:

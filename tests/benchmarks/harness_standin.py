@@ -97,7 +97,7 @@ def train_line_encoded(ctx):
     """:func:`train_line` after "loading" the driver's shared encoder: records the spec it was given, as
     ``CellContext.load_encoder`` does (no weights exist: the tests fake the driver's spec)."""
     spec = ctx.encoder_spec
-    ctx.rae_used = {"key": spec["key"], "sha256": spec["sha256"], "folder": "standin"}
+    ctx.rae_used = {"key": spec["key"], "sha256": spec["sha256"], "folder": "standin", "seed": spec["seed"]}
     return train_line(ctx)
 
 
@@ -126,12 +126,14 @@ def install() -> None:
     SUITES["standin"] = suite()
     SUITES["standin-fail"] = suite("standin-fail", (Entry("line", "matched"), Entry("broken", "none")))
     SUITES["standin-enc"] = suite("standin-enc", (Entry("line-enc", "none"), Entry("line-ref", "none")))
+    SUITES["standin-enc2"] = suite("standin-enc2", (Entry("line-enc", "matched"), Entry("line-enc", "mismatched"),
+                                                    Entry("line-ref", "none")))
 
 
 def uninstall() -> None:
     for name in ("line", "line-ref", "line-enc", "broken"):
         ALGORITHMS.pop(name, None)
-    for name in ("standin", "standin-fail", "standin-enc"):
+    for name in ("standin", "standin-fail", "standin-enc", "standin-enc2"):
         SUITES.pop(name, None)
 
 

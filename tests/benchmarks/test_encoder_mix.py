@@ -21,17 +21,19 @@ def standin(monkeypatch):
     harness_standin.install()
     machine = {"sha256": SHA_A}
 
-    def fake_spec(suite, config, progress, say):  # the driver's RAE on "this machine" (no weights trained)
-        return {"world_ids": list(suite.train_worlds), "rig": "low", "seed": 0, "key": "standin-key",
-                "sha256": machine["sha256"], "cache_root": "/nowhere"}
+    def fake_spec(suite, config, progress, say, rae_seed=None):  # this machine's RAE draw (no weights trained)
+        rae_seed = config.rae_seed if rae_seed is None else rae_seed
+        key = "standin-key" if rae_seed == 0 else f"standin-key-{rae_seed}"
+        return {"world_ids": list(suite.train_worlds), "rig": "low", "seed": rae_seed, "key": key,
+                "sha256": machine["sha256"] if rae_seed == 0 else f"{rae_seed:x}" * 64, "cache_root": "/nowhere"}
 
     monkeypatch.setattr(run, "shared_encoder_spec", fake_spec)
     yield machine
     harness_standin.uninstall()
 
 
-def _run(results: Path, *extra: str) -> int:
-    return run.main(["--suite", "standin-enc", "--profile", "smoke", "--results-dir", str(results), "--quiet",
+def _run(results: Path, *extra: str, suite: str = "standin-enc") -> int:
+    return run.main(["--suite", suite, "--profile", "smoke", "--results-dir", str(results), "--quiet",
                      "--workers", "1", *extra])
 
 
@@ -81,3 +83,25 @@ def test_mix_message_names_each_encoder_most_used_first():
     assert line.index("bbbbbbbb... (2 cell(s)") < line.index("aaaaaaaa... (1 cell(s), e.g. c1)")
     assert mix_message({SHA_A: ["c1"]}) == mix_message({SHA_A: ["c1"]}, SHA_A) == ""
     assert mix_message({}, SHA_A) == ""
+
+
+def test_an_encoder_per_seed_is_shared_by_the_entries_of_a_seed_and_not_across_seeds(standin, tmp_path, capsys):
+    assert _run(tmp_path, "--seeds", "2", "--set", "encoder_per_seed=true", "--set", "eval.spawns=common",
+                suite="standin-enc2") == 0
+    assert _encoders_lines(capsys.readouterr().out) == []  # several draws by design, each with one weight
+    root = tmp_path / "standin-enc2" / "smoke"
+    encoders = pd.read_csv(root / "encoders.csv").set_index("cell")
+    key = {c: encoders.loc[c, "rae_key"] for c in encoders.index}
+    assert key["line-enc__matched__seed0"] == key["line-enc__mismatched__seed0"] == "standin-key"
+    assert key["line-enc__matched__seed1"] == key["line-enc__mismatched__seed1"] == "standin-key-1"
+    assert encoders.loc["line-enc__matched__seed1", "rae_seed"] == 1
+    # common spawns: every cell, of any entry and seed, met the same episodes on each world
+    summary = pd.read_csv(root / "summary.csv")
+    spawns = summary.groupby(["algorithm", "condition", "seed", "world"])["eval_seed"].apply(tuple)
+    assert spawns.groupby("world").nunique().tolist() == [1, 1] and spawns.size == 12  # 6 cells x 2 worlds
+
+
+def test_without_an_encoder_per_seed_every_seed_reads_the_one_draw(standin, tmp_path):
+    assert _run(tmp_path, "--seeds", "2", suite="standin-enc2") == 0
+    encoders = pd.read_csv(tmp_path / "standin-enc2" / "smoke" / "encoders.csv")
+    assert set(encoders["rae_key"]) == {"standin-key"} and set(encoders["rae_seed"]) == {0}

@@ -38,7 +38,7 @@ def test_cell_loads_the_drivers_rae_and_records_it(driver):
     frames = _frames(3)
     np.testing.assert_array_equal(loaded.encode(frames), encoder.encode(frames))
     assert ctx.rae_used == {"key": encoder.path.name, "sha256": ctx.encoder_spec["sha256"],
-                            "folder": str(encoder.path)}
+                            "folder": str(encoder.path), "seed": ctx.encoder_spec["seed"]}
 
 
 def test_worker_without_the_drivers_cache_fails_instead_of_training(driver, monkeypatch):

@@ -61,6 +61,17 @@ def test_eval_seeds_depend_on_seed_and_world_only():
     assert len(set(eval_seeds(0, "w", 5))) == 5
 
 
+def test_common_eval_seeds_are_one_list_per_world_whatever_the_training_seed():
+    common = eval_seeds(0, "w", 10, "common")
+    assert all(eval_seeds(s, "w", 10, "common") == common for s in range(1, 6))
+    assert common != eval_seeds(0, "v", 10, "common")
+    assert len(set(common)) == 10
+    assert not set(common) & {x for s in range(5) for x in eval_seeds(s, "w", 10)}  # not any seed's own list
+    assert eval_seeds(3, "w", 5, "common") == common[:5]  # more episodes extend the list
+    with pytest.raises(ValueError, match="unknown"):
+        eval_seeds(0, "w", 3, "shared")
+
+
 def _summary() -> pd.DataFrame:
     rows = []
     for algorithm, base in (("voila", 1.0), ("gaifo", 3.0)):

@@ -271,4 +271,5 @@ def test_selection_spawns_are_not_the_harness_evaluation_spawns():
     for seed in range(5):
         chosen = selection_seeds(seed, worlds)
         assert len(set(chosen)) == 2 and chosen == selection_seeds(seed, worlds)
-        assert not set(chosen) & {s for w in worlds for s in eval_seeds(seed, w, 50)}
+        for spawns in ("per-seed", "common"):
+            assert not set(chosen) & {s for w in worlds for s in eval_seeds(seed, w, 50, spawns)}
