@@ -32,18 +32,26 @@ from benchmarks.encoders import cell_encoders, write_encoders  # noqa: E402
 from benchmarks.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.suites import Cell  # noqa: E402
 from benchmarks.tables import (  # noqa: E402
+    BEHAVIOUR_LABELS,
+    BEHAVIOUR_METRICS,
+    behaviour_table,
     collect_summary,
     endings_table,
+    expert_key,
     hausdorff_table,
+    load_arrays,
+    oracle_note,
     short_world,
     time_limits,
+    write_behaviour,
     write_endings,
     write_tables,
 )
 from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
-          "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive"}
+          "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
+          "oracle": "tab:cyan", "oracle-ppo": "tab:pink"}
 CONDITION_STYLE = {"mismatched": "-", "matched": "--", "none": ":"}
 
 
@@ -422,25 +430,9 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def expert_key(world_id: str) -> str:
-    return world_id.replace("/", "__")
-
-
-def _load_arrays(path: Path, fix: str) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` (never unpickled); a truncated or corrupt file is a one-line
-    :class:`StoreError` naming it and ``fix``."""
-    import zipfile
-
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            return {key: data[key] for key in data.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-        raise StoreError(f"{path} is truncated or corrupt (or holds pickled objects); {fix}") from None
-
-
 def _load_experts(path: Path) -> dict[str, np.ndarray]:
     """Every array of ``experts.npz``; a truncated or corrupt file is a :class:`StoreError` naming it."""
-    return _load_arrays(path, "rerun python -m benchmarks.run with the same options (it rewrites it) or "
+    return load_arrays(path, "rerun python -m benchmarks.run with the same options (it rewrites it) or "
                               "delete it to draw no trajectory figures")
 
 
@@ -472,6 +464,52 @@ def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
     ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.tight_layout()
     return fig
+
+
+def behaviour_bars(behaviour: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:
+    """What the policies did, one panel per metric of :data:`benchmarks.tables.BEHAVIOUR_METRICS` present:
+    per split, one bar per entry with its 95% interval over seeds (hatched = matched, as :func:`entry_bars`).
+
+    behaviour: :func:`benchmarks.tables.behaviour_table` rows (the ``split = "all"`` rows are left out)."""
+    rows = behaviour[behaviour["split"].isin(list(SPLIT_NAMES))]
+    metrics = [m for m in BEHAVIOUR_METRICS if m in rows.columns and rows[m].notna().any()]
+    if rows.empty or not metrics:
+        raise ValueError("behaviour_bars: no split rows with a behaviour metric")
+    if entries is None:
+        entries = list(dict.fromkeys(zip(rows["algorithm"], rows["condition"], strict=True)))
+    entries = [e for e in entries if ((rows["algorithm"] == e[0]) & (rows["condition"] == e[1])).any()]
+    splits = [s for s in SPLIT_NAMES if (rows["split"] == s).any()]
+    n_cols = min(3, len(metrics))
+    n_rows = -(-len(metrics) // n_cols)
+    fig, axes = plt.subplots(n_rows, n_cols, figsize=((1.5 + 0.35 * len(entries) * len(splits)) * n_cols,
+                                                      3.2 * n_rows), squeeze=False)
+    for ax, metric in zip(axes.flat, metrics, strict=False):  # spare panels hidden below
+        as_mean = rows.rename(columns={metric: "mean_m", f"{metric}_ci_low": "ci_low_m",
+                                       f"{metric}_ci_high": "ci_high_m"})
+        _entry_bar_groups(ax, as_mean, entries, "split", splits)
+        ax.set_xticks(np.arange(len(splits)), [SPLIT_NAMES[s] for s in splits], fontsize=8)
+        ax.set_title(BEHAVIOUR_LABELS.get(metric, metric))
+    for ax in list(axes.flat)[len(metrics):]:
+        ax.set_visible(False)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 5), fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, 0.04 + 0.03 * (len(labels) // 5), 1, 1))
+    return fig
+
+
+def _behaviour(summary: pd.DataFrame, root: Path, entries: Sequence[tuple[str, str]] | None,
+               seed: int) -> list[Path]:
+    """``behaviour.{csv,md}`` and ``figures/behaviour_by_split.png`` of a summary with the behaviour columns
+    (none for a summary written before them)."""
+    behaviour = behaviour_table(summary, seed=seed)
+    if not any(m in behaviour.columns for m in BEHAVIOUR_METRICS):
+        return []
+    written = write_behaviour(behaviour, root, oracle_note(summary))
+    try:
+        figure = behaviour_bars(behaviour, entries)
+    except ValueError:  # every metric NaN (worlds the registry does not know, no stored paths)
+        return written
+    return [*written, _save(figure, Path(root) / "figures" / "behaviour_by_split.png")]
 
 
 def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
@@ -517,6 +555,7 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     written.append(_save(track_bars(table, algorithms), layout.figures / "hausdorff_per_world.png"))
     suite_entries = record.get("entries")
     entries = [tuple(e) for e in suite_entries] if suite_entries else None  # the suite's own order
+    written += _behaviour(summary, layout.root, entries, seed)
     written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
     if table["world"].astype(str).isin(["all train", "all heldout"]).any():
         written.append(_save(split_bars(table, entries), layout.figures / "hausdorff_by_split.png"))
@@ -525,7 +564,7 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     if experts_npz.is_file() and not from_summary:
         experts = _load_experts(experts_npz)
         first = summary[(summary["seed"] == summary["seed"].min()) & (summary["episode"] == 0)]
-        trajectories = {c: _load_arrays(layout.cell(c) / "trajectories.npz", f"rerun cell {c} (move its folder "
+        trajectories = {c: load_arrays(layout.cell(c) / "trajectories.npz", f"rerun cell {c} (move its folder "
                                         "out of runs/)") for c in layout.finished_cells()}
         for world, group in first.groupby("world", sort=False):
             if expert_key(world) not in experts:

@@ -5,6 +5,11 @@ split (``world = "all <split>"``) and one aggregate row (``world = split = "all"
 distance [m] and its interquartile mean (IQM), each with a 95% bootstrap interval over seeds: every seed
 is first scored by its mean over its episodes on a world (:mod:`benchmarks.metrics`), and split rows are
 stratified over their worlds. ``n_seeds`` and ``n_episodes`` say how much data each row rests on.
+
+The summary also carries what each episode did (:mod:`benchmarks.behaviour`, from the cells' stored
+trajectories, so a redraw adds them to committed folders without training): ``progress_m``, ``completed``,
+``parked``, ``cross_track_m``, ``ndtw`` and ``normalised_hausdorff``; ``behaviour.{csv,md}`` tables them
+per entry and split with the same seed-bootstrap intervals.
 """
 
 from __future__ import annotations
@@ -14,6 +19,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.behaviour import (
+    BEHAVIOUR_COLUMNS,
+    PARKED_PATH_M,
+    PARKED_WINDOW_STEPS,
+    behaviour_frame,
+    has_entry,
+    normalised_column,
+    normalised_score,
+)
 from benchmarks.metrics import SUMMARY_COLUMNS, summarise
 from benchmarks.store import EPISODE_COLUMNS, Layout, StoreError, verify_cell
 from core.atomic import atomic_write_text
@@ -22,7 +36,8 @@ TABLE_COLUMNS = ("algorithm", "condition", "world", "split", *SUMMARY_COLUMNS)
 
 
 def collect_summary(layout: Layout) -> pd.DataFrame:
-    """Concatenate ``runs/*/episodes.csv`` of every finished cell (one row per cell x world x episode).
+    """Concatenate ``runs/*/episodes.csv`` of every finished cell (one row per cell x world x episode), with
+    the behaviour columns (:func:`with_behaviour`) after the episode columns.
 
     Every cell is verified first (:func:`benchmarks.store.verify_cell`): a damaged one raises
     :class:`StoreError` naming it, so a summary never silently loses or mangles rows.
@@ -33,12 +48,75 @@ def collect_summary(layout: Layout) -> pd.DataFrame:
         more = f" (and {len(bad) - 1} more cell(s))" if len(bad) > 1 else ""
         raise StoreError(f"cell {bad[0][0]} is damaged: {bad[0][1]}{more}; rerun python -m benchmarks.run with "
                          "the same options: it moves damaged cells to runs/.corrupt/ and redoes them")
-    frames = [pd.read_csv(layout.cell(c) / "episodes.csv") for c in cells]
+    frames = [pd.read_csv(layout.cell(c) / "episodes.csv").assign(_cell=c) for c in cells]
     if not frames:
         return pd.DataFrame(columns=list(EPISODE_COLUMNS))
     summary = pd.concat(frames, ignore_index=True)
-    return summary.sort_values(["algorithm", "condition", "seed", "world", "episode"], kind="stable",
-                               ignore_index=True)
+    summary = summary.sort_values(["algorithm", "condition", "seed", "world", "episode"], kind="stable",
+                                  ignore_index=True)
+    return with_behaviour(summary, layout).drop(columns="_cell")
+
+
+def expert_key(world_id: str) -> str:
+    """The ``experts.npz`` key of a world: ``voila/Road-01-v0`` -> ``voila__Road-01-v0``."""
+    return world_id.replace("/", "__")
+
+
+def load_arrays(path: Path, fix: str) -> dict[str, np.ndarray]:
+    """Every array of an ``.npz`` (never unpickled); a truncated or corrupt file is a one-line
+    :class:`StoreError` naming it and ``fix``."""
+    import zipfile
+
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
+        raise StoreError(f"{path} is truncated or corrupt (or holds pickled objects); {fix}") from None
+
+
+def _expert_paths(layout: Layout) -> dict[str, np.ndarray]:
+    """World id -> the expert's path [M, 2] from the folder's ``experts.npz`` (none when it has none)."""
+    path = layout.root / "experts.npz"
+    if not path.is_file():
+        return {}
+    arrays = load_arrays(path, "rerun python -m benchmarks.run with the same options (it rewrites it)")
+    return {key.replace("__", "/", 1): xy for key, xy in arrays.items()}
+
+
+def _stored_paths(summary: pd.DataFrame, layout: Layout) -> list[np.ndarray | None]:
+    """Per summary row (its ``_cell`` and ``trajectory_key``), the stored path [T, 2], or None."""
+    paths, by_cell = [], {}
+    for cell, key in zip(summary["_cell"], summary["trajectory_key"], strict=True):
+        if cell not in by_cell:
+            npz = layout.cell(cell) / "trajectories.npz"
+            by_cell[cell] = load_arrays(npz, f"rerun cell {cell} (move its folder out of runs/)") \
+                if npz.is_file() else {}
+        paths.append(by_cell[cell].get(str(key)))
+    return paths
+
+
+def _limits_or_empty(summary: pd.DataFrame, layout: Layout) -> dict[str, int]:
+    """:func:`time_limits` of the folder's worlds with its ``eval.max_steps``; empty when a world is not
+    registered (the tests' stand-ins: no time limit known, no parked flag)."""
+    from benchmarks.store import read_json
+    from envs.registry import UnknownWorldError
+
+    record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
+    try:
+        return time_limits(summary, int(record.get("config", {}).get("eval", {}).get("max_steps", 0)))
+    except UnknownWorldError:
+        return {}
+
+
+def with_behaviour(summary: pd.DataFrame, layout: Layout) -> pd.DataFrame:
+    """``summary`` (episode rows with ``_cell``) plus :data:`benchmarks.behaviour.BEHAVIOUR_COLUMNS` from
+    the cells' trajectories and ``normalised_hausdorff`` (:func:`benchmarks.behaviour.normalised_score`:
+    NaN without ``oracle`` rows)."""
+    frame = behaviour_frame(summary, _stored_paths(summary, layout), _expert_paths(layout),
+                            _limits_or_empty(summary, layout))
+    summary = pd.concat([summary.drop(columns=[c for c in frame.columns if c in summary.columns]), frame], axis=1)
+    summary[normalised_column("hausdorff_m")] = normalised_score(summary)
+    return summary
 
 
 def hausdorff_table(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
@@ -178,3 +256,70 @@ def write_endings(endings: pd.DataFrame, root: Path) -> list[Path]:
               "(road: off its side of the road, or the route's end; a low Hausdorff distance says which).\n\n")
     atomic_write_text(paths[1], header + to_markdown(shown.rename(columns=lambda c: c.replace("_share", ""))))
     return paths
+
+
+BEHAVIOUR_METRICS = (*BEHAVIOUR_COLUMNS, normalised_column("hausdorff_m"))
+"""What :func:`behaviour_table` tables, in its column order."""
+BEHAVIOUR_LABELS = {"progress_m": "progress [m]", "completed": "completed", "parked": "parked",
+                    "cross_track_m": "cross-track [m]", "ndtw": "nDTW",
+                    "normalised_hausdorff": "normalised Hausdorff"}
+
+
+def behaviour_table(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
+    """Per (algorithm, condition, split) and overall (``split = "all"``): each of :data:`BEHAVIOUR_METRICS`
+    as the mean over seeds of each seed's mean (stratified over the worlds, as the Hausdorff tables) with
+    its 95% seed-bootstrap interval: columns ``algorithm, condition, split, n_seeds, n_episodes`` then
+    ``METRIC, METRIC_ci_low, METRIC_ci_high`` per metric present in ``summary`` (shares for ``completed``
+    and ``parked``). Empty when the summary has none of them (a summary written before they existed)."""
+    metrics = [m for m in BEHAVIOUR_METRICS if m in summary.columns]
+    keys = ["algorithm", "condition", "split"]
+    if summary.empty or not metrics:
+        return pd.DataFrame(columns=[*keys, "n_seeds", "n_episodes"])
+    parts = []
+    for split_rows in (summary, summary.assign(split="all")):
+        table = None
+        for metric in metrics:
+            stats = summarise(split_rows, keys, value=metric, seed=seed)
+            stats = stats.rename(columns={"mean_m": metric, "ci_low_m": f"{metric}_ci_low",
+                                          "ci_high_m": f"{metric}_ci_high"})
+            stats = stats[[*keys, "n_seeds", "n_episodes", metric, f"{metric}_ci_low", f"{metric}_ci_high"]]
+            if table is None:
+                table = stats
+            else:  # seeds and episodes as counted for the first metric (progress: every stored path)
+                table = table.merge(stats.drop(columns=["n_seeds", "n_episodes"]), on=keys, how="outer")
+        parts.append(table)
+    table = pd.concat(parts, ignore_index=True)
+    return table.sort_values(["algorithm", "condition"], kind="stable", ignore_index=True)
+
+
+def write_behaviour(behaviour: pd.DataFrame, root: Path, note: str = "") -> list[Path]:
+    """Write ``behaviour.csv`` (as :func:`behaviour_table` returns it) and ``behaviour.md`` (one row per
+    entry and split, ``mean [low, high]`` per metric) under ``root``; ``note`` goes under the header."""
+    root = Path(root)
+    paths = [root / "behaviour.csv", root / "behaviour.md"]
+    atomic_write_text(paths[0], behaviour.to_csv(index=False))
+    metrics = [m for m in BEHAVIOUR_METRICS if m in behaviour.columns]
+    shown = pd.DataFrame({"entry": behaviour["algorithm"] + " (" + behaviour["condition"] + ")",
+                          "split": behaviour["split"], "n_seeds": behaviour["n_seeds"]})
+    for metric in metrics:
+        shown[BEHAVIOUR_LABELS.get(metric, metric)] = [
+            "-" if np.isnan(m) else _interval_text(m, lo, hi)
+            for m, lo, hi in zip(behaviour[metric], behaviour[f"{metric}_ci_low"], behaviour[f"{metric}_ci_high"],
+                                 strict=True)]
+    header = ("What the policies did, from their stored trajectories: mean over seeds of each seed's mean over its "
+              "episodes (stratified over the split's worlds), 95% bootstrap interval over seeds. progress: "
+              "distance along the route or patrol loop at the episode's end [m]; completed: share that reached "
+              "the route's end or got round the loop; parked: share that ran to the time limit and moved under "
+              f"{PARKED_PATH_M} m in their last {PARKED_WINDOW_STEPS} steps; cross-track: mean distance of the path's points to the expert's "
+              "path [m]; nDTW: normalized dynamic time warping against the expert's path (1 = the same path; "
+              "Ilharco et al. 2019); normalised Hausdorff: (random - x) / (random - oracle) per world (0 = "
+              "random, 1 = the SAC oracle).\n\n" + (note + "\n\n" if note else ""))
+    atomic_write_text(paths[1], header + to_markdown(shown))
+    return paths
+
+
+def oracle_note(summary: pd.DataFrame) -> str:
+    """The one-line note a folder without ``oracle`` rows gets: its normalised scores are NaN."""
+    if has_entry(summary):
+        return ""
+    return "No `oracle` entry in this folder: the normalised score is NaN (it needs the oracle's distance)."
