@@ -245,7 +245,17 @@ def render_poses(env: Any, poses: np.ndarray, resolution_px: int, rig: Any) -> n
     """Frames uint8 [N, R, R, 3] of ``rig`` at each pose (time_s = step * dt, as ``diagnose.render_path``)."""
     base = env.unwrapped
     dt_s = float(base.dt_s)
-    return np.stack([base.render_pose(p, resolution_px, rig, time_s=i * dt_s) for i, p in enumerate(poses)])
+    if rig.handheld:  # the picture moves with time even where the pose does not
+        return np.stack([base.render_pose(p, resolution_px, rig, time_s=i * dt_s) for i, p in enumerate(poses)])
+    # a rigid rig sees the same picture at the same pose: a parked car is rendered once
+    seen: dict[bytes, np.ndarray] = {}
+    frames = []
+    for i, p in enumerate(poses):
+        key = np.asarray(p, np.float64).tobytes()
+        if key not in seen:
+            seen[key] = base.render_pose(p, resolution_px, rig, time_s=i * dt_s)
+        frames.append(seen[key])
+    return np.stack(frames)
 
 
 def imitator_rig(recipe: BankRecipe) -> Any:
