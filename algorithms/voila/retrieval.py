@@ -17,7 +17,6 @@ from collections.abc import Sequence
 import numpy as np
 from tqdm import tqdm
 
-from algorithms.voila.density import count_matches
 from algorithms.voila.detectors import Detector, Features
 
 
@@ -128,10 +127,8 @@ class ExpertRetriever:
 
     def match_counts(self, observation: Features, indices: Sequence[int] | np.ndarray) -> np.ndarray:
         """Matches of ``observation`` with each demo frame in ``indices`` -> int [len(indices)]."""
-        return np.asarray(
-            [count_matches(self.detector, observation, self.demo.features[i]) for i in indices],
-            dtype=np.int64,
-        )
+        # query side: the demo frames (density's convention, see algorithms.voila.density.count_matches)
+        return self.detector.count_matches_many([self.demo.features[i] for i in indices], observation)
 
     def _best(self, candidates: np.ndarray, counts: np.ndarray) -> int:
         """Most matches; ties -> higher match density (fewer demo keypoints), then the earliest frame.
@@ -158,3 +155,11 @@ class ExpertRetriever:
         counts = self.match_counts(observation, candidates)
         best = self._best(candidates, counts)
         return best, {int(i): int(c) for i, c in zip(candidates, counts, strict=True)}
+
+
+def reference_match_counts(detector: Detector, demo: DemoFeatures, observation: Features) -> np.ndarray:
+    """Matches of ``observation`` with every demo frame, one frame at a time through the detector's
+    reference count (``count_matches_reference`` where it has one) -> int [N]: the formulation
+    :meth:`ExpertRetriever.search_all` is tested and timed against."""
+    count = getattr(detector, "count_matches_reference", detector.count_matches)
+    return np.asarray([count(frame, observation) for frame in demo.features], dtype=np.int64)

@@ -3,15 +3,16 @@
     python -m benchmarks.speed envs     # env step vs bare pybullet render (issues 2, 3)
     python -m benchmarks.speed render   # road render: shadows, draw calls, texture sizes, tiles (issue 16)
     python -m benchmarks.speed reward   # VOILA reward vs bare keypoint detection (issue 4)
+    python -m benchmarks.speed reset-search  # the reward's first-frame demo search vs its per-frame reference
     python -m benchmarks.speed train    # VOILA training throughput vs plain SB3 SAC (issue 4)
     python -m benchmarks.speed gaifo    # GAIfO throughput vs plain SB3 PPO (issue 5)
     python -m benchmarks.speed harness  # suite wall time vs its cells' own time; --workers 2 vs 1 (issue 6)
     python -m benchmarks.speed resample # one render per step: what the policy RAE would see (issue 16)
 
-Each name is a module ``benchmarks.speed.<name>`` with ``main(argv: list[str]) -> int``.
+Each name is a module ``benchmarks.speed.<name>`` (dashes as underscores) with ``main(argv: list[str]) -> int``.
 """
 
-BENCHMARKS = ("envs", "render", "reward", "train", "gaifo", "harness", "resample")
+BENCHMARKS = ("envs", "render", "reward", "reset-search", "train", "gaifo", "harness", "resample")
 
 TIMING_RAE_TRAINING = {"n_frames": 256, "train_steps": 50, "batch_size": 32}
 """The timing runs train their RAE only as far as it must be to exist: its weights do not change a step's cost."""

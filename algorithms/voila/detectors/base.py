@@ -72,6 +72,11 @@ class Detector(abc.ABC):
             return 0
         return int(self.match(query, train).shape[0])
 
+    def count_matches_many(self, queries: Sequence[Features], train: Features) -> np.ndarray:
+        """``count_matches(q, train)`` for each q -> int64 [len(queries)]: one observation against many
+        frames (retrieval); detectors that can share work across the queries override it."""
+        return np.asarray([self.count_matches(query, train) for query in queries], dtype=np.int64)
+
 
 DETECTORS: dict[str, Callable[..., Detector]] = {}
 

@@ -110,6 +110,58 @@ class XFeatDetector(Detector):
     def count_matches(self, query: Features, train: Features) -> int:
         """len(match(query, train)) without building the rows (the reward only counts; called ~4x a step
         and once per demo frame at every reset)."""
+        return int(self.count_matches_many([query], train)[0])
+
+    def count_matches_reference(self, query: Features, train: Features) -> int:
+        """The same count through :meth:`_accepted`'s torch reductions: the formulation
+        :meth:`count_matches_many` is tested and timed against."""
         if len(query) == 0 or len(train) == 0:
             return 0
         return int(self._accepted(query, train)[0].sum())
+
+    def count_matches_many(self, queries: Sequence[Features], train: Features) -> np.ndarray:
+        """count_matches(q, train) for every q in ``queries`` -> int64 [len(queries)], equal to
+        :meth:`count_matches_reference` by construction.
+
+        Each query's similarity matrix [Q, T] comes from the same torch product as :meth:`_accepted`
+        (same operands, same layout, so the same float32 values), written into one buffer shared by all
+        queries; only the reductions change: torch's argmax / max with indices over a dimension cost
+        more than the product itself on these [~300, ~300] matrices, numpy's do not. Both return the
+        first maximal index on ties, so the accepted set is the same.
+        """
+        counts = np.zeros(len(queries), np.int64)
+        if len(train) == 0 or len(queries) == 0:
+            return counts
+        if self.mnn_ratio < 1.0:  # the ratio test's top-2 stays on the reference path
+            return np.asarray([self.count_matches_reference(q, train) for q in queries], np.int64)
+        torch = self._torch
+        train_t = torch.from_numpy(train.descriptors).T  # [D, T], the view _accepted multiplies by
+        buffer = torch.empty((max(len(q) for q in queries), len(train)), dtype=torch.float32)
+        for k, query in enumerate(queries):
+            if len(query) == 0:
+                continue
+            similarity = buffer[: len(query)]
+            torch.matmul(torch.from_numpy(query.descriptors), train_t, out=similarity)
+            counts[k] = _mutual_nn_count(similarity.numpy(), self.min_cossim)
+        return counts
+
+
+def _mutual_nn_count(similarity: np.ndarray, min_cossim: float) -> int:
+    """Query rows whose most similar train column has them as its most similar row (first index on
+    ties, as torch's argmax) with similarity > ``min_cossim``: float32 [Q, T] -> count.
+
+    The column side is only needed at the columns some row picked above the floor, so the column
+    maximum is taken over all rows (a contiguous reduction) and the first row reaching it is looked up
+    only in those columns.
+    """
+    rows = np.arange(similarity.shape[0])
+    best_train = similarity.argmax(axis=1)  # [Q]
+    best_sim = similarity[rows, best_train]
+    column_max = similarity.max(axis=0)  # [T]
+    candidates = np.flatnonzero((best_sim > min_cossim) & (best_sim == column_max[best_train]))
+    if candidates.size == 0:
+        return 0
+    columns = best_train[candidates]
+    # first row reaching each candidate column's maximum: equal to the candidate unless an earlier row ties
+    first_row = (similarity[:, columns] == column_max[columns]).argmax(axis=0)
+    return int(np.count_nonzero(first_row == candidates))
