@@ -433,7 +433,8 @@ def kendall_tau(returns: np.ndarray, progress: np.ndarray) -> tuple[float, float
 
 
 def summarise_reward(group: pd.DataFrame) -> dict[str, Any]:
-    """One reward on one bank (rows of :func:`returns_rows`): tau, expert best, parking vs the expert."""
+    """One reward on one bank (rows of :func:`returns_rows`): tau, whether no rollout earns more than the
+    expert (``expert_best``; ``above_expert`` counts those that do), each parking rollout vs the expert."""
     tau, p = kendall_tau(group["return"].to_numpy(float), group["true_progress_m"].to_numpy(float))
     expert = group[group["kind"] == "expert"]
     if len(expert) != 1:
@@ -442,7 +443,9 @@ def summarise_reward(group: pd.DataFrame) -> dict[str, Any]:
     others = group[group["kind"] != "expert"]
     best = group.loc[group["return"].idxmax()]
     out: dict[str, Any] = {"kendall_tau": tau, "tau_p": p, "expert_return": expert_return,
-                           "expert_best": bool((others["return"] < expert_return).all()),
+                           # ties allowed: an offset drive has the expert's progress, so the oracle ties it
+                           "expert_best": bool((others["return"] <= expert_return).all()),
+                           "above_expert": int((others["return"] > expert_return).sum()),
                            "best_rollout": str(best["rollout"])}
     parks = group[group["kind"] == "park"]
     for _, row in parks.iterrows():
@@ -508,10 +511,11 @@ def markdown_report(summary: pd.DataFrame, cameras: pd.DataFrame | None = None, 
         for camera, group in named.groupby("camera", sort=False):
             info = _camera_info(cams, world, camera)
             lines += [f"### {camera} demonstration{info}", "",
-                      "| reward | tau | expert best | best rollout | parking |", "| --- | --- | --- | --- | --- |"]
+                      "| reward | tau | expert best | above expert | best rollout | parking |",
+                      "| --- | --- | --- | --- | --- | --- |"]
             for _, row in group.iterrows():
                 lines.append(f"| {row['reward']} | {_fmt(row['kendall_tau'])} | {_fmt(row['expert_best'])} | "
-                             f"{row['best_rollout']} | {parking_verdict(row)} |")
+                             f"{row['above_expert']} | {row['best_rollout']} | {parking_verdict(row)} |")
             lines.append("")
         sweep = rows[rows["camera"].astype(str).str.startswith("h")]
         if len(sweep):
