@@ -127,13 +127,22 @@ def _train_oracle_ppo(ctx: CellContext) -> Any:
 def _evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list[int]) -> list[EvalEpisode]:
     from algorithms.common.evaluation import evaluate_policy_on_world
 
+    policy_fn = trained.policy_fn
+    if ctx.config.eval.actions == "stochastic":
+        if trained.sample_fn is None:
+            raise ValueError(f"{ctx.algorithm}: eval.actions=stochastic, but its policy has no distribution to "
+                             "sample; use eval.actions=deterministic")
+        policy_fn = trained.sample_fn
     episodes = []
     for seed in seeds:  # one call per seed: every algorithm sees the same spawns on a world
         kwargs: dict[str, Any] = {"make_env": trained.make_eval_env}
         if ctx.config.eval.max_steps:
             kwargs["max_steps"] = ctx.config.eval.max_steps
-        (traj,) = evaluate_policy_on_world(trained.policy_fn, world_id, ctx.imitator_rigs[world_id], 1, seed,
-                                           **kwargs)
+        if ctx.config.eval.actions == "stochastic":
+            import torch
+
+            torch.manual_seed(seed)  # the sampled actions depend on the episode only, not on what ran before
+        (traj,) = evaluate_policy_on_world(policy_fn, world_id, ctx.imitator_rigs[world_id], 1, seed, **kwargs)
         episodes.append(EvalEpisode(np.asarray(traj.xy, dtype=np.float64), bool(traj.collided),
                                     int(traj.length_steps), float(traj.return_)))
     return episodes

@@ -101,17 +101,19 @@ class CurveEntry:
 
     @property
     def steps_per_budget_step(self) -> int:
-        """Environment steps per budget step: GAIfO gets ten times VOILA's (paper Sec. V), references 0."""
-        if self.algorithm == "gaifo":
-            return GAIFO_STEPS_PER_VOILA_STEP
-        return 0 if self.condition == "none" else 1
+        """Environment steps per budget step: the PPO learners (GAIfO, ``oracle-ppo``) get ten times VOILA's
+        (paper Sec. V), the SAC learners one, untrained references 0."""
+        return {"gaifo": GAIFO_STEPS_PER_VOILA_STEP, "voila": 1, None: 0}[get_algorithm(self.algorithm).budget]
 
 
 CURVES: tuple[CurveEntry, ...] = (
     *(CurveEntry("road", a, c) for a in ("voila", "survival", "gaifo") for c in ("matched", "mismatched")),
+    CurveEntry("road", "oracle", "none"),  # VOILA's SAC on the true progress: it sizes the road's budget
+    CurveEntry("road", "oracle-ppo", "none"),
     CurveEntry("road", "random", "none"),
-    CurveEntry("road", "straight", "none"),  # the zero action: a learner must beat it too (session 7)
+    CurveEntry("road", "straight", "none"),  # the zero action: a learner must beat it too
     CurveEntry("hallway", "voila", "mismatched"),  # camera VOILA from the human's hand-held video (Table I)
+    CurveEntry("hallway", "oracle", "none"),  # sizes the hallway's budget
     CurveEntry("hallway", "random", "none"),
 )
 FLATTEN_ALGORITHM = "voila"
@@ -125,7 +127,8 @@ def curve_suite(domain: str, entries: Sequence[CurveEntry]) -> Suite:
     worlds = DOMAIN_WORLDS[domain]
     picked = tuple(Entry(e.algorithm, e.condition) for e in entries if e.domain == domain)
     return Suite(f"{SUITE_DIR}-{domain}", f"budget-sizing learning curves on the {domain} training worlds",
-                 worlds, worlds, picked, figure_algorithms=tuple(dict.fromkeys(e.algorithm for e in picked)))
+                 worlds, worlds, picked, figure_algorithms=tuple(dict.fromkeys(e.algorithm for e in picked)),
+                 domain=domain)
 
 
 def select_curves(only: str | None, domains: str | None) -> tuple[CurveEntry, ...]:
@@ -267,9 +270,9 @@ def _check_resume(meta: dict[str, Any], expected_steps: int, cell: str) -> None:
                            f"{expected_steps}; add the file it reloaded to benchmarks.budget.FINAL_MODELS")
 
 
-def _budgets_of(condition: str, budgets: Sequence[int]) -> tuple[int, ...]:
-    """A reference (condition ``none``) does not train: it is evaluated once, at budget 0."""
-    return (REFERENCE_BUDGET,) if condition == "none" else tuple(budgets)
+def _budgets_of(algorithm: str, budgets: Sequence[int]) -> tuple[int, ...]:
+    """An untrained reference is evaluated once, at budget 0; a learner (the oracles too) at every budget."""
+    return (REFERENCE_BUDGET,) if get_algorithm(algorithm).budget is None else tuple(budgets)
 
 
 def run_curve(task: CurveTask) -> CurveResult:
@@ -280,7 +283,7 @@ def run_curve(task: CurveTask) -> CurveResult:
     ct, ctx = task.cell, task.cell.context
     layout = Layout(Path(ct.results_root))
     result = CurveResult(ct.cell_id, task.domain, "skipped")
-    budgets = _budgets_of(ctx.condition, task.budgets)
+    budgets = _budgets_of(ctx.algorithm, task.budgets)
     if all(layout.is_finished(budget_cell_id(ct.cell_id, b)) for b in budgets):
         return result
     lock = CellLock.acquire(layout.lock(ct.cell_id), stale_after_s=ct.stale_after_s)
@@ -465,6 +468,86 @@ def flattening_budget(budgets: Sequence[int], means_m: Sequence[float], abs_tol_
     return None
 
 
+ORACLE_SHARE = 0.9
+"""A domain's budget is where its oracle's training-world curve first reaches this share of its best
+normalised score (its best improvement over random among the budgets tried)."""
+
+
+def oracle_budget(budgets: Sequence[int], oracle_m: Sequence[float], random_m: float,
+                  share: float = ORACLE_SHARE) -> int | None:
+    """The smallest budget whose normalised score reaches ``share`` of the best one, or None.
+
+    budgets [K] increasing, oracle_m [K] the oracle's mean distance to the expert path there (lower is
+    better), random_m the random reference's. Normalised score at k: (random_m - oracle_m[k]) /
+    (random_m - min(oracle_m)); None when the oracle never beats random (nothing learned to size on) or a
+    mean is missing.
+    """
+    b = np.asarray(budgets, dtype=float)
+    m = np.asarray(oracle_m, dtype=float)
+    if b.shape != m.shape or b.ndim != 1 or len(b) == 0:
+        raise ValueError(f"oracle_budget: budgets {b.shape} and means {m.shape} must be equal non-empty 1-d arrays")
+    if not (np.all(np.isfinite(m)) and np.isfinite(random_m)):
+        return None
+    best_gain = random_m - m.min()
+    if best_gain <= 0:
+        return None
+    reached = (random_m - m) >= share * best_gain
+    return int(b[int(np.argmax(reached))])
+
+
+DOMAIN_SUITES = {"road": "mismatch", "hallway": "hallway"}
+"""The suite whose wall time bounds each domain's budget."""
+
+
+def oracle_suggestion(table: pd.DataFrame, costs: StepCosts, bound_config: ExperimentConfig | None = None
+                      ) -> dict[str, dict[str, Any]]:
+    """Per domain with an ``oracle`` curve and a ``random`` reference: the oracle's 90% budget, the wall
+    bound of the domain's suite, the smaller of the two and which applied.
+
+    table: :func:`curve_table` rows. bound_config: the config the bound is computed for (default: the
+    ``standard`` profile of that domain, 5 seeds)."""
+    out: dict[str, dict[str, Any]] = {}
+    for domain, suite_name in DOMAIN_SUITES.items():
+        rows = table[table["domain"] == domain]
+        oracle = rows[rows["algorithm"] == "oracle"].sort_values("budget_steps")
+        random = rows[rows["algorithm"] == "random"]
+        if oracle.empty or random.empty:
+            continue
+        random_m = float(random["mean_m"].iloc[0])
+        budgets, means = oracle["budget_steps"].astype(int).tolist(), oracle["mean_m"].tolist()
+        at_90 = oracle_budget(budgets, means, random_m)
+        config = (copy.deepcopy(bound_config) if bound_config is not None
+                  else resolve_config("standard", domain=domain))
+        config.override("seeds", BOUND_SEEDS)
+        suite = get_suite(suite_name)
+        bound = largest_budget_within(WALL_BOUND_H, suite, config, BOUND_WORKERS, costs)
+        if at_90 is None:
+            chosen, rule = None, "the oracle does not beat random at any budget tried: nothing to size on"
+        elif at_90 <= bound:
+            chosen, rule = at_90, f"where the oracle reaches {ORACLE_SHARE:.0%} of its best normalised score"
+        else:
+            chosen, rule = bound, (f"the wall-time bound ({suite_name}, {BOUND_SEEDS} seeds, {BOUND_WORKERS} "
+                                   f"workers, <= {WALL_BOUND_H:g} h) is below the oracle's {ORACLE_SHARE:.0%} budget")
+        out[domain] = {"oracle_budgets": budgets, "oracle_mean_m": means, "random_mean_m": random_m,
+                       "best_oracle_m": float(min(means)), "oracle_90_steps": at_90, "bound_steps": bound,
+                       "standard_voila_steps": chosen, "rule": rule,
+                       "estimated_suite_h": (suite_wall_s(suite, config, chosen, BOUND_WORKERS, costs) / 3600
+                                             if chosen else None)}
+    return out
+
+
+def oracle_suggestion_text(per_domain: dict[str, dict[str, Any]]) -> list[str]:
+    """One line per domain of :func:`oracle_suggestion`."""
+    lines = []
+    for domain, d in per_domain.items():
+        curve = ", ".join(f"{b}: {m:.1f} m" for b, m in zip(d["oracle_budgets"], d["oracle_mean_m"], strict=True))
+        chosen = (f"{d['standard_voila_steps']} SAC steps (suite ~{d['estimated_suite_h']:.1f} h)"
+                  if d["standard_voila_steps"] else "none")
+        lines.append(f"{domain}: oracle {curve} (random {d['random_mean_m']:.1f} m); {ORACLE_SHARE:.0%} budget "
+                     f"{d['oracle_90_steps']}, wall bound {d['bound_steps']}: standard {chosen}, {d['rule']}")
+    return lines
+
+
 # -- what a suite costs ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StepCosts:
@@ -580,7 +663,8 @@ def suggestion(table: pd.DataFrame, costs: StepCosts, bound_config: ExperimentCo
             chosen, which = bound, "the wall-time bound (VOILA still improving)"
         else:
             chosen, which = largest, "the largest budget tried: VOILA had not flattened, try larger budgets"
-    return {"flatten_by_condition": flat, "flatten_steps": flatten, "flatten_note": flat_note,
+    return {"by_oracle": oracle_suggestion(table, costs, bound_config),
+            "flatten_by_condition": flat, "flatten_steps": flatten, "flatten_note": flat_note,
             "budgets_tried": tried, "bound_steps": bound, "bound": f"mismatch with controls, {BOUND_SEEDS} seeds, "
             f"{BOUND_WORKERS} workers, <= {WALL_BOUND_H:g} h", "costs": dataclasses.asdict(costs),
             "standard_voila_steps": chosen, "standard_gaifo_steps": GAIFO_STEPS_PER_VOILA_STEP * chosen,
@@ -602,6 +686,8 @@ def suggestion_text(s: dict[str, Any]) -> str:
         if s["standard_voila_steps"] else
         "suggested standard budget: none: not even 500 SAC steps fit the bound at these step costs "
         "(measured on a loaded machine? rerun the curves on an idle one, or raise the bound)",
+        *(["per domain, by the oracle (the rule of the paired protocol):",
+           *("  " + line for line in oracle_suggestion_text(s.get("by_oracle", {})))] if s.get("by_oracle") else []),
     ])
 
 

@@ -17,6 +17,7 @@ from algorithms.voila.config import VoilaConfig
 from core.config import Config, added_later, require
 
 EVAL_SPAWNS = ("common", "per-seed")
+EVAL_ACTIONS = ("deterministic", "stochastic")
 
 
 @dataclasses.dataclass
@@ -33,7 +34,12 @@ class EvalConfig(Config):
     entries pair by construction; ``per-seed`` = spawns drawn from the training seed and the world (the
     protocol of the results made before ``common`` existed: entries of one seed shared spawns, seeds did not)."""
 
+    actions: str = added_later("deterministic")
+    """How a learned policy acts in evaluation: ``deterministic`` (its mean action, the default) or
+    ``stochastic`` (actions sampled from its distribution, as it acted while training)."""
+
     def validate(self) -> None:
+        require(self.actions in EVAL_ACTIONS, f"eval.actions must be one of {EVAL_ACTIONS}, got {self.actions!r}")
         require(self.episodes_per_world >= 1,
                 f"eval.episodes_per_world must be >= 1, got {self.episodes_per_world}")
         require(self.max_steps >= 0, f"eval.max_steps must be >= 0 (0 = the world's limit), got {self.max_steps}")

@@ -1,4 +1,5 @@
-"""Profiles scale budgets, never the method: ``smoke``, ``quick``, ``standard`` and ``paper``.
+"""Profiles scale budgets and the evaluation protocol, never the method: ``smoke``, ``quick``, ``standard``
+(the paired protocol), ``standard-v1`` (the protocol of the first reruns) and ``paper``.
 
 Profiles that make claims (``quick``, ``paper``) run at least 5 seeds (:data:`benchmarks.claims.MIN_SEEDS`);
 ``smoke`` runs 1 and its claims say "too few seeds". The controls (``survival``, ``voila-shuffled``) use
@@ -12,7 +13,7 @@ SAC steps); a ``--set voila.total_steps=N`` without a ``gaifo.total_steps`` keep
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from benchmarks.config import ExperimentConfig
@@ -31,6 +32,13 @@ class Profile:
     name: str
     description: str
     settings: dict[str, Any]
+    domain_settings: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Per domain (a suite's ``domain``: ``road``, ``hallway``), keys applied over ``settings``: budgets sized
+    on each domain's own learning curves."""
+
+    def settings_for(self, domain: str | None) -> dict[str, Any]:
+        """``settings`` with ``domain``'s keys applied over them (None: the domain-free settings)."""
+        return {**self.settings, **self.domain_settings.get(domain or "", {})}
 
 
 SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing", {
@@ -52,12 +60,12 @@ SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing"
     "eval.episodes_per_world": 1, "eval.max_steps": 0,
 })
 
-# Sized from measured costs on this 2-core machine (session 2): VOILA trains at ~10-12 SAC steps/s on one
+# Sized from measured costs on this 2-core machine: VOILA trains at ~10-12 SAC steps/s on one
 # core (two renders, XFeat against 3 demo frames, one SAC gradient step per env step), so 4000 steps is
 # ~6-7 min per cell; on Road-01 returns were still rising at 4000 steps (episodes.csv: mean return -3.8 in
 # the first 500 steps, 9.4 at 2500-3000; expert ~31). GAIfO keeps 10x the steps (40k PPO steps, ~6 min).
 # Evaluation: 3 episodes per world. Seeds: 5, the fewest benchmarks.claims gives a verdict on (claims are
-# judged over seeds, issue 16; at 3 seeds they print "too few seeds"). With the controls (issue 11, run
+# judged over seeds; at 3 seeds they print "too few seeds"). With the controls (run
 # like VOILA at VOILA's budget) `mismatch` is 40 learned cells + references, about 2.5-3 h with --workers 2
 # (at 3 seeds and without controls it was 12 cells in ~50 min: results/REPORT.md); `hallway` 35 cells.
 QUICK = Profile("quick", "the paper's qualitative claims on a 2-core machine in a few hours per suite", {
@@ -83,31 +91,42 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
     "eval.episodes_per_world": 5, "eval.max_steps": 0,
 })
 
-# `standard` (issue 15): the budget the claims are rerun at, chosen from the learning curves of
-# `python -m benchmarks.budget --profile quick --seeds 2 --steps 1000,2000,4000,8000 --domains road`
-# (results/budget-curves/quick/, README and suggestion.md there; session 8, on the road as session 7 left it)
-# as the SMALLER of
-#   (a) where VOILA's road curve flattens (both conditions; no later budget better by > max(1 m, 5%)):
-#       matched flattens at 4000 (1000: 56.0 m, 2000: 62.4, 4000: 21.2, 8000: 26.6; 2 seeds), mismatched at
-#       2000 (62.5, 47.9, 52.1, 52.3), so (a) = 4000; and
-#   (b) the largest budget whose `mismatch` suite (VOILA, GAIfO, both controls, both conditions, references;
-#       5 seeds, 3 episodes on each of 12 tracks) runs in <= 2 hours on an idle 2-core machine with
-#       --workers 2 (benchmarks.budget.largest_budget_within): 6000 SAC steps at the step costs the curve run
-#       measured in CPU seconds (benchmarks.budget.StepCosts' defaults).
-# (a) applied: 4000 SAC / 40,000 PPO steps, the quick profile's budgets, so `standard` is `quick` (same
-# config hash). Session 6 had sized it at 1000 steps on the old spawns, where the bound applied (eval
-# episodes of 173 steps at 24 ms, SAC 117 ms per step); those results are in results/archive/.
+# `standard-v1`: the protocol of the results made before the oracle and the paired protocol existed (kept
+# so their folders, results/<suite>/standard-v1/, still resume and redraw). Its budget was chosen from
+# VOILA's road learning curves (`python -m benchmarks.budget --profile quick --seeds 2 --steps
+# 1000,2000,4000,8000 --domains road`, results/budget-curves/quick/) as the smaller of where VOILA's curve
+# flattens (4000: matched 56.0 / 62.4 / 21.2 / 26.6 m at 1000-8000 steps, 2 seeds) and the largest budget whose
+# `mismatch` suite runs in <= 2 hours on 2 cores (6000): 4000 SAC / 40,000 PPO steps, the quick profile's.
+# Evaluation: 3 episodes per world from spawns drawn per training seed; one RAE draw for every cell.
 STANDARD_FLATTENS_AT_STEPS = 4000
-"""Where VOILA's road curve flattened in the session-8 curves (bound (a) above)."""
-STANDARD_VOILA_STEPS = STANDARD_FLATTENS_AT_STEPS
-STANDARD = Profile("standard", "issue 15's rerun budget: where VOILA's road learning curve flattens, inside the "
-                   f"2-hour bound on 2 cores ({STANDARD_VOILA_STEPS} SAC steps)", {
+"""Where VOILA's road curve flattened (the budget of ``standard-v1``)."""
+STANDARD_V1 = Profile("standard-v1", "the first rerun protocol: VOILA's road curve budget (4000 SAC steps), 3 "
+                      "episodes per world, one encoder draw", {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
-    "voila.total_steps": STANDARD_VOILA_STEPS,
-    "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS,
+    "voila.total_steps": STANDARD_FLATTENS_AT_STEPS,
+    "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_FLATTENS_AT_STEPS,
 })
 
-PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, STANDARD, PAPER)}
+# `standard`: the paired protocol. Every entry of a suite meets the same evaluation episodes (10 per world
+# from one spawn list per world, whatever the training seed) and seed s of every encoder-using entry reads
+# the RAE draw s, so differences between entries pair by seed and seed intervals include the encoder's
+# variance. Budgets per domain: see STANDARD_BUDGET_RULE.
+STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": STANDARD_FLATTENS_AT_STEPS}
+"""VOILA's (SAC) budget per domain in ``standard``; GAIfO's is ten times."""
+STANDARD_BUDGET_RULE = ("the oracle curves are not run yet: both domains keep VOILA's road-curve budget (4000 SAC "
+                        "steps) until `python -m benchmarks.budget` with the oracle entries sizes them")
+"""Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
+STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episodes per world, an encoder draw per "
+                   "seed, budgets per domain (road/hallway " + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values())
+                   + " SAC steps)", {
+    **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
+    "eval.episodes_per_world": 10, "eval.spawns": "common", "encoder_per_seed": True,
+    "voila.total_steps": STANDARD_VOILA_STEPS["road"],
+    "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS["road"],
+}, domain_settings={d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps}
+                    for d, steps in STANDARD_VOILA_STEPS.items()})
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, STANDARD_V1, STANDARD, PAPER)}
 
 
 def get_profile(name: str) -> Profile:
@@ -123,11 +142,12 @@ def parse_set(items: list[str] | None) -> dict[str, str]:
 
 
 def resolve_config(profile: Profile | str, overrides: dict[str, Any] | None = None,
-                   seeds: int | None = None) -> ExperimentConfig:
-    """Code defaults < ``profile`` < ``overrides`` (dotted keys) < ``seeds``; validated at every step."""
+                   seeds: int | None = None, domain: str | None = None) -> ExperimentConfig:
+    """Code defaults < ``profile`` (with ``domain``'s keys, e.g. its budget) < ``overrides`` (dotted keys) <
+    ``seeds``; validated at every step."""
     profile = get_profile(profile) if isinstance(profile, str) else profile
     config = ExperimentConfig()
-    config.apply(profile.settings)
+    config.apply(profile.settings_for(domain))
     overrides = dict(overrides or {})
     config.apply(overrides)
     if "voila.total_steps" in overrides and "gaifo.total_steps" not in overrides:

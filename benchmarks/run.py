@@ -527,8 +527,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         profile = get_profile(args.profile)
-        config = resolve_config(profile, parse_set(args.overrides), seeds=args.seeds)
         suite = get_suite(args.suite or "mismatch")
+        config = resolve_config(profile, parse_set(args.overrides), seeds=args.seeds, domain=suite.domain)
         if args.worlds:
             suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
         if args.only:

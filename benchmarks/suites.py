@@ -8,19 +8,21 @@
   mismatch from the robot's own demonstration, suboptimal and random references; evaluated on the training
   floor and on the perturbed and other-floor deployments.
 - ``smoke``: the smallest grid that exercises every stage (CI, ``make test``).
-- ``height-sweep`` (issue 15, no paper has it): on the road, demonstrations from cameras at
+- ``height-sweep`` (no paper has it): on the road, demonstrations from cameras at
   :data:`HEIGHT_SWEEP_M` (1.2 m = the car's own pose, up to 4.4 m; pitch as ``envs.road.sweep_rig``),
   VOILA and GAIfO trained from each (condition ``height-2.0m`` etc.) with both controls at every height,
   evaluated on the held-out tracks only.
   ``python -m benchmarks.heights RESULTS/height-sweep/PROFILE`` adds the reward diagnostics per height
   and the sweep figure.
 
-Every suite with VOILA (latent) also runs its controls under each of VOILA's conditions (issue 11):
+Every suite with VOILA (latent) also runs its controls under each of VOILA's conditions:
 ``survival`` (constant alive bonus, VOILA's done events) and ``voila-shuffled`` (the demonstration's
 frames in a random order), trained, evaluated and drawn like VOILA.
 
+Every suite runs the oracles (``oracle``: VOILA's SAC, ``oracle-ppo``: GAIfO's PPO, each on the world's own
+progress reward with no demonstration): what each learner reaches at the budget when its reward is right.
 Road suites also run the no-training ``expert`` (from randomised spawns: the floor a perfect imitator
-reaches) and ``random`` references for context. Adding an algorithm or a world is one entry below.
+reaches), ``random`` and ``straight`` references for context. Adding an algorithm or a world is one entry below.
 """
 
 from __future__ import annotations
@@ -101,6 +103,8 @@ class Suite:
     provider: WorldProvider = field(default_factory=EnvsProvider, compare=False, repr=False)
     after_run: Callable[[Path, bool], list[Path]] | None = field(default=None, compare=False, repr=False)
     """Suite-specific outputs drawn after the summary and figures: (results folder, progress) -> paths written."""
+    domain: str = "road"
+    """``road`` or ``hallway``: which of a profile's per-domain settings (budgets) the suite runs with."""
 
     def cells(self, seeds: int) -> list[Cell]:
         """The grid: every entry x seeds 0..seeds-1, entry-major (all seeds of one entry together)."""
@@ -118,15 +122,20 @@ def _controls(conditions: tuple[str, ...]) -> tuple[Entry, ...]:
     return tuple(Entry(a, c) for a in CONTROLS for c in conditions)
 
 
-ROAD_REFERENCES = (Entry("expert", "none"), Entry("random", "none"), Entry("straight", "none"))
-"""The road's untrained references: the demonstrator, a random network, and the zero action (driving
-straight ahead, which the road's spawns make fail; a learner must beat all but the expert)."""
+ORACLES = (Entry("oracle", "none"), Entry("oracle-ppo", "none"))
+"""The learned references: VOILA's SAC and GAIfO's PPO on the world's own task reward (progress), no
+demonstration, each at its learner's budget: the ceiling each learner can reach when the reward is right."""
+
+ROAD_REFERENCES = (*ORACLES, Entry("expert", "none"), Entry("random", "none"), Entry("straight", "none"))
+"""The road's references: the two oracles, and untrained ones: the demonstrator, a random network, and the
+zero action (driving straight ahead, which the road's spawns make fail; a learner must beat all but the
+expert and the oracles)."""
 
 
 def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
     return Suite(name, description, ROAD_TRAIN, ROAD_ALL, learned + _controls(conditions) + ROAD_REFERENCES,
-                 figure_algorithms=("voila", "gaifo", *CONTROLS))
+                 figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo"))
 
 
 class HeightSweepProvider(EnvsProvider):
@@ -158,14 +167,14 @@ def _height_sweep_outputs(root: Path, progress: bool) -> list[Path]:
 def _height_sweep() -> Suite:
     conditions = tuple(height_condition(h) for h in HEIGHT_SWEEP_M)
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
-    # both controls at every height (issue 11's rule for every suite): the survival bonus (VOILA's mean F
+    # both controls at every height (as in every suite): the survival bonus (VOILA's mean F
     # along the expert path) and the 10-match rule both change with the demonstration's height
     return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, both "
                  "controls; held-out tracks; ends with the reward diagnostics per height and the sweep figure "
                  "(python -m benchmarks.heights redraws them)",
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
                  learned + _controls(conditions) + ROAD_REFERENCES,
-                 figure_algorithms=("voila", "gaifo", *CONTROLS), provider=HeightSweepProvider(),
+                 figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo"), provider=HeightSweepProvider(),
                  after_run=_height_sweep_outputs)
 
 
@@ -178,8 +187,9 @@ SUITES: dict[str, Suite] = {
         Suite("hallway", "hallway patrol with human-video demos and deployments (paper Table I)",
               HALLWAY_TRAIN, HALLWAY_ALL,
               (Entry("voila", "mismatched"), Entry("voila-lidar", "matched"), Entry("voila", "matched"),
-               *_controls(("mismatched", "matched")), Entry("suboptimal", "none"), Entry("random", "none")),
-              figure_algorithms=("voila", "voila-lidar", *CONTROLS, "suboptimal", "random")),
+               *_controls(("mismatched", "matched")), *ORACLES, Entry("suboptimal", "none"), Entry("random", "none")),
+              figure_algorithms=("voila", "voila-lidar", *CONTROLS, "oracle", "suboptimal", "random"),
+              domain="hallway"),
         Suite("smoke", "one train and one held-out track, every stage once (CI)",
               ROAD_TRAIN[:1], ("voila/Road-01-v0", "voila/Road-03-v0"),
               (Entry("voila", "mismatched"), Entry("gaifo", "mismatched"), *_controls(("mismatched",)),

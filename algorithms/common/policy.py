@@ -27,14 +27,17 @@ DEFAULT_IMAGE_PX = 64  # camera resolution for lidar policies that carry no enco
 class TrainedPolicy:
     """A trained (or reference) policy, ready for :func:`algorithms.common.evaluation.evaluate_policy_on_world`.
 
-    policy_fn: obs (what ``make_eval_env`` produces) -> action float32 [2].
+    policy_fn: obs (what ``make_eval_env`` produces) -> action float32 [2] (the deterministic action).
     make_eval_env: world_id -> gymnasium.Env producing those observations.
     meta: JSON-able facts about the run (algorithm, steps, seed, paths, wall time, ...).
+    sample_fn: obs -> an action sampled from the stochastic policy, as it acted in training (None when the
+        policy has no distribution to sample).
     """
 
     policy_fn: Callable[[Any], np.ndarray]
     make_eval_env: Callable[[str], gymnasium.Env]
     meta: dict[str, Any] = dataclasses.field(default_factory=dict)
+    sample_fn: Callable[[Any], np.ndarray] | None = None
 
 
 @dataclasses.dataclass(frozen=True)

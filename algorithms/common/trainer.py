@@ -285,7 +285,8 @@ class Trainer:
         if self.worlds is None:
             raise ValueError(f"{type(self).__name__}.train: no worlds given, so there is no eval env; use run()")
         model, meta = self.run()
-        return TrainedPolicy(sb3_policy_fn(model), self.worlds.make, meta)
+        return TrainedPolicy(sb3_policy_fn(model), self.worlds.make, meta,
+                             sample_fn=sb3_policy_fn(model, deterministic=False))
 
 
 # -- the trainers' command lines -------------------------------------------------------------------

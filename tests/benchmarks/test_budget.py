@@ -116,20 +116,62 @@ def test_budget_curves_figure_from_a_synthetic_table():
         budget_curves(_table([np.nan, np.nan, np.nan]).query("algorithm == 'voila'"))
 
 
-def test_standard_profile_is_the_smaller_of_flattening_and_wall_time_bound_and_keeps_the_gaifo_ratio():
+def test_standard_v1_profile_is_the_smaller_of_flattening_and_wall_time_bound_and_keeps_the_gaifo_ratio():
+    import dataclasses
+
     from benchmarks.profiles import STANDARD_FLATTENS_AT_STEPS
 
-    standard = get_profile("standard")
-    config = resolve_config(standard)
+    config = resolve_config(get_profile("standard-v1"))
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
-    # the 2-hour bound at the measured step costs (StepCosts' defaults) on the whole mismatch suite
-    bound = budget.largest_budget_within(2.0, get_suite("mismatch"), config, 2, budget.StepCosts())
-    assert bound == 6000  # session 8's suggestion.json; a changed suite or cost model changes it
+    # the 2-hour bound at the measured step costs (StepCosts' defaults) on the mismatch suite as it was then
+    # (before the oracles were entries of it)
+    suite = get_suite("mismatch")
+    then = dataclasses.replace(suite, entries=tuple(e for e in suite.entries if not e.algorithm.startswith("oracle")))
+    bound = budget.largest_budget_within(2.0, then, config, 2, budget.StepCosts())
+    assert bound == 6000  # the curves' suggestion.json; a changed suite or cost model changes it
     assert config.voila.total_steps == min(STANDARD_FLATTENS_AT_STEPS, bound)
     # everything but the budget is quick's: profiles scale budgets, never the method
     quick = resolve_config("quick").to_dict()
     for section in ("rae", "eval", "demo"):
         assert config.to_dict()[section] == quick[section]
+    # and its config hash is the one its committed folders were made with (they resume)
+    assert config.content_hash() == resolve_config("quick").content_hash()
+
+
+def test_standard_profile_is_the_paired_protocol_with_a_budget_per_domain():
+    from benchmarks.profiles import STANDARD_VOILA_STEPS
+
+    for domain, steps in STANDARD_VOILA_STEPS.items():
+        config = resolve_config("standard", domain=domain)
+        assert (config.voila.total_steps, config.gaifo.total_steps) == (steps, 10 * steps)
+        assert config.eval.episodes_per_world == 10 and config.eval.spawns == "common" and config.encoder_per_seed
+    quick = resolve_config("quick").to_dict()
+    assert resolve_config("standard").to_dict()["rae"] == quick["rae"]  # the same encoder recipe, drawn per seed
+
+
+def test_oracle_budget_is_where_the_oracle_reaches_90_percent_of_its_best_gain_over_random():
+    # gains over random (80 m): 20, 50, 58, 60 m -> 90% of the best (54 m) first reached at 8000
+    assert budget.oracle_budget([2000, 4000, 8000, 16000], [60.0, 30.0, 22.0, 20.0], 80.0) == 8000
+    assert budget.oracle_budget([2000, 4000], [60.0, 20.0], 80.0, share=0.3) == 2000
+    assert budget.oracle_budget([2000, 4000], [81.0, 85.0], 80.0) is None  # never beats random
+    assert budget.oracle_budget([2000, 4000], [np.nan, 20.0], 80.0) is None
+    with pytest.raises(ValueError, match="equal"):
+        budget.oracle_budget([2000], [1.0, 2.0], 80.0)
+
+
+def test_oracle_suggestion_per_domain_takes_the_smaller_of_the_oracle_budget_and_the_bound():
+    table = _table([60.0, 30.0, 29.8])
+    oracle = pd.DataFrame([{"domain": "road", "algorithm": "oracle", "condition": "none", "budget_steps": b,
+                            "mean_m": m, "ci_low_m": m, "ci_high_m": m, "n_seeds": 2, "env_steps": b}
+                           for b, m in ((2000, 50.0), (4000, 12.0), (8000, 10.0))])
+    table = pd.concat([table, oracle], ignore_index=True)
+    cheap = budget.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1e-5, prepare_s=0.0)
+    road = budget.suggestion(table, cheap)["by_oracle"]["road"]
+    assert road["oracle_90_steps"] == 4000 and road["standard_voila_steps"] == 4000
+    assert "90%" in road["rule"] and "hallway" not in budget.suggestion(table, cheap)["by_oracle"]
+    dear = budget.suggestion(table, budget.StepCosts(sac_s=1.0))["by_oracle"]["road"]
+    assert dear["standard_voila_steps"] == dear["bound_steps"] < 4000 and "wall-time bound" in dear["rule"]
+    assert "road: oracle 2000: 50.0 m" in budget.suggestion_text(budget.suggestion(table, cheap))
 
 
 def test_cli_bad_input_is_one_line(tmp_path, capsys):
