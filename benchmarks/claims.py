@@ -3,13 +3,19 @@
 Karnan et al., ICRA 2022 (VOILA), Fig. 4a/4b (road) and Table I (hallway). Every claim is turned into
 comparisons of Hausdorff distances (lower is better) between groups (algorithm, condition, worlds). The
 unit of evidence is a training run: each seed is scored by its mean over its episodes on a world, and the
-95% interval of the difference of means bootstraps seeds (:func:`benchmarks.metrics.difference_interval`,
-stratified over the worlds of a split). The probability of improvement (rliable) is printed beside it.
+95% interval of the difference of means bootstraps seeds (:func:`benchmarks.metrics.compare`, stratified
+over the worlds of a split): paired by seed when both groups have the same seeds (entries of a suite
+share seeds, evaluation spawns and the encoder per seed), else independently; the unpaired interval and
+the verdict it would give (``unpaired_verdict``) are reported beside it. The probability of improvement
+(rliable) is printed too, and every comparison's minimum detectable difference at 80% power (two-sided
+paired t-test at alpha 0.05 on the per-seed differences) with the seeds its observed difference would need.
 
 Operational definitions (decided once, here, before any result was read):
 
 - *A is better than B*: the whole interval of mean(A) - mean(B) is below 0. *Reversed*: the whole
-  interval is above 0. Otherwise *not reproduced* (the data cannot tell them apart).
+  interval is above 0. Otherwise *not reproduced* (the data cannot tell them apart), and *(underpowered)*
+  is added when the observed difference is also below the minimum detectable difference: the suite could
+  not have seen a difference of that size, so "not reproduced" is not evidence of "no difference".
 - *too few seeds*: a group in the claim has fewer than :data:`MIN_SEEDS` seeds; no verdict is given
   (intervals over 3 runs are too unstable to decide on), the numbers are still printed.
 - *A imitates on a world*: A is better than the ``random`` reference on that world.
@@ -43,8 +49,9 @@ import pandas as pd
 
 from benchmarks.differences import learner_differences
 from benchmarks.metrics import (
+    Difference,
     SeedScores,
-    difference_interval,
+    compare,
     probability_of_improvement,
     score_interval,
     seed_scores,
@@ -53,6 +60,8 @@ from benchmarks.tables import short_world, to_markdown
 from core.atomic import atomic_write_text
 
 REPRODUCED, NOT_REPRODUCED, REVERSED, NO_DATA = "reproduced", "not reproduced", "reversed", "no data"
+UNDERPOWERED = " (underpowered)"
+"""Added to a verdict whose interval includes 0 while the observed difference is below the detectable one."""
 MIN_SEEDS = 5
 """Fewest seeds per group for a verdict (the paper's five trials; rliable's advice against fewer)."""
 NOT_DISTINGUISHABLE = {"survival": "not distinguishable from survival",
@@ -94,9 +103,12 @@ class Verdict:
     paper: str
     measured: str
     verdict: str
+    difference: Difference | None = None
+    """The claim's comparison (None for counts over worlds and collision checks)."""
 
 
-Judge = Callable[[pd.DataFrame, int], Verdict]
+Judge = Callable[..., Verdict]
+"""``judge(summary, seed, paired=True) -> Verdict``; ``paired=False`` decides on the unpaired interval."""
 
 
 def _interval(low: float, high: float, signed: bool = False) -> str:
@@ -113,30 +125,56 @@ def _mean_text(group: Group, scores: SeedScores, seed: int) -> str:
 
 @dataclass(frozen=True)
 class Comparison:
-    """mean(a) - mean(b) over seeds: the text, the interval, and the fewest seeds of the two groups."""
+    """mean(a) - mean(b) over seeds: the text, the interval that decides (paired or unpaired, as asked and
+    as the seeds allow), the fewest seeds of the two groups, and the full :class:`Difference`."""
 
     text: str
     low: float
     high: float
     n_seeds: int
+    difference: Difference
 
     @property
     def enough_seeds(self) -> bool:
         return self.n_seeds >= MIN_SEEDS
 
+    @property
+    def underpowered(self) -> bool:
+        """The deciding interval includes 0 and |difference| is below the minimum detectable difference."""
+        return bool(not (self.high < 0 or self.low > 0) and np.isfinite(self.difference.mdd)
+                    and abs(self.difference.diff) < self.difference.mdd)
 
-def _difference(a: Group, b: Group, summary: pd.DataFrame, seed: int) -> Comparison | None:
-    """The comparison of a and b, or None when either group has no episodes."""
+
+def _power_text(d: Difference) -> str:
+    seeds = "n/a" if np.isnan(d.seeds_needed) else f"{d.seeds_needed:.0f}"
+    mdd = "n/a" if np.isnan(d.mdd) else f"{d.mdd:.3f} m"
+    return f"MDD(80%) {mdd}, seeds for 80% power {seeds}"
+
+
+def _difference(a: Group, b: Group, summary: pd.DataFrame, seed: int, paired: bool = True) -> Comparison | None:
+    """The comparison of a and b, or None when either group has no episodes. ``paired``: decide on the
+    paired interval when both groups have the same seeds (else, and with False, the unpaired one)."""
     sa, sb = a.scores(summary), b.scores(summary)
     if sa.n_episodes == 0 or sb.n_episodes == 0:
         return None
     if not set(sa.worlds) & set(sb.worlds):  # e.g. one policy at home vs on a new floor: compare split means
         sa, sb = sa.pooled(), sb.pooled()
-    diff, low, high = difference_interval(sa, sb, seed=seed)
+    d = compare(sa, sb, seed=seed)
+    use_paired = paired and d.paired
+    low, high = (d.paired_low, d.paired_high) if use_paired else (d.unpaired_low, d.unpaired_high)
     p, p_low, p_high = probability_of_improvement(sa, sb, seed=seed)
-    text = (f"{_mean_text(a, sa, seed)}; {_mean_text(b, sb, seed)}; difference {diff:+.3f} m "
-            f"{_interval(low, high, signed=True)}; P(a better) {p:.2f} {_interval(p_low, p_high)}")
-    return Comparison(text, low, high, min(sa.n_seeds, sb.n_seeds))
+    intervals = (f"{_interval(d.paired_low, d.paired_high, signed=True)} paired, "
+                 f"{_interval(d.unpaired_low, d.unpaired_high, signed=True)} unpaired"
+                 if d.paired else f"{_interval(d.unpaired_low, d.unpaired_high, signed=True)} (unpaired: "
+                                  "the groups' seeds differ)")
+    text = (f"{_mean_text(a, sa, seed)}; {_mean_text(b, sb, seed)}; difference {d.diff:+.3f} m {intervals}; "
+            f"{_power_text(d)}; P(a better) {p:.2f} {_interval(p_low, p_high)}")
+    return Comparison(text, low, high, min(sa.n_seeds, sb.n_seeds), d)
+
+
+def _powered(verdict: str, result: Comparison) -> str:
+    """``verdict`` with :data:`UNDERPOWERED` added where ``result`` could not have seen its difference."""
+    return verdict + UNDERPOWERED if result.underpowered else verdict
 
 
 def _no_episodes(summary: pd.DataFrame, *groups: Group) -> str:
@@ -148,14 +186,14 @@ def _no_episodes(summary: pd.DataFrame, *groups: Group) -> str:
 def better(claim: str, paper: str, a: Group, b: Group) -> Judge:
     """The paper says mean(a) < mean(b)."""
 
-    def judge(summary: pd.DataFrame, seed: int) -> Verdict:
-        result = _difference(a, b, summary, seed)
+    def judge(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
+        result = _difference(a, b, summary, seed, paired)
         if result is None:
             return Verdict(claim, paper, _no_episodes(summary, a, b), NO_DATA)
         if not result.enough_seeds:
-            return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds))
-        verdict = REPRODUCED if result.high < 0 else REVERSED if result.low > 0 else NOT_REPRODUCED
-        return Verdict(claim, paper, result.text, verdict)
+            return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds), result.difference)
+        verdict = REPRODUCED if result.high < 0 else REVERSED if result.low > 0 else _powered(NOT_REPRODUCED, result)
+        return Verdict(claim, paper, result.text, verdict, result.difference)
 
     return judge
 
@@ -164,13 +202,14 @@ def fails(claim: str, paper: str, a: Group) -> Judge:
     """The paper says a does not imitate: a is not better than random on the same worlds."""
     reference = random_on(a.where)
 
-    def judge(summary: pd.DataFrame, seed: int) -> Verdict:
-        result = _difference(a, reference, summary, seed)
+    def judge(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
+        result = _difference(a, reference, summary, seed, paired)
         if result is None:
             return Verdict(claim, paper, _no_episodes(summary, a, reference), NO_DATA)
         if not result.enough_seeds:
-            return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds))
-        return Verdict(claim, paper, result.text, REVERSED if result.high < 0 else REPRODUCED)
+            return Verdict(claim, paper, result.text, too_few_seeds(result.n_seeds), result.difference)
+        verdict = REVERSED if result.high < 0 else _powered(REPRODUCED, result)
+        return Verdict(claim, paper, result.text, verdict, result.difference)
 
     return judge
 
@@ -179,21 +218,23 @@ def imitates_on_heldout(claim: str, paper: str, algorithm: str, condition: str, 
                         split: str = "heldout") -> Judge:
     """Count held-out worlds where the algorithm beats random; the paper says >= half (or < half)."""
 
-    def judge(summary: pd.DataFrame, seed: int) -> Verdict:
+    def judge(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
         worlds = sorted(summary.loc[summary["split"] == split, "world"].unique())
-        wins, tested, n_seeds = [], 0, []
+        wins, tested, n_seeds, weak = [], 0, [], 0
         for world in worlds:
-            result = _difference(Group(algorithm, condition, world), random_on(world), summary, seed)
+            result = _difference(Group(algorithm, condition, world), random_on(world), summary, seed, paired)
             if result is None:
                 continue
             tested += 1
             n_seeds.append(result.n_seeds)
+            weak += result.underpowered
             if result.high < 0:
                 wins.append(short_world(world))
         if tested == 0:
             return Verdict(claim, paper, f"no {split} episodes for {algorithm} ({condition})", NO_DATA)
         text = (f"{algorithm} ({condition}) beats random on {len(wins)} of {tested} {split} worlds"
-                + (f": {', '.join(wins)}" if wins else "") + f" (n={min(n_seeds)} seeds)")
+                + (f": {', '.join(wins)}" if wins else "") + f" (n={min(n_seeds)} seeds)"
+                + (f"; {weak} of the others underpowered" if weak else ""))
         if min(n_seeds) < MIN_SEEDS:
             return Verdict(claim, paper, text, too_few_seeds(min(n_seeds)))
         majority = 2 * len(wins) >= tested
@@ -204,7 +245,7 @@ def imitates_on_heldout(claim: str, paper: str, algorithm: str, condition: str, 
 
 
 def collision_free(claim: str, paper: str, a: Group) -> Judge:
-    def judge(summary: pd.DataFrame, seed: int) -> Verdict:
+    def judge(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
         rows = a.select(summary)
         if rows.empty:
             return Verdict(claim, paper, f"no episodes for {a.label()}", NO_DATA)
@@ -224,9 +265,9 @@ def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Judge:
     cannot be shown and the verdict is *not reproduced* (amended after the first hallway results, whose
     policies failed at home too and would otherwise have counted as reproduced)."""
 
-    def judge(summary: pd.DataFrame, seed: int) -> Verdict:
-        result = _difference(a, home, summary, seed)
-        premise = _difference(home, random_on(home.where), summary, seed)
+    def judge(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
+        result = _difference(a, home, summary, seed, paired)
+        premise = _difference(home, random_on(home.where), summary, seed, paired)
         if result is None or premise is None:
             return Verdict(claim, paper, f"no episodes for {a.label()}, {home.label()} or random", NO_DATA)
         n_collided = int(a.select(summary)["collided"].astype(bool).sum())
@@ -237,8 +278,8 @@ def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Judge:
             return Verdict(claim, paper, text + f"; premise not met: {home.label()} does not beat random",
                            NOT_REPRODUCED)
         verdict = (REPRODUCED if (result.low > 0 or n_collided > 0) else REVERSED if result.high < 0
-                   else NOT_REPRODUCED)
-        return Verdict(claim, paper, text, verdict)
+                   else _powered(NOT_REPRODUCED, result))
+        return Verdict(claim, paper, text, verdict, result.difference)
 
     return judge
 
@@ -258,28 +299,30 @@ def controlled(judge: Judge, subject: Group) -> Judge:
     """``judge``, except that a *reproduced* verdict needs ``subject`` (a VOILA group) to beat every
     control on its condition and worlds: else *not distinguishable from survival / the shuffled demo*."""
 
-    def gated(summary: pd.DataFrame, seed: int) -> Verdict:
-        verdict = judge(summary, seed)
+    def gated(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
+        verdict = judge(summary, seed, paired)
         if verdict.verdict != REPRODUCED:
             return verdict
         failed, missing = [], []
         for control in CONTROLS:
-            check = control_claim(subject, control)(summary, seed)
+            check = control_claim(subject, control)(summary, seed, paired)
             if check.verdict.startswith("too few seeds"):
                 return Verdict(verdict.claim, verdict.paper, verdict.measured + f"; control {control}: "
-                               + check.verdict, check.verdict)
+                               + check.verdict, check.verdict, verdict.difference)
             if check.verdict == NO_DATA:
                 missing.append(control)
             elif check.verdict != REPRODUCED:
-                failed.append(control)
+                failed.append(control + (UNDERPOWERED if check.verdict.endswith(UNDERPOWERED) else ""))
         if failed:
-            label = " and ".join(NOT_DISTINGUISHABLE[c] for c in failed)
+            names = [c.removesuffix(UNDERPOWERED) for c in failed]
+            label = " and ".join(NOT_DISTINGUISHABLE[c] for c in names)
             label = label.replace(" and not distinguishable", " and")
             return Verdict(verdict.claim, verdict.paper, verdict.measured + f"; but VOILA does not beat "
-                           f"{' or '.join(failed)} on {subject.where}", label)
+                           f"{' or '.join(failed)} on {subject.where}", label, verdict.difference)
         if missing:
             return Verdict(verdict.claim, verdict.paper, verdict.measured
-                           + f"; controls not run: {', '.join(missing)}", f"{REPRODUCED} (controls not run)")
+                           + f"; controls not run: {', '.join(missing)}", f"{REPRODUCED} (controls not run)",
+                           verdict.difference)
         return verdict
 
     return gated
@@ -352,11 +395,31 @@ HALLWAY_CLAIMS: tuple[Judge, ...] = (
 ) + control_claims((V_HUMAN, Group("voila", "mismatched", "deploy"), V_ROBOT, Group("voila", "matched", "deploy")))
 
 
+CLAIM_COLUMNS = ["claim", "paper", "measured", "verdict", "unpaired_verdict", "diff_m", "ci_low_m", "ci_high_m",
+                 "paired", "unpaired_ci_low_m", "unpaired_ci_high_m", "mdd_m", "seeds_needed"]
+""":func:`judge_claims` columns: the verdict (paired where the groups share seeds), the one the unpaired
+interval gives, and the claim's own comparison (NaN for counts over worlds and collision checks)."""
+
+
+def _difference_columns(d: Difference | None) -> dict:
+    if d is None:
+        return {"diff_m": np.nan, "ci_low_m": np.nan, "ci_high_m": np.nan, "paired": False,
+                "unpaired_ci_low_m": np.nan, "unpaired_ci_high_m": np.nan, "mdd_m": np.nan, "seeds_needed": np.nan}
+    return {"diff_m": d.diff, "ci_low_m": d.low, "ci_high_m": d.high, "paired": d.paired,
+            "unpaired_ci_low_m": d.unpaired_low, "unpaired_ci_high_m": d.unpaired_high, "mdd_m": d.mdd,
+            "seeds_needed": d.seeds_needed}
+
+
 def judge_claims(summary: pd.DataFrame, claims: Sequence[Judge],
                  seed: int = 0) -> pd.DataFrame:
-    """One row per claim: ``claim, paper, measured, verdict`` (pure: reads only ``summary``)."""
-    rows = [judge(summary, seed) for judge in claims]
-    return pd.DataFrame([r.__dict__ for r in rows], columns=["claim", "paper", "measured", "verdict"])
+    """One row per claim, :data:`CLAIM_COLUMNS` (pure: reads only ``summary``)."""
+    rows = []
+    for judge in claims:
+        verdict, unpaired = judge(summary, seed), judge(summary, seed, paired=False)
+        rows.append({"claim": verdict.claim, "paper": verdict.paper, "measured": verdict.measured,
+                     "verdict": verdict.verdict, "unpaired_verdict": unpaired.verdict,
+                     **_difference_columns(verdict.difference)})
+    return pd.DataFrame(rows, columns=CLAIM_COLUMNS)
 
 
 def claims_for(summary: pd.DataFrame) -> tuple[Judge, ...]:
@@ -397,7 +460,7 @@ def main(argv: list[str] | None = None) -> int:
         differences.append(voila_differences(summary).assign(panel=f"{folder.parent.name}/{folder.name}",
                                                              source=str(folder)))
     result = pd.concat(tables, ignore_index=True)
-    markdown = to_markdown(result[["claim", "paper", "measured", "verdict"]])
+    markdown = to_markdown(result[["claim", "paper", "measured", "verdict", "unpaired_verdict"]])
     if args.out is None:
         print(markdown)
     else:

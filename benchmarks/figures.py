@@ -319,7 +319,8 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     return fig
 
 
-VERDICT_COLORS = {"better": "tab:green", "worse": "tab:red", "not distinguishable": "0.45"}
+VERDICT_COLORS = {"better": "tab:green", "worse": "tab:red", "not distinguishable": "0.45",
+                  "not distinguishable (underpowered)": "0.75"}
 
 
 def difference_forest(differences: pd.DataFrame) -> Figure:

@@ -124,9 +124,11 @@ references (condition ``none``, the same cells at every height)."""
 
 def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
     """Per height, learner (:data:`SWEEP_LEARNERS`) and comparison (:data:`SWEEP_COMPARISONS`): the learner's
-    mean Hausdorff on ``split`` minus the comparison's, with its 95% seed-bootstrap interval and verdict
+    mean Hausdorff on ``split`` minus the comparison's, with its 95% seed-bootstrap interval (paired by seed
+    where both share seeds) and verdict, the unpaired interval and the power figures beside it
     (:func:`benchmarks.differences.learner_differences`), sorted by height, learner, comparison. Columns
-    ``height_m, height_gap_m, learner, against, diff_m, ci_low_m, ci_high_m, verdict``."""
+    ``height_m, height_gap_m, learner, against, diff_m, ci_low_m, ci_high_m, verdict, paired,
+    unpaired_ci_low_m, unpaired_ci_high_m, unpaired_verdict, mdd_m, seeds_needed``."""
     table = learner_differences(summary, SWEEP_LEARNERS, SWEEP_COMPARISONS, [split], seed=seed)
     heights = {height_condition(h): h for h in HEIGHT_SWEEP_M}
     table = table[table["condition"].isin(list(heights))].copy()  # the sweep's conditions only
@@ -137,7 +139,8 @@ def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int 
     table = table.sort_values(["height_m", "learner", "against"],
                               key=lambda col: col.map(order[col.name]) if col.name in order else col)
     return table[["height_m", "height_gap_m", "learner", "against", "diff_m", "ci_low_m", "ci_high_m",
-                  "verdict"]].reset_index(drop=True)
+                  "verdict", "paired", "unpaired_ci_low_m", "unpaired_ci_high_m", "unpaired_verdict", "mdd_m",
+                  "seeds_needed"]].reset_index(drop=True)
 
 
 def differences_markdown(differences: pd.DataFrame) -> str:

@@ -12,6 +12,11 @@ there), and intervals come from bootstrapping seeds (``scipy.stats.bootstrap``, 
 - :func:`seed_scores`: a group's episodes -> :class:`SeedScores` (world x seed matrix of means).
 - :func:`score_interval`: mean or interquartile mean (IQM) over worlds and seeds, with a bootstrap interval.
 - :func:`difference_interval`: statistic(A) - statistic(B), seeds of A and B resampled independently.
+- :func:`paired_difference_interval`: the same on the seeds both groups have, one seed sample for both
+  (entries of a suite share seeds, evaluation spawns and, per seed, the encoder: seed s of A and of B
+  meet the same nuisances, so their difference is the unit of evidence).
+- :func:`compare`: both intervals, the one a verdict uses, and the paired t-test's power figures
+  (:func:`minimum_detectable_difference`, :func:`seeds_for_power`).
 - :func:`probability_of_improvement`: P(a run of A scores lower than a run of B), averaged over worlds.
 - :func:`summarise`: one row per group (n seeds, n episodes, mean and IQM with intervals).
 - :func:`bootstrap_ci`: mean and interval of a plain sample (e.g. per-seed scores).
@@ -33,7 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy.stats import bootstrap, trim_mean
+from scipy.optimize import brentq
+from scipy.stats import bootstrap, nct, t, trim_mean
 
 from core.trajectory import hausdorff_m  # noqa: F401  (re-exported: the harness scores through it)
 
@@ -84,6 +90,11 @@ class SeedScores:
         """The same scores on ``worlds`` only (those this group has)."""
         keep = [i for i, w in enumerate(self.worlds) if w in set(worlds)]
         return SeedScores(tuple(self.worlds[i] for i in keep), self.seeds, self.values[keep], self.n_episodes)
+
+    def with_seeds(self, seeds: Sequence[int]) -> SeedScores:
+        """The same scores on ``seeds`` only, in that order (each must be one of this group's)."""
+        index = [self.seeds.index(s) for s in seeds]
+        return SeedScores(self.worlds, tuple(seeds), self.values[:, index], self.n_episodes)
 
 
     def pooled(self, name: str = "pooled") -> SeedScores:
@@ -225,6 +236,152 @@ def difference_interval(a: SeedScores, b: SeedScores, statistic: str = "mean", s
     low, high = _two_group_bootstrap(a, b, lambda x, y: stat(x) - stat(y), seed, confidence, n_resamples,
                                      resample)
     return diff, low, high
+
+
+def _common_seeds(a: SeedScores, b: SeedScores) -> tuple[SeedScores, SeedScores]:
+    """A and B on the seeds both have, in A's order (the pairs of a paired comparison)."""
+    seeds = [s for s in a.seeds if s in set(b.seeds)]
+    return a.with_seeds(seeds), b.with_seeds(seeds)
+
+
+def paired_difference_interval(a: SeedScores, b: SeedScores, statistic: str = "mean", seed: int = 0,
+                               confidence: float = 0.95, n_resamples: int = N_RESAMPLES,
+                               resample: str = "seeds") -> tuple[float, float, float]:
+    """(stat(A) - stat(B), low, high) on the worlds and seeds both groups have, a bootstrap sample drawing
+    one set of seed positions for both (``resample="per-world"``: one set per world, shared by A and B), so
+    what seed s shares between A and B (spawns, encoder) cancels. Constant per-seed differences give the
+    point itself; fewer than two common seeds a NaN interval; no common world or seed NaN all."""
+    stat, _ = _statistic(statistic), _check_resample(resample)
+    a, b = _common_seeds(*_common_worlds(a, b))
+    if not a.worlds or not a.seeds:
+        return _nan3()
+    diff = float(stat(a.values) - stat(b.values))
+    if a.n_seeds < 2:
+        return diff, float("nan"), float("nan")
+    gaps = (a.values - b.values)[np.isfinite(a.values - b.values)]
+    if statistic == "mean" and gaps.size and np.all(gaps == gaps[0]) and np.array_equal(
+            np.isfinite(a.values), np.isfinite(b.values)):
+        return diff, diff, diff
+
+    def boot(*samples: np.ndarray, axis: int = -1) -> np.ndarray:
+        return stat(_from_index_samples(a, samples, resample)) - stat(_from_index_samples(b, samples, resample))
+
+    res = bootstrap(_index_sample(a, resample), boot, confidence_level=confidence, n_resamples=n_resamples,
+                    method=CI_METHOD, vectorized=True, paired=False, rng=np.random.default_rng(seed))
+    return diff, float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def paired_seed_differences(a: SeedScores, b: SeedScores) -> np.ndarray:
+    """Per common seed, A's mean over the common worlds minus B's: float [S] (the paired t-test's sample;
+    their mean is :func:`paired_difference_interval`'s point when no score is missing)."""
+    a, b = _common_seeds(*_common_worlds(a, b))
+    if not a.worlds:
+        return np.zeros(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return np.nanmean(a.values, axis=0) - np.nanmean(b.values, axis=0)
+
+
+# -- power of a paired comparison (two-sided paired t-test) -------------------------------------------
+POWER = 0.8
+ALPHA = 0.05
+
+
+def paired_t_power(difference: float, sd: float, n: int, alpha: float = ALPHA) -> float:
+    """Power of the two-sided paired t-test at level ``alpha`` to detect a true mean difference
+    ``difference`` from ``n`` pairs whose differences have standard deviation ``sd``: P(|T| > t_crit) with
+    T noncentral t (df n - 1, noncentrality difference sqrt(n) / sd)."""
+    df = n - 1
+    critical = t.ppf(1 - alpha / 2, df)
+    shift = abs(float(difference)) * np.sqrt(n) / float(sd)
+    # P(T < -c | shift) = P(T > c | -shift): scipy's nct.cdf is NaN far in the lower tail (shift >= 10),
+    # its sf of the mirrored test is finite everywhere this module asks (n 2..1e5, shift 0..60)
+    return float(nct.sf(critical, df, shift) + nct.sf(critical, df, -shift))
+
+
+def minimum_detectable_difference(sd: float, n: int, power: float = POWER, alpha: float = ALPHA) -> float:
+    """Smallest true mean difference [units of ``sd``'s sample] the two-sided paired t-test detects with
+    probability ``power`` from ``n`` pairs of difference standard deviation ``sd``. NaN below two pairs or
+    for a NaN sd; 0 when the differences do not vary (any difference is then seen)."""
+    if n < 2 or not np.isfinite(sd):
+        return float("nan")
+    if sd == 0:
+        return 0.0
+    high = 1.0
+    while paired_t_power(high, 1.0, n, alpha) < power:  # bracket the effect size (in sd units)
+        high *= 2.0
+    return float(sd) * brentq(lambda d: paired_t_power(d, 1.0, n, alpha) - power, 0.0, high, xtol=1e-10)
+
+
+def seeds_for_power(difference: float, sd: float, power: float = POWER, alpha: float = ALPHA,
+                    max_seeds: int = 100_000) -> float:
+    """Fewest pairs (seeds) with which the two-sided paired t-test detects a true mean difference
+    ``difference`` with probability ``power``, at difference standard deviation ``sd``: an integer >= 2, or
+    NaN for a zero or NaN difference or beyond ``max_seeds``."""
+    if not np.isfinite(difference) or not np.isfinite(sd) or difference == 0:
+        return float("nan")
+    if sd == 0:
+        return 2.0
+
+    def enough(n: int) -> bool:
+        return paired_t_power(difference, sd, n, alpha) >= power
+
+    low, high = 1, 2  # power grows with n: double to bracket, then bisect
+    while not enough(high):
+        low, high = high, high * 2
+        if high > max_seeds:
+            return float("nan")
+    while high - low > 1:
+        middle = (low + high) // 2
+        low, high = (low, middle) if enough(middle) else (middle, high)
+    return float(high)
+
+
+@dataclass(frozen=True)
+class Difference:
+    """stat(A) - stat(B) with both intervals and the power figures of the paired comparison.
+
+    ``low``/``high`` are the interval a verdict uses: the paired one when A and B have the same seeds
+    (``paired``), else the unpaired one. ``mdd`` is the minimum detectable difference at 80% power (two-sided
+    alpha 0.05) from the standard deviation of the per-seed differences on the common seeds, and
+    ``seeds_needed`` the seeds the observed difference would need for that power (NaN: not computable)."""
+
+    diff: float
+    low: float
+    high: float
+    paired: bool
+    paired_low: float
+    paired_high: float
+    unpaired_low: float
+    unpaired_high: float
+    n_seeds: int
+    mdd: float
+    seeds_needed: float
+
+    @property
+    def underpowered(self) -> bool:
+        """The interval includes 0 and the observed difference is smaller than the detectable one: the
+        comparison could not have told the groups apart, which is not evidence that they are alike."""
+        includes_zero = not (self.high < 0 or self.low > 0)
+        return bool(includes_zero and np.isfinite(self.mdd) and abs(self.diff) < self.mdd)
+
+
+def compare(a: SeedScores, b: SeedScores, statistic: str = "mean", seed: int = 0, confidence: float = 0.95,
+            n_resamples: int = N_RESAMPLES, resample: str = "seeds") -> Difference:
+    """:class:`Difference` of A and B: the paired interval decides when both have the same seeds (two or
+    more), the unpaired one otherwise; both are kept. ``n_seeds``: the common seeds (paired) or the smaller
+    group's (unpaired)."""
+    kwargs = dict(statistic=statistic, seed=seed, confidence=confidence, n_resamples=n_resamples, resample=resample)
+    diff, unpaired_low, unpaired_high = difference_interval(a, b, **kwargs)
+    _, paired_low, paired_high = paired_difference_interval(a, b, **kwargs)
+    gaps = paired_seed_differences(a, b)
+    gaps = gaps[np.isfinite(gaps)]
+    sd = float(np.std(gaps, ddof=1)) if gaps.size >= 2 else float("nan")
+    paired = set(a.seeds) == set(b.seeds) and a.n_seeds >= 2
+    low, high = (paired_low, paired_high) if paired else (unpaired_low, unpaired_high)
+    return Difference(diff, low, high, paired, paired_low, paired_high, unpaired_low, unpaired_high,
+                      len(gaps) if paired else min(a.n_seeds, b.n_seeds),
+                      minimum_detectable_difference(sd, gaps.size), seeds_for_power(diff, sd))
 
 
 def _p_lower(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -43,7 +43,7 @@ VOILA_BEATS_RANDOM = better("x", "voila beats random", Group("voila", "matched",
 
 
 @pytest.mark.parametrize("mean_a, expected", [(1.0, claims.REPRODUCED), (9.0, claims.REVERSED),
-                                              (5.0, claims.NOT_REPRODUCED)])
+                                              (5.0, claims.NOT_REPRODUCED + claims.UNDERPOWERED)])
 def test_better_gives_each_verdict(mean_a, expected):
     summary = _summary({("voila", "matched"): mean_a, ("random", "none"): 5.0})
     verdict = VOILA_BEATS_RANDOM(summary, 0)
@@ -70,14 +70,17 @@ def test_seeds_not_episodes_set_the_interval():
                       episode=e, hausdorff_m=m + 0.001 * e, collided=False) for e in range(40)]
         rows += [dict(algorithm="random", condition="none", world="voila/Road-01-v0", split="train", seed=s,
                       episode=e, hausdorff_m=5.5 + 0.001 * e, collided=False) for e in range(40)]
-    assert VOILA_BEATS_RANDOM(pd.DataFrame(rows), 0).verdict == claims.NOT_REPRODUCED
+    # per-seed differences -2.5 .. +2 m (sd 1.85 m): 5 seeds detect 3.1 m at 80% power, not the -0.4 m seen
+    assert VOILA_BEATS_RANDOM(pd.DataFrame(rows), 0).verdict == claims.NOT_REPRODUCED + claims.UNDERPOWERED
 
 
 def test_fails_is_reversed_when_the_algorithm_clearly_imitates():
     summary = _summary({("gaifo", "mismatched"): 1.0, ("random", "none"): 5.0})
     assert fails("x", "", Group("gaifo", "mismatched", "train"))(summary, 0).verdict == claims.REVERSED
     summary = _summary({("gaifo", "mismatched"): 5.0, ("random", "none"): 5.0})
-    assert fails("x", "", Group("gaifo", "mismatched", "train"))(summary, 0).verdict == claims.REPRODUCED
+    # equal means: "not better than random" holds, but the suite could not have seen a small gain
+    assert fails("x", "", Group("gaifo", "mismatched", "train"))(summary, 0).verdict \
+        == claims.REPRODUCED + claims.UNDERPOWERED
 
 
 def test_heldout_count_uses_only_heldout_worlds():
@@ -108,7 +111,8 @@ def test_partly_fails_needs_the_policy_to_imitate_at_home():
     judge = claims.partly_fails("x", "", Group("voila", "mismatched", "voila/Hallway-OtherFloor-v0"),
                                 Group("voila", "mismatched", "voila/Hallway-v0"))
     home_good = judge(hallway(1.0), 0)  # imitates at home, 8 m worse on the other floor: across worlds
-    assert home_good.verdict == claims.REPRODUCED and "difference +7.884 m [+7.2" in home_good.measured
+    assert home_good.verdict == claims.REPRODUCED and "difference +7.884 m [+" in home_good.measured
+    assert "paired" in home_good.measured and "unpaired" in home_good.measured
     failed_at_home = judge(hallway(10.0), 0)  # lower distance on the new floor only because home failed
     assert failed_at_home.verdict == claims.NOT_REPRODUCED and "premise not met" in failed_at_home.measured
 
@@ -151,7 +155,7 @@ def test_every_road_claim_is_judged_with_control_rows_and_missing_groups_say_no_
     assert len(table) == len(claims.ROAD_CLAIMS)
     assert table.loc["4a-1", "verdict"] == claims.REPRODUCED
     assert table.loc["4b-2", "verdict"] == "not distinguishable from survival"
-    assert table.loc["ctl-mismatched-train-survival", "verdict"] == claims.NOT_REPRODUCED
+    assert table.loc["ctl-mismatched-train-survival", "verdict"] == claims.NOT_REPRODUCED + claims.UNDERPOWERED
     assert table.loc["ctl-matched-heldout-voila-shuffled", "verdict"] == claims.REPRODUCED
     partial = full[full["algorithm"] != "gaifo"]
     assert claims.NO_DATA in set(judge_claims(partial, claims.ROAD_CLAIMS)["verdict"])
@@ -167,7 +171,7 @@ def test_learners_are_judged_against_the_straight_reference_without_gating_the_p
                                                   for c in ("matched", "mismatched") for w in ("train", "heldout")}
     assert refs.loc["ref-voila-matched-train-straight", "verdict"] == claims.REPRODUCED
     assert refs.loc["ref-voila-mismatched-heldout-straight", "verdict"] == claims.REVERSED
-    assert refs.loc["ref-gaifo-matched-train-straight", "verdict"] == claims.NOT_REPRODUCED
+    assert refs.loc["ref-gaifo-matched-train-straight", "verdict"] == claims.NOT_REPRODUCED + claims.UNDERPOWERED
     assert table.loc["4a-1", "verdict"] == claims.REPRODUCED  # reported beside the paper's claims, not gating
     without = judge_claims(_summary({k: v for k, v in means.items() if k[0] != "straight"}),
                            claims.ROAD_CLAIMS).set_index("claim")
@@ -201,8 +205,12 @@ def test_voila_differences_pair_controls_by_condition_and_references_by_none():
         assert table.loc[(where, "matched", "survival"), "diff_m"] == pytest.approx(-10.0, abs=1.0)
         assert table.loc[(where, "matched", "survival"), "verdict"] == "better"
         assert table.loc[(where, "mismatched", "survival"), "verdict"] == "worse"  # 40 against 30
-        assert table.loc[(where, "matched", "voila-shuffled"), "verdict"] == "not distinguishable"
+        assert table.loc[(where, "matched", "voila-shuffled"), "diff_m"] == pytest.approx(0.0, abs=0.3)
+        assert table.loc[(where, "matched", "voila-shuffled"), "unpaired_verdict"] == "not distinguishable"
         assert table.loc[(where, "mismatched", "straight"), "diff_m"] == pytest.approx(15.0, abs=1.0)
         assert (where, "mismatched", "voila-shuffled") not in table.index  # no shuffled run mismatched
         assert (where, "matched", "gaifo") not in table.index  # not run at all
-    assert (table["n_seeds"] == 5).all()
+    # equal by construction; on the held-out split this draw's paired percentile interval misses 0 by 8 mm
+    # (five seeds' bootstrap intervals are narrow), on the training split it is wide and the gap tiny
+    assert table.loc[("train", "matched", "voila-shuffled"), "verdict"] == "not distinguishable (underpowered)"
+    assert table["paired"].all() and (table["n_seeds"] == 5).all()
