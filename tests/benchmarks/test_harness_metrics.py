@@ -7,11 +7,17 @@ import pytest
 from benchmarks.metrics import (
     SeedScores,
     bootstrap_ci,
+    compare,
     difference_interval,
     hausdorff_m,
+    minimum_detectable_difference,
+    paired_difference_interval,
+    paired_seed_differences,
+    paired_t_power,
     probability_of_improvement,
     score_interval,
     seed_scores,
+    seeds_for_power,
     summarise,
 )
 
@@ -177,3 +183,94 @@ def test_summarise_reports_seeds_episodes_and_iqm():
     assert out.iloc[1][["ci_low_m", "ci_high_m"]].tolist() == [2.0, 2.0]
     with pytest.raises(ValueError, match="columns"):
         summarise(frame, ["nope"])
+
+
+# -- paired differences ------------------------------------------------------------------------------
+def _one_world(values, seeds=None) -> SeedScores:
+    values = np.asarray(values, dtype=float)[None]
+    return SeedScores(("w",), tuple(seeds or range(values.shape[1])), values, values.shape[1])
+
+
+def test_constant_per_seed_differences_give_a_point_paired_interval_and_a_wide_unpaired_one():
+    # seed s of B is seed s of A plus 10 m. Paired: every resample's difference is -10. Unpaired: A's mean
+    # over 2 resampled seeds is 0, 1, 2 m with p 1/4, 1/2, 1/4 and B's 10, 11, 12 m, so A - B is -12 .. -8 m
+    # with p 1/16 at either end (> 2.5%): the 95% percentile interval is [-12, -8] exactly.
+    a, b = _one_world([0.0, 2.0]), _one_world([10.0, 12.0])
+    assert paired_difference_interval(a, b) == pytest.approx((-10.0, -10.0, -10.0))
+    assert difference_interval(a, b) == pytest.approx((-10.0, -12.0, -8.0))
+
+
+def test_paired_interval_resamples_the_differences_by_hand():
+    # differences -1 and +1 m: a resampled pair's mean is -1, 0, +1 (p 1/4, 1/2, 1/4) -> [-1, 1]; unpaired,
+    # A's mean is 0, 2, 4 and B's 1, 2, 3 (same weights): A - B spans -3 .. +3, each end with p 1/16
+    a, b = _one_world([0.0, 4.0]), _one_world([1.0, 3.0])
+    assert paired_difference_interval(a, b) == pytest.approx((0.0, -1.0, 1.0))
+    assert difference_interval(a, b) == pytest.approx((0.0, -3.0, 3.0))
+
+
+def test_paired_interval_draws_one_seed_sample_for_every_world():
+    # two worlds whose per-seed differences are -1 / -3 m on seed 0 and -3 / -1 m on seed 1: every
+    # seed's difference averaged over the worlds is -2 m, so a joint draw of seeds gives -2 each time
+    a = SeedScores(("u", "v"), (0, 1), np.array([[0.0, 0.0], [0.0, 0.0]]), 4)
+    b = SeedScores(("u", "v"), (0, 1), np.array([[1.0, 3.0], [3.0, 1.0]]), 4)
+    assert paired_difference_interval(a, b) == pytest.approx((-2.0, -2.0, -2.0))
+    assert paired_seed_differences(a, b) == pytest.approx([-2.0, -2.0])
+    low, high = paired_difference_interval(a, b, resample="per-world")[1:]  # seeds drawn per world: spread
+    assert low < -2.0 < high
+
+
+def test_paired_interval_uses_the_common_seeds_and_compare_falls_back_when_seeds_differ():
+    a = _one_world([100.0, 0.0, 4.0], seeds=[0, 1, 2])  # seed 0 has no partner in B
+    b = _one_world([1.0, 3.0], seeds=[1, 2])
+    assert paired_difference_interval(a, b) == pytest.approx((0.0, -1.0, 1.0))  # seeds 1, 2 as above
+    result = compare(a, b)
+    assert not result.paired and result.diff == pytest.approx(104.0 / 3 - 2.0)
+    assert (result.low, result.high) == (result.unpaired_low, result.unpaired_high)
+    shared = compare(_one_world([0.0, 2.0]), _one_world([10.0, 12.0]))
+    assert shared.paired and (shared.low, shared.high) == pytest.approx((-10.0, -10.0))
+    assert (shared.unpaired_low, shared.unpaired_high) == pytest.approx((-12.0, -8.0))
+    assert shared.mdd == 0.0 and shared.seeds_needed == 2 and not shared.underpowered
+
+
+def test_compare_calls_a_small_noisy_difference_underpowered():
+    # per-seed differences -3, -1, +1, +3, -0.5 m: mean -0.1, sd 2.3 m; five seeds detect about 3.9 m
+    a, b = _one_world([7.0, 9.0, 11.0, 13.0, 9.5]), _one_world([10.0] * 5)
+    result = compare(a, b)
+    sd = float(np.std([-3.0, -1.0, 1.0, 3.0, -0.5], ddof=1))
+    assert result.mdd == pytest.approx(minimum_detectable_difference(sd, 5)) and result.mdd > 3.0
+    assert result.low < 0 < result.high and result.underpowered
+    assert result.seeds_needed == seeds_for_power(-0.1, sd) > 1000
+
+
+# -- power of the paired t-test ----------------------------------------------------------------------
+def test_power_at_no_difference_is_the_test_level():
+    assert paired_t_power(0.0, 1.0, 5) == pytest.approx(0.05)
+    assert paired_t_power(0.0, 3.0, 20, alpha=0.01) == pytest.approx(0.01)
+
+
+def test_minimum_detectable_difference_approaches_the_normal_formula_for_many_seeds():
+    # for large n the t-test is the z-test: MDD = (z_0.975 + z_0.8) sd / sqrt(n) = 2.8016 sd / sqrt(n)
+    from scipy.stats import norm
+
+    closed_form = (norm.ppf(0.975) + norm.ppf(0.8)) * 2.0 / np.sqrt(10_000)
+    assert minimum_detectable_difference(2.0, 10_000) == pytest.approx(closed_form, rel=2e-4)
+    assert minimum_detectable_difference(1.0, 5) == pytest.approx(1.682, abs=1e-3)  # G*Power's d for n = 5
+
+
+def test_minimum_detectable_difference_has_80_percent_power_in_simulation():
+    # 200,000 simulated 5-seed experiments at the MDD: the paired t-test rejects in 80% of them
+    from scipy.stats import t
+
+    n, sd = 5, 2.0
+    mdd = minimum_detectable_difference(sd, n)
+    x = np.random.default_rng(0).normal(mdd, sd, (200_000, n))
+    statistic = x.mean(axis=1) / (x.std(axis=1, ddof=1) / np.sqrt(n))
+    assert np.mean(np.abs(statistic) > t.ppf(0.975, n - 1)) == pytest.approx(0.80, abs=0.005)
+
+
+def test_seeds_for_power_is_the_first_seed_count_that_reaches_it():
+    n = seeds_for_power(1.0, 2.0)
+    assert paired_t_power(1.0, 2.0, n - 1) < 0.8 <= paired_t_power(1.0, 2.0, n)
+    assert n == seeds_for_power(-1.0, 2.0)  # two-sided: the sign does not matter
+    assert seeds_for_power(minimum_detectable_difference(2.0, 7) * 1.0001, 2.0) == 7
+    assert np.isnan(seeds_for_power(0.0, 2.0)) and np.isnan(minimum_detectable_difference(2.0, 1))
