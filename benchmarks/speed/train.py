@@ -24,7 +24,9 @@ shared machine it leaves out the waiting for a core): sim + render, reward, enco
 episode resets (the env's reset and the reward's search over the whole demonstration, spread over the
 run's steps) and the rest (SAC acting and storing, wrappers, logging, checkpoints), for budget sizing;
 then, last, the ratios. ``--json`` prints one JSON object instead (keys ``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``, ``per_step_ms``,
-``loadavg_1min``, and ``cpu_steps_per_s`` / ``ratio_vs_same_env_cpu`` from this process's CPU time, which
+``loadavg_1min``, ``sac_gradient`` (the gradient step's FLOP counted from the network shapes, the rate it
+achieves and that of the same products as plain ``torch.mm`` on this core: :mod:`benchmarks.speed.sac_flops`),
+and ``cpu_steps_per_s`` / ``ratio_vs_same_env_cpu`` from this process's CPU time, which
 a machine shared with other jobs disturbs far less than wall time), so a script can check the figure.
 """
 
@@ -41,6 +43,7 @@ import gymnasium
 import numpy as np
 
 from benchmarks.speed import timing_rae_config
+from benchmarks.speed.sac_flops import gradient_limit
 
 
 class DummyLatentEnv(gymnasium.Env):
@@ -204,6 +207,8 @@ def main(argv: list[str]) -> int:
     t0 = time.process_time()
     dummy.train(gradient_steps=20, batch_size=config.batch_size)
     grad_ms = 1000 * (time.process_time() - t0) / 20
+    # the gradient's FLOP from the network shapes, and the same products as plain torch.mm on this core
+    limit = gradient_limit(obs_dim, 2, config.net_arch, config.batch_size, grad_ms)
     _stage("plain SAC run done", t_start, quiet)
 
     # -- plain SAC on the same env (world, camera, encoder), zero reward ----------------------------
@@ -258,6 +263,7 @@ def main(argv: list[str]) -> int:
             "per_step_ms": {"sim_render": env_ms, "reward": reward_ms, "encode": encode_ms,
                             "sac_gradient": grad_ms, "episode_resets": reset_ms, "rest": rest_ms},
             "per_reset_ms": {"env": env_reset_ms, "reward_full_search": reward_reset_ms},
+            "sac_gradient": limit,
             "voila_episodes": n_episodes + 1,
             "rae": {"arch": rae_config.arch, "resolution_px": rae_config.resolution_px,
                     "latent_dim": rae_config.latent_dim},
@@ -287,6 +293,10 @@ def main(argv: list[str]) -> int:
     print(f"{'VOILA trainer (whole run)':<44}{voila_whole_sps:>8.1f}")
     print(f"{'VOILA trainer (learning phase, ' + args.world + ')':<44}{voila_sps:>8.1f}")
     overhead = (step_ms - 1000 / sac_cpu_sps - env_ms - reward_ms - encode_ms) / (1000 / sac_cpu_sps)
+    print(f"SAC gradient step: {limit['flop_per_step'] / 1e6:.0f} MFLOP (batch {config.batch_size}, "
+          f"{list(config.net_arch)}) at {limit['achieved_flop_per_s'] / 1e9:.1f} GFLOP/s; the same products as "
+          f"plain torch.mm: {limit['matmul_flop_per_s_same_shapes'] / 1e9:.1f} GFLOP/s "
+          f"({100 * limit['fraction_of_matmul_rate']:.0f}% of it)")
     print(f"harness overhead beyond env+reward+encode: {100 * overhead:.0f}% of a plain SAC step")
     print(f"meta steps_per_s (whole run incl. warm-up): {trained.meta['steps_per_s']:.1f}")
     print(f"ratio plain SAC (dummy env) / VOILA trainer steps/s: {ratio_dummy:.2f}x")

@@ -53,3 +53,24 @@ def test_train_profile_takes_the_profiles_encoder_and_reward_and_estimates_its_c
     assert out["profile_voila_steps"] == smoke.voila.total_steps
     step_ms = sum(out["per_step_ms"].values())  # the parts add up to the learning-phase step by construction
     assert out["profile_voila_cell_train_h"] == pytest.approx(smoke.voila.total_steps * step_ms / 3.6e6)
+    limit = out["sac_gradient"]  # the gradient's FLOP from the shapes, beside plain matmuls of those shapes
+    assert limit["batch"] == smoke.voila.batch_size and limit["net_arch"] == list(smoke.voila.net_arch)
+    assert limit["achieved_flop_per_s"] == pytest.approx(limit["flop_per_step"] / (limit["gradient_ms"] / 1e3))
+    assert limit["matmul_flop_per_s_same_shapes"] > 0 and limit["fraction_of_matmul_rate"] > 0
+
+
+def test_sac_gradient_flop_count_is_what_torch_counts_in_sb3s_train_step():
+    """The shape count of :mod:`benchmarks.speed.sac_flops` against torch's own FLOP counter run over one
+    ``SAC.train`` gradient step (same products: forwards, both backwards, target critics)."""
+    from stable_baselines3 import SAC
+    from torch.utils.flop_counter import FlopCounterMode
+
+    from benchmarks.speed.sac_flops import sac_gradient_gemms, total_flop
+    from benchmarks.speed.train import DummyLatentEnv
+
+    model = SAC("MlpPolicy", DummyLatentEnv(10), learning_starts=0, batch_size=16, seed=0, device="cpu",
+                policy_kwargs={"net_arch": [32, 24]})
+    model.learn(20)
+    with FlopCounterMode(display=False) as counter:
+        model.train(gradient_steps=1, batch_size=16)
+    assert counter.get_total_flops() == total_flop(sac_gradient_gemms(10, 2, (32, 24), 16))
