@@ -700,20 +700,35 @@ def write_report(out: Path) -> list[Path]:
     return written
 
 
+def merge_rows(path: Path, new: pd.DataFrame, cameras: set[str]) -> pd.DataFrame:
+    """``new`` plus the rows saved at ``path`` for cameras this run did not score (a later run of a world
+    with fewer cameras, e.g. ``--sweep none``, replaces only its own)."""
+    if not path.is_file():
+        return new
+    old = pd.read_csv(path)
+    return pd.concat([old[~old["camera"].isin(cameras)], new], ignore_index=True)
+
+
 def run_world(world_id: str, out: Path, config: Any, sweep: str, seed: int, gaifo: bool, progress: bool,
               say=print) -> float:
-    """Score one world and save its rows under ``out/rows/``; returns the wall time [s] (printed too)."""
+    """Score one world and save its rows under ``out/rows/`` (replacing the rows of the cameras scored, keeping
+    the others); returns the wall time [s] (printed too, and appended to the world's timing rows)."""
     from core.atomic import atomic_write_text
 
     wall, cpu = time.perf_counter(), time.process_time()
     returns, cameras = score_world(world_id, config, sweep, seed, gaifo=gaifo, progress=progress, say=say)
     wall_s, cpu_s = time.perf_counter() - wall, time.process_time() - cpu
     rows = out / "rows"
-    atomic_write_text(rows / f"{slug(world_id)}.returns.csv", returns.to_csv(index=False))
-    atomic_write_text(rows / f"{slug(world_id)}.cameras.csv", cameras.to_csv(index=False))
-    timing = pd.DataFrame([{"world": world_id, "cameras": len(cameras), "sweep": sweep, "wall_s": wall_s,
-                            "cpu_s": cpu_s}])
-    atomic_write_text(rows / f"{slug(world_id)}.timing.csv", timing.to_csv(index=False))
+    scored = set(cameras["camera"])
+    for kind, frame in (("returns", returns), ("cameras", cameras)):
+        atomic_write_text(rows / f"{slug(world_id)}.{kind}.csv",
+                          merge_rows(rows / f"{slug(world_id)}.{kind}.csv", frame, scored).to_csv(index=False))
+    timing = pd.DataFrame([{"world": world_id, "cameras": len(cameras), "sweep": sweep, "gaifo": gaifo,
+                            "wall_s": wall_s, "cpu_s": cpu_s}])
+    timing_csv = rows / f"{slug(world_id)}.timing.csv"
+    if timing_csv.is_file():
+        timing = pd.concat([pd.read_csv(timing_csv), timing], ignore_index=True)
+    atomic_write_text(timing_csv, timing.to_csv(index=False))
     say(f"{world_id}: {len(cameras)} cameras scored in {wall_s:.0f} s wall, {cpu_s:.0f} s cpu")
     return wall_s
 
