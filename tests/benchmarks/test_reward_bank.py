@@ -121,3 +121,14 @@ def test_the_command_refuses_an_unknown_world_in_one_line(capsys):
     assert main(["--worlds", "voila/Road-99-v0", "--out", "unused"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown world 'voila/Road-99-v0'" in err[0]
+
+
+def test_a_later_run_of_a_world_replaces_only_the_cameras_it_scored(tmp_path):
+    import pandas as pd
+
+    from benchmarks.rewards import merge_rows
+
+    path = tmp_path / "rows.csv"
+    pd.DataFrame({"camera": ["matched", "h1.2m"], "value": [1, 2]}).to_csv(path, index=False)
+    merged = merge_rows(path, pd.DataFrame({"camera": ["matched"], "value": [3]}), {"matched"})
+    assert sorted(zip(merged["camera"], merged["value"], strict=True)) == [("h1.2m", 2), ("matched", 3)]
