@@ -757,6 +757,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from benchmarks.executors import default_workers
+    from core.quiet import import_quietly
+
+    import_quietly("pybullet")  # its C banner would come before any one-line error
     from benchmarks.run import (
         check_same_experiment,
         experiment_record,

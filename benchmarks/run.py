@@ -97,11 +97,32 @@ def _torch_threads(config: ExperimentConfig, workers: int) -> int:
 
 
 def validate_suite(suite: Suite, config: ExperimentConfig) -> None:
-    """Every world and algorithm of ``suite`` exists (raises with a one-line message otherwise)."""
+    """Every world and algorithm of ``suite`` exists, each eval world once and of the suite's domain, and
+    every torch device the config names is on this machine (raises with a one-line message otherwise)."""
     for entry in suite.entries:
         get_algorithm(entry.algorithm)
+    twice = sorted({w for w in suite.eval_worlds if suite.eval_worlds.count(w) > 1})
+    if twice:
+        raise ValueError(f"--worlds names {', '.join(twice)} more than once; name each world once")
     for world in dict.fromkeys(suite.train_worlds + suite.eval_worlds):
         suite.provider.check(world)
+    domain_of = getattr(suite.provider, "domain", None)
+    if domain_of is not None:
+        other = [w for w in suite.eval_worlds if domain_of(w) != suite.domain]
+        if other:
+            raise ValueError(f"{', '.join(other)}: not a {suite.domain} world, and suite {suite.name} trains its "
+                             f"policies on {suite.domain} worlds; pass --worlds from {suite.domain} only")
+    check_devices(config)
+
+
+def check_devices(config: ExperimentConfig) -> None:
+    """The torch devices of the learners and the encoder exist here (a CUDA setting on a CPU machine fails
+    now, in one line, not in the first cell after the folder is written)."""
+    from algorithms.common.trainer import resolve_device
+
+    for key in ("voila.device", "gaifo.device", "rae.device"):
+        section, field_name = key.split(".")
+        resolve_device(key, getattr(getattr(config, section), field_name))
 
 
 def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
@@ -223,7 +244,7 @@ def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
     rae_seed = config.rae_seed if rae_seed is None else rae_seed
     rig = suite.provider.imitator_rig(suite.train_worlds[0])
     say(f"shared RAE (seed {rae_seed}) on {len(suite.train_worlds)} training world(s) (trained once, cached)")
-    encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=rae_seed, progress=progress)
+    encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=rae_seed, progress=progress, say=say)
     # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
     return {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
             "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
@@ -351,15 +372,12 @@ def check_finished_cells(layout: Layout, cell_ids: list[str], say: Callable[[str
     """Verify every committed cell of the grid; move a damaged one aside (one line each) so it reruns.
 
     A cell another live run holds is left to that run (its ``run_cell`` checks again under the lock).
-    Cells from before manifests are accepted after a parse check, with one line listing them.
+    A cell without a manifest is damaged like any other: it cannot be verified.
     """
-    legacy = []
     for cell_id in cell_ids:
         if not layout.is_committed(cell_id):
             continue
-        check = verify_cell(layout.cell(cell_id))
-        if check.ok:
-            legacy += [cell_id] if check.legacy else []
+        if verify_cell(layout.cell(cell_id)).ok:
             continue
         lock = CellLock.acquire(layout.lock(cell_id))
         if lock is None:
@@ -370,9 +388,6 @@ def check_finished_cells(layout: Layout, cell_ids: list[str], say: Callable[[str
             lock.release()
         if note:
             say(f"[corrupt] {note}")
-    if legacy:
-        say(f"note: {len(legacy)} cell(s) predate manifests and were accepted after a parse check "
-            f"(not hash-verified): {', '.join(legacy[:3])}{', ...' if len(legacy) > 3 else ''}")
 
 
 def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: Layout, workers: int = 1,
@@ -388,39 +403,43 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
     write_experiment_record(layout, experiment_record(suite, profile, config, user_demos))
     invocation = Invocation(layout.root, workers, backend=backend, suite=suite.name, profile=profile)
     report = RunReport(layout.root)
-    grid = suite.cells(config.seeds)
-    check_finished_cells(layout, [c.id for c in grid], say)
-    specs = redo_other_encoder_cells(suite, config, layout, progress, say) if rerun_other_encoder else {}
-    for cell in grid:
-        if layout.is_finished(cell.id):
-            report.results.append(CellResult(cell.id, "skipped"))
-            say(report.results[-1].line())
-    tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos, specs)
-    current = {**{t.context.encoder_spec["key"]: t.context.encoder_spec["sha256"] for t in tasks
-                  if t.context.encoder_spec}, **{s["key"]: s["sha256"] for s in specs.values()}}
-    for note in encoder_notes(cell_encoders(layout), current):
-        say(note)
-    say(f"{suite.name}/{profile}: {len(tasks)} of {len(grid)} cells to run on {backend} "
-        f"with {workers} worker(s) -> {layout.root}")
-    bar = tqdm(total=len(tasks), desc=f"{suite.name}/{profile}", unit="cell", disable=not progress or not tasks)
+    try:
+        grid = suite.cells(config.seeds)
+        check_finished_cells(layout, [c.id for c in grid], say)
+        specs = redo_other_encoder_cells(suite, config, layout, progress, say) if rerun_other_encoder else {}
+        for cell in grid:
+            if layout.is_finished(cell.id):
+                report.results.append(CellResult(cell.id, "skipped"))
+                say(report.results[-1].line())
+        tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos, specs)
+        current = {**{t.context.encoder_spec["key"]: t.context.encoder_spec["sha256"] for t in tasks
+                      if t.context.encoder_spec}, **{s["key"]: s["sha256"] for s in specs.values()}}
+        for note in encoder_notes(cell_encoders(layout), current):
+            say(note)
+        say(f"{suite.name}/{profile}: {len(tasks)} of {len(grid)} cells to run on {backend} "
+            f"with {workers} worker(s) -> {layout.root}")
+        bar = tqdm(total=len(tasks), desc=f"{suite.name}/{profile}", unit="cell", disable=not progress or not tasks)
 
-    def on_result(result: CellResult) -> None:
-        report.results.append(result)
-        bar.update(1)
-        tqdm.write(result.line()) if progress else say(result.line())
+        def on_result(result: CellResult) -> None:
+            report.results.append(result)
+            bar.update(1)
+            tqdm.write(result.line()) if progress else say(result.line())
 
-    execute(tasks, backend, workers, on_result, address=address)
-    bar.close()
-    _wait_for_busy(report, tasks, say, poll_s=poll_s)
-    if layout.finished_cells() and not experts_readable(layout):  # nothing ran, and the old copy is damaged
-        say(f"{layout.root / 'experts.npz'} is missing or damaged: rewriting it")
-        write_experts(suite, config, layout, progress, say)
-    if layout.finished_cells():
-        report.outputs = redraw(layout.root, suite.figure_algorithms)
-        if suite.after_run is not None:
-            report.outputs += suite.after_run(layout.root, progress)
-        for note in encoder_notes(cell_encoders(layout)):
-            say(note)  # again at the end, where it is read
+        execute(tasks, backend, workers, on_result, address=address)
+        bar.close()
+        _wait_for_busy(report, tasks, say, poll_s=poll_s)
+        if layout.finished_cells() and not experts_readable(layout):  # nothing ran, and the old copy is damaged
+            say(f"{layout.root / 'experts.npz'} is missing or damaged: rewriting it")
+            write_experts(suite, config, layout, progress, say)
+        if layout.finished_cells():
+            report.outputs = redraw(layout.root, suite.figure_algorithms)
+            if suite.after_run is not None:
+                report.outputs += suite.after_run(layout.root, progress)
+            for note in encoder_notes(cell_encoders(layout)):
+                say(note)  # again at the end, where it is read
+    except BaseException as err:  # the run's line says it ended, and how, whatever stopped it
+        invocation.finish(**report.counts(), error=f"{type(err).__name__}: {err}".splitlines()[0][:300])
+        raise
     report.wall_s = time.perf_counter() - started
     invocation.finish(**report.counts())
     return report
@@ -524,6 +543,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from core.quiet import import_quietly
+
+    import_quietly("pybullet")  # its C banner would come before any one-line error
     args = build_parser().parse_args(argv)
     try:
         profile = get_profile(args.profile)
@@ -544,8 +566,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     try:
+        # progress bars only on a terminal: in a log file two workers' bars interleave into a wall of text,
+        # so there each finished cell is one line
         report = run_validated(suite, profile.name, config, layout, workers=workers, backend=args.backend,
-                               address=args.address, progress=not args.quiet, user_demos=user_demos,
+                               address=args.address, progress=not args.quiet and sys.stderr.isatty(),
+                               user_demos=user_demos,
                                rerun_other_encoder=args.rerun_other_encoder)
     except (BadDemoError, StoreError) as err:  # e.g. a recorded demonstration that fails its check
         print(f"error: {err}", file=sys.stderr)

@@ -199,44 +199,9 @@ class CellCheck:
 
     ok: bool
     problem: str = ""
-    legacy: bool = False
-    """True for a cell committed before manifests existed (accepted after a parse check)."""
     local_only_absent: int = 0
     """How many of its local-only files (:func:`is_local_only`: weights, resume points) are not here: a cell carried by git (its results
     are whole and verified; the models stayed on the machine that trained it)."""
-
-
-LEGACY_FILES = ("config.json", "meta.json", "metrics.json", "episodes.csv", "trajectories.npz")
-
-
-def _check_legacy(folder: Path) -> CellCheck:
-    """A cell without a manifest: every result file present, JSON parses, episodes.csv whole.
-
-    Whole = the EPISODE_COLUMNS header, no row with a missing value, and as many rows as metrics.json's
-    ``n_episodes`` (a truncated CSV loses rows or ends mid-row).
-    """
-    import pandas as pd
-
-    for name in LEGACY_FILES:
-        if not (folder / name).is_file():
-            return CellCheck(False, f"{name} is missing", legacy=True)
-    try:
-        metrics = json.loads((folder / "metrics.json").read_text())
-        json.loads((folder / "meta.json").read_text())
-        json.loads((folder / "config.json").read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        return CellCheck(False, f"a JSON file is truncated or corrupt ({str(err).splitlines()[0]})", legacy=True)
-    try:
-        table = pd.read_csv(folder / "episodes.csv")
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
-        return CellCheck(False, f"episodes.csv does not parse ({str(err).splitlines()[0]})", legacy=True)
-    if tuple(table.columns) != EPISODE_COLUMNS:
-        return CellCheck(False, "episodes.csv has other columns than a cell writes", legacy=True)
-    required = [c for c in EPISODE_COLUMNS if c != "return"]  # references have no return (NaN)
-    if table[required].isna().any().any() or len(table) != metrics.get("n_episodes"):
-        return CellCheck(False, f"episodes.csv has {len(table)} complete rows, metrics.json says "
-                                f"{metrics.get('n_episodes')}", legacy=True)
-    return CellCheck(True, legacy=True)
 
 
 def verify_cell(folder: Path) -> CellCheck:
@@ -244,17 +209,14 @@ def verify_cell(folder: Path) -> CellCheck:
 
     Local-only files (:func:`is_local_only`: weights, resume points) may be absent: git does not carry them, and a results folder
     committed with its ``runs/`` is resumed on another machine from the cells it holds. Every other file
-    must be there, byte for byte.
-
-    Legacy cells (committed before manifests, so without one) are accepted if they pass
-    :func:`_check_legacy`: the commit was atomic, so they were whole when written, and rerunning every
-    old cell would throw away hours of training; what the parse check cannot see (an edited number) is
-    exactly what the manifest now guards for every new cell.
+    must be there, byte for byte. A cell without a manifest cannot be verified, so it is not accepted:
+    deleting the manifest must not be a way to get an edited number into a summary (every committed cell
+    has one).
     """
     folder = Path(folder)
     path = folder / MANIFEST
     if not path.is_file():
-        return _check_legacy(folder)
+        return CellCheck(False, f"{MANIFEST} is missing, so its files cannot be verified")
     try:
         manifest = json.loads(path.read_text())
         files = manifest["files"]

@@ -70,6 +70,10 @@ class EnvsProvider:
     def split(self, world_id: str) -> str:
         return self._registry().get_world(world_id).split
 
+    def domain(self, world_id: str) -> str:
+        """``road`` or ``hallway``: a suite evaluates only worlds of its own domain."""
+        return self._registry().get_world(world_id).domain
+
     def imitator_rig(self, world_id: str) -> str:
         return self._registry().get_world(world_id).imitator_rig
 

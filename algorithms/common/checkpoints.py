@@ -99,9 +99,19 @@ class Checkpoint:
 
 
 # ------------------------------------------------------------------------------ plain-data states
+MESSAGE_CHARS = 200
+"""How much of a library's error message a one-line error quotes."""
+
+
 def _first_line(err: BaseException) -> str:
-    text = str(err).strip().splitlines()
-    return f"{type(err).__name__}: {text[0] if text else ''}"[:200]
+    """``Type: message`` on one line, cut at the last whole sentence within :data:`MESSAGE_CHARS` (torch's
+    messages run over several lines and paragraphs; a cut mid-sentence reads as a different error)."""
+    text = " ".join(str(err).split())
+    if len(text) > MESSAGE_CHARS:
+        head = text[:MESSAGE_CHARS]
+        end = max(head.rfind(". "), head.rfind(": "))
+        text = head[:end + 1] + " [...]" if end > 0 else head.rstrip() + " [...]"
+    return f"{type(err).__name__}: {text}"
 
 
 def _check_plain(obj: Any, where: str) -> None:

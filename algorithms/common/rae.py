@@ -23,6 +23,8 @@ import json
 import os
 import shutil
 import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -207,6 +209,43 @@ class FrozenEncoder:
         return cls(encoder, config, path=directory, device=device)
 
 
+def _file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def damaged_cache_entry(folder: Path) -> str:
+    """What is wrong with a cached RAE folder ("" when it is whole): a missing or unreadable file, weights
+    that are not the ones its meta.json recorded (entries from before the record are checked by loading)."""
+    for name in ("model.pt", "config.json", "meta.json"):
+        if not (folder / name).is_file():
+            return f"{name} is missing"
+    try:
+        meta = json.loads((folder / "meta.json").read_text())
+        RAEConfig.from_dict(json.loads((folder / "config.json").read_text()))
+    except Exception as err:  # truncated JSON, or a config this code cannot read
+        return f"its meta.json or config.json does not parse ({type(err).__name__})"
+    want = meta.get("model_sha256") if isinstance(meta, dict) else None
+    if want is not None:
+        return "" if _file_sha256(folder / "model.pt") == want else "model.pt does not match its sha256 in meta.json"
+    try:
+        FrozenEncoder.load(folder, device="cpu")
+    except RuntimeError as err:
+        return str(err).split(";")[0]
+    return ""
+
+
+def move_aside(folder: Path, under: Path) -> Path:
+    """Move a damaged cache entry to ``under/<name>-<UTC time>-<pid>`` (kept for inspection, never deleted)."""
+    under.mkdir(parents=True, exist_ok=True)
+    dest = under / f"{folder.name}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}-{os.getpid()}"
+    os.rename(folder, dest)
+    return dest
+
+
 # ------------------------------------------------------------------------------------------- data
 def collect_frames(
     world_ids: list[str], rig: Any, n_frames: int, resolution_px: int, seed: int, rollout_max_steps: int = 200,
@@ -369,8 +408,12 @@ def load_or_train_rae(
     cache_dir: str | os.PathLike | None = None,
     frames: np.ndarray | None = None,
     progress: bool = True,
+    say: Callable[[str], None] = print,
 ) -> FrozenEncoder:
     """The frozen encoder for these worlds/rig/config/seed: loaded from the cache, or trained and cached.
+
+    A cached entry that fails :func:`damaged_cache_entry` is moved to ``<root>/rae/.corrupt/`` (never
+    deleted), named in one line through ``say``, and trained again.
 
     world_ids: imitator worlds to collect random-rollout frames from (ignored for data when ``frames``
         is given, but still recorded in meta.json). rig: the imitator's rig (name, Rig or dict).
@@ -392,8 +435,12 @@ def load_or_train_rae(
         key = content_key(payload | {"envs": _envs_fingerprint()})
     root = cache_root(cache_dir) / "rae"
     final = root / key
-    if (final / "model.pt").exists():
-        return FrozenEncoder.load(final, device=config.device)
+    if final.exists():
+        problem = damaged_cache_entry(final)
+        if not problem:
+            return FrozenEncoder.load(final, device=config.device)
+        moved = move_aside(final, root / ".corrupt")
+        say(f"[cache] the cached RAE {final} is damaged ({problem}); moved to {moved} and retrained")
 
     if frames is None:
         frames = collect_frames(list(world_ids), rig, config.n_frames, config.resolution_px, seed, config.rollout_max_steps,
@@ -408,6 +455,7 @@ def load_or_train_rae(
         (tmp / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
         meta = {
             "key": key,
+            "model_sha256": _file_sha256(tmp / "model.pt"),  # what a later load checks the weights against
             "seed": seed,
             "worlds": list(world_ids),
             "rig": _rig_key(rig),

@@ -414,6 +414,9 @@ def diagnose_world(
 
 
 def main(argv: list[str] | None = None) -> int:
+    from core.quiet import import_quietly
+
+    import_quietly("pybullet")  # its C banner would come before any one-line error
     parser = argparse.ArgumentParser(
         prog="python -m algorithms.voila.diagnose", description=__doc__.split("\n")[0]
     )

@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import logging
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -126,7 +127,13 @@ def calibrate_alive_bonus(world_id: str, imitator_rig: Any, demo_path: str | os.
                        "version": CALIBRATION_VERSION, "code": calibration_code_version()}, demo_path.read_bytes())
     cached = cache_root(cache_dir) / "controls" / f"survival_{key}.json"
     if cached.is_file():
-        return {**json.loads(cached.read_text()), "cached": True}
+        try:
+            return {**json.loads(cached.read_text()), "cached": True}
+        except (json.JSONDecodeError, UnicodeDecodeError, TypeError):
+            # a damaged cache entry is set aside (kept) and recomputed, never a failure of every later cell
+            os.replace(cached, cached.with_name(f"{cached.name}.corrupt-{os.getpid()}"))
+            logging.getLogger(__name__).warning("survival calibration %s was damaged: set aside and recomputed",
+                                                cached)
     demo = load_demo(demo_path)
     if demo.poses is None:
         raise ValueError(f"survival calibration: {demo_path} has no pose sidecar {sidecar_path(demo_path)}; "

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import harness_standin
 import numpy as np
+import pandas as pd
 import pytest
 
 from benchmarks import figures
@@ -101,21 +102,22 @@ def test_truncated_experiment_json_names_the_file(finished, capsys):
     assert "\n" not in err and "experiment.json is truncated or corrupt" in err and "delete it" in err
 
 
-def test_cells_without_manifest_are_accepted_after_a_parse_check(finished, capsys):
-    """Cells committed before manifests existed: accepted with one note line unless they do not parse."""
+def test_a_deleted_manifest_does_not_let_an_edited_number_through(finished, capsys):
+    """Deleting a cell's manifest and editing its episodes: the cell cannot be verified, so it is moved
+    aside and rerun, and the edited number never reaches the summary."""
     root, summary_before = finished
-    for cell in Layout(root).finished_cells():
-        (root / "runs" / cell / MANIFEST).unlink()
+    (root / "runs" / CELL / MANIFEST).unlink()
+    episodes = root / "runs" / CELL / "episodes.csv"
+    table = pd.read_csv(episodes)
+    table.loc[0, "hausdorff_m"] = 0.5
+    episodes.write_text(table.to_csv(index=False))
     assert main(_cli(root.parents[1])) == 0
     out = capsys.readouterr().out
-    assert out.count("[skip]") == 3 and "3 cell(s) predate manifests" in out
-    # a legacy cell with a truncated episodes.csv fails the parse check: redone
-    table = (root / "runs" / CELL / "episodes.csv").read_text().splitlines()
-    (root / "runs" / CELL / "episodes.csv").write_text("\n".join(table[:-1]) + "\n")
-    assert main(_cli(root.parents[1])) == 0
-    out = capsys.readouterr().out
-    assert f"[corrupt] {CELL}: episodes.csv has 1 complete rows, metrics.json says 2" in out
+    assert f"[corrupt] {CELL}: {MANIFEST} is missing" in out and "moved to runs/.corrupt/" in out
+    assert out.count("[skip]") == 2 and "predate manifests" not in out
     assert (root / "summary.csv").read_text() == summary_before
+    (moved,) = (root / "runs" / ".corrupt").iterdir()
+    assert pd.read_csv(moved / "episodes.csv").loc[0, "hausdorff_m"] == 0.5  # kept aside, never deleted
 
 
 def test_cells_carried_without_their_weights_are_finished(finished, capsys):

@@ -129,6 +129,11 @@ def test_failing_cell_is_recorded_others_kept(standin, tmp_path, capsys):
     (["--set", "voila.total_steps=many"], "expected int"),
     (["--set", "noequals"], "expected KEY=VALUE"),
     (["--backend", "slurm"], "unknown backend"),
+    (["--worlds", "standin/Line-A,standin/Line-B,standin/Line-A"], "names standin/Line-A more than once"),
+    pytest.param(["--set", "voila.device=cuda"], "torch sees 0 CUDA device(s) here",
+                 marks=pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="this machine has CUDA")),
+    pytest.param(["--set", "gaifo.device=cuda:0"], "use --set gaifo.device=cpu",
+                 marks=pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="this machine has CUDA")),
 ])
 def test_bad_input_is_one_line_exit_2_nothing_written(standin, tmp_path, capsys, args, message):
     results = tmp_path / "results"
@@ -137,6 +142,28 @@ def test_bad_input_is_one_line_exit_2_nothing_written(standin, tmp_path, capsys,
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err and err.startswith("error: ")
     assert not results.exists()
+
+
+def test_a_world_of_another_domain_is_refused_before_anything_is_written(tmp_path, capsys):
+    results = tmp_path / "results"
+    assert main(["--suite", "mismatch", "--profile", "smoke", "--results-dir", str(results), "--quiet",
+                 "--worlds", "voila/Road-01-v0,voila/Hallway-v0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "voila/Hallway-v0: not a road world" in err
+    assert not results.exists()
+
+
+def test_a_run_stopped_by_an_error_still_records_its_end(standin, tmp_path, monkeypatch):
+    from benchmarks import run
+    from benchmarks.store import StoreError
+
+    def broken(*args, **kwargs):
+        raise StoreError("stand-in damage in the shared artefacts")
+
+    monkeypatch.setattr(run, "prepare_tasks", broken)
+    assert main(_cli(tmp_path)) == 2
+    (record,) = [json.loads(line) for line in (tmp_path / "standin" / "smoke" / "invocations.jsonl").open()]
+    assert record["ended"] is not None and "stand-in damage" in record["error"]
 
 
 def test_results_dir_that_is_a_file_or_unwritable(standin, tmp_path, capsys):

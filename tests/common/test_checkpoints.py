@@ -233,3 +233,16 @@ def test_episode_log_names_env_and_imitation_returns(tmp_path):
     logged = progress.dropna(subset=["returns/env_return"])
     assert len(logged) >= 2
     assert (logged["returns/env_return"] <= 0).all() and (logged["returns/imitation_return"] > 0).all()
+
+
+def test_a_quoted_library_message_is_one_line_cut_at_a_sentence():
+    from algorithms.common.checkpoints import MESSAGE_CHARS, _first_line
+
+    long = RuntimeError("Weights only load failed. " + "This file can still be loaded, to do so you have two "
+                        "options.\n\t(1) In PyTorch 2.6 we changed the default value of the `weights_only` argument "
+                        "in `torch.load` from `False` to `True`. Re-running `torch.load` with `weights_only` set to "
+                        "`False` will likely succeed, but it can result in arbitrary code execution.")
+    text = _first_line(long)
+    assert "\n" not in text and "\t" not in text and text.startswith("RuntimeError: Weights only load failed.")
+    assert text.endswith(". [...]") and len(text) <= MESSAGE_CHARS + len("RuntimeError: ") + len(" [...]")
+    assert _first_line(ValueError("short")) == "ValueError: short"

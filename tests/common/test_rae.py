@@ -119,3 +119,27 @@ def test_training_ignores_the_callers_thread_count():
         torch.set_num_threads(before)
     assert runs[0] == runs[1]
 
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "meta"])
+def test_a_damaged_cached_rae_is_named_moved_aside_and_retrained(frames32, tmp_path, damage):
+    config = tiny_config(train_steps=5)
+    first = load_or_train_rae(["w"], "car", config, seed=0, cache_dir=tmp_path, frames=frames32, progress=False)
+    z = first.encode(frames32[:4])
+    folder = first.path
+    if damage == "truncate":
+        (folder / "model.pt").write_bytes((folder / "model.pt").read_bytes()[:1000])
+    elif damage == "flip":  # still loads, but is not the weights that were trained
+        data = bytearray((folder / "model.pt").read_bytes())
+        data[-2000] ^= 0xFF
+        (folder / "model.pt").write_bytes(bytes(data))
+    else:
+        (folder / "meta.json").write_text('{"key": "trunc')
+    lines = []
+    again = load_or_train_rae(["w"], "car", config, seed=0, cache_dir=tmp_path, frames=frames32, progress=False,
+                              say=lines.append)
+    (line,) = lines
+    assert "\n" not in line and str(folder) in line and "damaged" in line and "retrained" in line
+    np.testing.assert_array_equal(again.encode(frames32[:4]), z)  # the same seeded training, rebuilt
+    (kept,) = (tmp_path / "rae" / ".corrupt").iterdir()
+    assert kept.name.startswith(folder.name)

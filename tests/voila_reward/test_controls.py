@@ -99,6 +99,24 @@ def test_alive_bonus_is_the_mean_replay_f_and_cached_by_content(tmp_path, monkey
         survival.calibrate_alive_bonus("voila/Road-01-v0", "car", tmp_path / "nope.mp4", sift_config())
 
 
+def test_a_truncated_cached_calibration_is_set_aside_and_recomputed(tmp_path, monkeypatch, demo_frames):
+    from algorithms.voila import diagnose
+    from envs import demos
+
+    video = tmp_path / "demo.mp4"
+    video.write_bytes(b"demo-bytes")
+    poses = np.zeros((len(demo_frames), 3))
+    monkeypatch.setattr(demos, "load_demo", lambda path, resolution=None: demos.Demo(demo_frames, poses, {}))
+    monkeypatch.setattr(diagnose, "render_path", lambda w, rig, p, px: demo_frames)
+    first = survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    (cached,) = (tmp_path / "controls").glob("survival_*.json")
+    cached.write_text(cached.read_text()[:20])  # a write cut short
+    again = survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)
+    assert not again["cached"] and again["alive_bonus"] == first["alive_bonus"]
+    assert len(list((tmp_path / "controls").glob("survival_*.json.corrupt-*"))) == 1  # kept aside
+    assert survival.calibrate_alive_bonus("voila/Road-01-v0", "car", video, sift_config(), cache_dir=tmp_path)["cached"]
+
+
 def test_calibration_replays_control_rate_poses_after_the_run_up(tmp_path, monkeypatch, demo_frames):
     """A x2 demo with a 1 m run-up: the replay renders every 2nd pose, from the first one past 1 m."""
     from algorithms.voila import diagnose
