@@ -470,8 +470,12 @@ def summarise(returns: pd.DataFrame) -> pd.DataFrame:
     table = pd.DataFrame(rows)
     order = {name: i for i, name in enumerate(REWARDS)}
     if "reward" in table.columns:
-        table = table.assign(_order=table["reward"].map(lambda r: order.get(r, len(order)))).sort_values(
-            [k for k in keys if k != "reward"] + ["_order"], kind="stable").drop(columns="_order")
+        # worlds and cameras stay in the order they were scored (named cameras, then the sweep by pitch, height)
+        first = {key: i for i, key in enumerate(dict.fromkeys(map(tuple, table[[k for k in keys if k != "reward"]]
+                                                                       .to_numpy())))}
+        place = [first[tuple(v)] for v in table[[k for k in keys if k != "reward"]].to_numpy()]
+        table = table.assign(_place=place, _order=table["reward"].map(lambda r: order.get(r, len(order))))
+        table = table.sort_values(["_place", "_order"], kind="stable").drop(columns=["_place", "_order"])
     return table.reset_index(drop=True)
 
 
