@@ -559,6 +559,10 @@ def _sweep_lines(sweep: pd.DataFrame, cameras: pd.DataFrame) -> list[str]:
 
 
 # -- figures ---------------------------------------------------------------------------------------------
+REWARD_STYLES = {"oracle": ("k", "-"), "voila": ("tab:blue", "-"), "voila-F": ("tab:cyan", "--"),
+                 "voila-V": ("tab:purple", ":"), "voila-shuffled": ("tab:orange", "-."), "survival": ("tab:red", "--"),
+                 "gaifo": ("tab:green", "-")}
+"""(colour, line style) per reward in the viewpoint figure (VOILA and F alone often coincide: F dominates)."""
 KIND_MARKERS = {"expert": "*", "noise": "o", "offset": "s", "park": "P", "zero": "v", "random": "x", "backwards": "<"}
 
 
@@ -609,7 +613,9 @@ def viewpoint_figure(summary: pd.DataFrame, cameras: pd.DataFrame, world: str):
         at = rows[rows["pitch_deg"] == pitch]
         for reward in [r for r in REWARDS if r in set(at["reward"])]:
             line = at[at["reward"] == reward].sort_values("height_m")
-            ax.plot(line["height_m"], line["kendall_tau"], marker="o", label=reward)
+            colour, style = REWARD_STYLES.get(reward, (None, "-"))
+            ax.plot(line["height_m"], line["kendall_tau"], marker="o", color=colour, linestyle=style, label=reward,
+                    lw=2.2 if reward == "voila" else 1.2)
         ax.axhline(0, color="k", lw=0.5)
         ax.set(xlabel="demonstrator camera height [m]", ylabel="Kendall tau (return vs progress)", ylim=(-1.05, 1.05),
                title=f"pitch {pitch:+g} deg" if len(pitches) > 1 else "tau by height")
