@@ -74,3 +74,13 @@ def test_sac_gradient_flop_count_is_what_torch_counts_in_sb3s_train_step():
     with FlopCounterMode(display=False) as counter:
         model.train(gradient_steps=1, batch_size=16)
     assert counter.get_total_flops() == total_flop(sac_gradient_gemms(10, 2, (32, 24), 16))
+
+
+def test_reset_search_json_reports_equal_counts_and_the_speed_up(capsys):
+    from benchmarks.speed.__main__ import main
+
+    assert main(["reset-search", "--worlds", "voila/Road-01-v0", "--spawns", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    (road,) = out["worlds"]
+    assert road["counts_equal"] and road["spawns"] == 2 and road["demo_frames"] > 0
+    assert out["speedup_worst"] == road["speedup"] == road["reference_ms"] / road["search_ms"]
