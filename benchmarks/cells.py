@@ -109,6 +109,8 @@ class CellContext:
             raise SharedArtifactError(f"the RAE in {folder} is not the driver's (model.pt sha256 {sha[:12]}... vs "
                                       f"{spec['sha256'][:12]}...); clear that cache folder and rerun")
         self.rae_used = {"key": spec["key"], "sha256": sha, "folder": str(folder), "seed": spec.get("seed")}
+        if spec.get("quality"):
+            self.rae_used["quality"] = spec["quality"]  # how good this draw is (benchmarks.encoder_quality)
         return FrozenEncoder.load(folder, device=self.config.rae.device)
 
 

@@ -94,12 +94,17 @@ class ExperimentConfig(Config):
     (one draw per seed, shared by every entry of that seed), so intervals over seeds include the encoder's
     variance while entries of one seed still compare on the same latent. False: one draw (``rae_seed``) for
     the whole suite (the protocol of the results made before this option existed)."""
+    encoder_probe_frames: int = added_later(0)
+    """Frames per world on which each encoder draw is measured before any cell reads it (reconstruction
+    error and pose probes, :mod:`benchmarks.encoder_quality`; recorded in ``encoders.csv``); 0 = not measured."""
     torch_threads: int = 1
     """Torch threads per cell. Never derived from ``--workers``: float sums depend on the thread count, so
     results would depend on the worker count; a different value is a different config hash (folder)."""
 
     def validate(self) -> None:
         require(self.seeds >= 1, f"seeds must be >= 1, got {self.seeds}")
+        require(self.encoder_probe_frames >= 0,
+                f"encoder_probe_frames must be >= 0 (0 = not measured), got {self.encoder_probe_frames}")
         require(self.torch_threads >= 1, f"torch_threads must be >= 1 (threads per cell), got {self.torch_threads}")
 
     def encoder_seed(self, seed: int) -> int:

@@ -10,16 +10,20 @@ line, ``encoders.csv`` records it, and ``--rerun-other-encoder`` redoes the cell
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import pandas as pd
 
+from benchmarks.encoder_quality import QUALITY_COLUMNS, quality_columns
 from benchmarks.store import Layout, move_cell_aside, read_json
 from core.atomic import atomic_write_text
 
-ENCODER_COLUMNS = ("cell", "rae_seed", "rae_key", "rae_sha256", "rae_cpu")
+ENCODER_COLUMNS = ("cell", "rae_seed", "rae_key", "rae_sha256", "rae_cpu", *QUALITY_COLUMNS)
 """``encoders.csv``: one row per finished cell that loaded the shared RAE (references load none). ``rae_seed``
-is the draw's seed (empty for cells made before cells recorded it: their suites used one draw)."""
+is the draw's seed (empty for cells made before cells recorded it: their suites used one draw); the quality
+columns (:data:`benchmarks.encoder_quality.QUALITY_COLUMNS`: reconstruction error and pose-probe R^2 on
+training and held-out worlds) are empty where the run did not measure its draws (``encoder_probe_frames``)."""
 
 
 def cell_encoder(layout: Layout, cell_id: str) -> tuple[dict, dict]:
@@ -41,7 +45,8 @@ def cell_encoders(layout: Layout) -> pd.DataFrame:
         rae, cpu = cell_encoder(layout, cell_id)
         if rae.get("sha256"):
             rows.append({"cell": cell_id, "rae_seed": rae.get("seed"), "rae_key": rae.get("key"),
-                         "rae_sha256": rae["sha256"], "rae_cpu": cpu.get("model")})
+                         "rae_sha256": rae["sha256"], "rae_cpu": cpu.get("model"),
+                         **quality_columns(rae.get("quality"))})
     return pd.DataFrame(rows, columns=list(ENCODER_COLUMNS))
 
 
@@ -89,3 +94,83 @@ def write_encoders(encoders: pd.DataFrame, root: Path) -> list[Path]:
     path = Path(root) / "encoders.csv"
     atomic_write_text(path, encoders.to_csv(index=False))
     return [path]
+
+
+# -- python -m benchmarks.encoders: how good each draw is ---------------------------------------------
+def measure_draws(suite_name: str, profile: str, seeds: Sequence[int], frames_per_world: int, progress: bool,
+                  say: Callable[[str], None] = print) -> pd.DataFrame:
+    """Train (or load) the draws ``seeds`` of a suite's shared RAE under ``profile`` and measure each
+    (:func:`benchmarks.encoder_quality.cached_quality`): one row per draw, ``rae_seed, rae_key, rae_sha256``
+    and :data:`~benchmarks.encoder_quality.QUALITY_COLUMNS`."""
+    from algorithms.common.rae import load_or_train_rae
+    from benchmarks.encoder_quality import ProbeRecipe, cached_quality
+    from benchmarks.profiles import resolve_config
+    from benchmarks.store import file_sha256
+    from benchmarks.suites import get_suite
+
+    suite = get_suite(suite_name)
+    config = resolve_config(profile, domain=suite.domain)
+    rig = suite.provider.imitator_rig(suite.train_worlds[0])
+    heldout = [w for w in suite.eval_worlds if w not in suite.train_worlds][:2]
+    rows = []
+    for seed in seeds:
+        say(f"RAE draw {seed} of {suite.name}/{profile}: train or load, then measure")
+        encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=seed, progress=progress, say=say)
+        quality = cached_quality(encoder, suite.train_worlds, heldout, rig, seed,
+                                 ProbeRecipe(frames_per_world=frames_per_world))
+        rows.append({"rae_seed": seed, "rae_key": encoder.path.name,
+                     "rae_sha256": file_sha256(encoder.path / "model.pt"), **quality_columns(quality)})
+    return pd.DataFrame(rows)
+
+
+def quality_text(table: pd.DataFrame) -> str:
+    """A markdown table of the headline numbers per draw: reconstruction and the stacked-input probes."""
+    lines = ["| draw | sha256 | recon MSE train / held-out | R^2 lateral train / held-out | "
+             "R^2 heading train / held-out | R^2 speed train / held-out |", "|---|---|---|---|---|---|"]
+    def pair(row: dict, name: str, fmt: str = ".2f") -> str:
+        return f"{row[name + '_train']:{fmt}} / {row[name + '_heldout']:{fmt}}"
+
+    for r in table.itertuples(index=False):
+        row = r._asdict()
+        lines.append(f"| {row['rae_seed']} | {str(row['rae_sha256'])[:8]} | {pair(row, 'recon_mse', '.4f')} | "
+                     f"{pair(row, 'r2_stacked_lateral_m')} | {pair(row, 'r2_stacked_heading_rad')} | "
+                     f"{pair(row, 'r2_stacked_speed_mps')} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import sys
+
+    from core.quiet import import_quietly
+
+    import_quietly("pybullet")
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.encoders",
+                                     description="How good each draw of a suite's shared encoder is: "
+                                                 "reconstruction error and pose probes (no RL)")
+    parser.add_argument("--suite", default="mismatch")
+    parser.add_argument("--profile", default="standard")
+    parser.add_argument("--seeds", default="0,1,2,3,4", help="RAE draws to measure, e.g. 0,1,2 (default 0-4)")
+    parser.add_argument("--frames-per-world", type=int, default=300)
+    parser.add_argument("--out", type=Path, default=None, help="write quality.csv and quality.md here")
+    parser.add_argument("--quiet", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+        if not seeds or args.frames_per_world < 10:
+            raise ValueError("--seeds needs at least one draw and --frames-per-world at least 10")
+        table = measure_draws(args.suite, args.profile, seeds, args.frames_per_world, progress=not args.quiet)
+    except (ValueError, KeyError) as err:
+        print(f"error: {str(err).strip(chr(39))}", file=sys.stderr)
+        return 2
+    text = quality_text(table)
+    print(text, end="")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.out / "quality.csv", table.to_csv(index=False))
+        atomic_write_text(args.out / "quality.md", text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

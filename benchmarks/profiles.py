@@ -120,7 +120,7 @@ STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episod
                    "seed, budgets per domain (road/hallway " + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values())
                    + " SAC steps)", {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
-    "eval.episodes_per_world": 10, "eval.spawns": "common", "encoder_per_seed": True,
+    "eval.episodes_per_world": 10, "eval.spawns": "common", "encoder_per_seed": True, "encoder_probe_frames": 300,
     "voila.total_steps": STANDARD_VOILA_STEPS["road"],
     "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS["road"],
 }, domain_settings={d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps}

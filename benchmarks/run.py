@@ -246,8 +246,18 @@ def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
     say(f"shared RAE (seed {rae_seed}) on {len(suite.train_worlds)} training world(s) (trained once, cached)")
     encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=rae_seed, progress=progress, say=say)
     # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
-    return {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
+    spec = {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
             "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
+    if config.encoder_probe_frames:
+        from benchmarks.encoder_quality import ProbeRecipe, cached_quality
+
+        heldout = [w for w in suite.eval_worlds if w not in suite.train_worlds][:2]
+        say(f"measuring RAE draw {rae_seed}: reconstruction and pose probes on {len(suite.train_worlds)} training "
+            f"and {len(heldout)} held-out world(s)")
+        quality = cached_quality(encoder, suite.train_worlds, heldout, rig, rae_seed,
+                                 ProbeRecipe(frames_per_world=config.encoder_probe_frames))
+        spec["quality"] = {k: v for k, v in quality.items() if k in ("train", "heldout", "recipe", "ridge_alphas")}
+    return spec
 
 
 def encoder_specs(suite: Suite, config: ExperimentConfig, cells: list[Any], progress: bool,

@@ -1,0 +1,235 @@
+"""How good one draw of the shared encoder is, measured without RL.
+
+The policy sees the world only through the frozen latent, so a draw that does not hold where the car is on
+its route cannot be driven well whatever the reward. Two measures, on frames the encoder never trained on
+(random-action rollouts from other seeds than its own, on the training worlds and on held-out worlds):
+
+- reconstruction error (mean squared error per pixel in [0, 1], as the RAE trains);
+- linear probes: ridge regression from the latent ``z_t`` and from the policy's stacked input
+  ``[z_t, z_{t-1}, a_{t-1}]`` to the car's pose relative to its route (lateral offset [m], heading [rad]
+  relative to the route's direction, speed [m/s]); R^2 on held-out episodes (fitted on the others, the ridge
+  penalty chosen per target on the fitting half).
+
+    python -m benchmarks.encoders results/mismatch/standard     # per cell: which draw and how good
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+POSE_TARGETS = ("lateral_m", "heading_rad", "speed_mps")
+"""What the probes predict: offset from the route's centre line (positive left), heading relative to the
+route's direction of travel, and speed."""
+PROBE_SEED_OFFSET = 1_000_003
+"""Probe rollouts start from ``encoder seed + this``: never the episodes the RAE collected its frames from."""
+RIDGE_ALPHAS = (0.1, 1.0, 10.0, 100.0, 1000.0)
+"""Ridge penalties tried on standardised inputs; each target takes the one that predicts best on episodes
+of the fitting half it was not fitted on (a probe that overfits 100+ latent dimensions reads as a bad draw)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ProbeRecipe:
+    """Which frames a draw is measured on (part of what a quality record says it measured)."""
+
+    frames_per_world: int = 300
+    max_episode_steps: int = 60
+    seed: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class ProbeFrames:
+    """Frames with the pose targets of the car that saw them.
+
+    frames uint8 [N, R, R, 3]; targets float64 [N, 3] (:data:`POSE_TARGETS`); actions float32 [N, 2] (the
+    action taken *before* frame i, zeros at a reset); episode int [N] (a global episode counter);
+    previous int [N] (index of the previous frame of the same episode, i itself at a reset)."""
+
+    frames: np.ndarray
+    targets: np.ndarray
+    actions: np.ndarray
+    episode: np.ndarray
+    previous: np.ndarray
+
+
+def _wrap_rad(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def route_pose(env: Any, pose_xyyaw: np.ndarray) -> tuple[float, float]:
+    """(lateral offset [m], heading [rad] relative to the route) of a pose on a road or hallway world."""
+    world = env.unwrapped
+    x, y, yaw = (float(v) for v in pose_xyyaw)
+    if hasattr(world, "sim") and hasattr(world.sim, "lateral_offset_m"):  # road: the lane runs along +x
+        return float(world.sim.lateral_offset_m([x, y])), _wrap_rad(yaw)
+    route = world.floor.route  # hallway: the patrol loop
+    s_m, lateral_m = route.project(np.array([x, y]))
+    tangent = route.tangent_at(s_m)
+    return float(lateral_m), _wrap_rad(yaw - math.atan2(tangent[1], tangent[0]))
+
+
+def collect_probe_frames(world_ids: Sequence[str], rig: Any, resolution_px: int, seed: int,
+                         recipe: ProbeRecipe = ProbeRecipe()) -> ProbeFrames:
+    """Random-action rollouts (seeded) of each world until ``recipe.frames_per_world`` frames each."""
+    import gymnasium
+
+    import envs  # noqa: F401  (registers the worlds)
+
+    frames, targets, actions, episode, previous = [], [], [], [], []
+    n_episode = 0
+    for wi, world_id in enumerate(world_ids):
+        env = gymnasium.make(world_id, rig=rig, resolution=resolution_px, max_episode_steps=recipe.max_episode_steps)
+        env.action_space.seed(seed + PROBE_SEED_OFFSET + wi)
+        try:
+            taken = 0
+            while taken < recipe.frames_per_world:
+                obs, info = env.reset(seed=seed + PROBE_SEED_OFFSET + 7919 * wi + n_episode)
+                last_action, prev = np.zeros(2, np.float32), len(frames)
+                done = False
+                while not done and taken < recipe.frames_per_world:
+                    lateral_m, heading_rad = route_pose(env, info["pose"])
+                    previous.append(prev)
+                    prev = len(frames)
+                    frames.append(np.asarray(obs, np.uint8))
+                    targets.append((lateral_m, heading_rad, float(info["speed_mps"])))
+                    actions.append(last_action)
+                    episode.append(n_episode)
+                    taken += 1
+                    last_action = np.asarray(env.action_space.sample(), np.float32)
+                    obs, _, terminated, truncated, info = env.step(last_action)
+                    done = terminated or truncated
+                n_episode += 1
+        finally:
+            env.close()
+    return ProbeFrames(np.stack(frames), np.asarray(targets, np.float64), np.stack(actions),
+                       np.asarray(episode), np.asarray(previous))
+
+
+def ridge_r2(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, y_test: np.ndarray,
+             alpha: float = 1.0) -> np.ndarray:
+    """R^2 [T] on the test rows of a ridge regression x [N, D] -> y [N, T] fitted on the train rows.
+
+    Inputs are standardised with the train rows' mean and spread (a constant input column is dropped);
+    R^2 = 1 - SS_res / SS_tot against the test rows' own mean, so 0 is "no better than a constant" and a
+    probe can be negative."""
+    from scipy.linalg import solve
+
+    mean, std = x_train.mean(axis=0), x_train.std(axis=0)
+    keep = std > 1e-12
+    a = (x_train[:, keep] - mean[keep]) / std[keep]
+    b = (x_test[:, keep] - mean[keep]) / std[keep]
+    y_mean = y_train.mean(axis=0)
+    weights = solve(a.T @ a + alpha * np.eye(a.shape[1]), a.T @ (y_train - y_mean), assume_a="pos")
+    residual = y_test - (b @ weights + y_mean)
+    total = ((y_test - y_test.mean(axis=0)) ** 2).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(total > 0, 1.0 - (residual ** 2).sum(axis=0) / total, np.nan)
+
+
+def chosen_alphas(x: np.ndarray, y: np.ndarray, episode: np.ndarray,
+                  alphas: Sequence[float] = RIDGE_ALPHAS) -> np.ndarray:
+    """Per target [T], the penalty of ``alphas`` with the best R^2 across two folds of episodes of (x, y)."""
+    fold = (episode // 2) % 2 == 1
+    scores = np.array([np.nanmean([ridge_r2(x[fold == f], y[fold == f], x[fold != f], y[fold != f], a)
+                                   for f in (False, True)], axis=0) for a in alphas])  # [A, T]
+    return np.asarray(alphas)[np.nanargmax(np.nan_to_num(scores, nan=-np.inf), axis=0)]
+
+
+def probe_r2(latents: np.ndarray, data: ProbeFrames) -> dict[str, dict[str, float]]:
+    """{input: {target: R^2}} for ``latent`` (z_t) and ``stacked`` ([z_t, z_{t-1}, a_{t-1}]) inputs.
+
+    latents float [N, L] of ``data.frames``. Held out: every other episode; the penalty per target is
+    chosen on the other half (:func:`chosen_alphas`), then refitted on all of it."""
+    stacked = np.concatenate([latents, latents[data.previous], data.actions], axis=1)
+    test = data.episode % 2 == 1
+    out = {}
+    for name, x in (("latent", latents), ("stacked", stacked)):
+        x = x.astype(np.float64)
+        alphas = chosen_alphas(x[~test], data.targets[~test], data.episode[~test])
+        fit_y, test_y = data.targets[~test], data.targets[test]
+        r2 = [ridge_r2(x[~test], fit_y[:, [t]], x[test], test_y[:, [t]], a)[0] for t, a in enumerate(alphas)]
+        out[name] = {t: float(v) for t, v in zip(POSE_TARGETS, r2, strict=True)}
+    return out
+
+
+def reconstruction_mse(encoder_dir: Path, frames: np.ndarray) -> float:
+    """Mean squared error per pixel (in [0, 1]) of the cached RAE at ``encoder_dir`` on frames [N, R, R, 3]."""
+    import json
+
+    import torch
+
+    from algorithms.common import rae_nets
+    from algorithms.common.rae import RAEConfig, reconstruction_loss
+
+    config = RAEConfig.from_dict(json.loads((encoder_dir / "config.json").read_text()))
+    encoder, decoder = rae_nets.build(config.arch, config.resolution_px, config.latent_dim)
+    state = torch.load(encoder_dir / "model.pt", map_location="cpu", weights_only=True)
+    encoder.load_state_dict(state["encoder"])
+    decoder.load_state_dict(state["decoder"])
+    return float(reconstruction_loss(encoder.eval(), decoder.eval(), frames))
+
+
+def measure_encoder(encoder: Any, train_worlds: Sequence[str], heldout_worlds: Sequence[str], rig: Any,
+                    seed: int, recipe: ProbeRecipe = ProbeRecipe()) -> dict[str, Any]:
+    """The quality record of one draw: per world set (``train``, ``heldout``), reconstruction MSE and the
+    probes' R^2 (:func:`probe_r2`); plus what was measured (recipe, frame counts)."""
+    record: dict[str, Any] = {"recipe": recipe.to_dict(), "ridge_alphas": list(RIDGE_ALPHAS),
+                              "targets": list(POSE_TARGETS)}
+    for name, worlds in (("train", train_worlds), ("heldout", heldout_worlds)):
+        if not worlds:
+            continue
+        data = collect_probe_frames(worlds, rig, encoder.resolution_px, seed, recipe)
+        latents = encoder.encode(data.frames)
+        record[name] = {"worlds": list(worlds), "n_frames": int(len(data.frames)),
+                        "n_episodes": int(data.episode.max() + 1 - data.episode.min()),
+                        "reconstruction_mse": reconstruction_mse(Path(encoder.path), data.frames),
+                        "probe_r2": probe_r2(latents, data)}
+    return record
+
+
+def quality_columns(record: dict[str, Any] | None) -> dict[str, float]:
+    """Flat columns of a quality record for ``encoders.csv``: ``recon_mse_<set>`` and
+    ``r2_<input>_<target>_<set>`` (NaN where the record has none)."""
+    out: dict[str, float] = {}
+    for where in ("train", "heldout"):
+        part = (record or {}).get(where) or {}
+        out[f"recon_mse_{where}"] = float(part.get("reconstruction_mse", math.nan))
+        for kind in ("latent", "stacked"):
+            for target in POSE_TARGETS:
+                out[f"r2_{kind}_{target}_{where}"] = float((part.get("probe_r2") or {}).get(kind, {}).get(target, math.nan))
+    return out
+
+
+QUALITY_COLUMNS = tuple(quality_columns(None))
+"""The quality columns of ``encoders.csv``, in order."""
+
+
+def cached_quality(encoder: Any, train_worlds: Sequence[str], heldout_worlds: Sequence[str], rig: Any,
+                   seed: int, recipe: ProbeRecipe = ProbeRecipe()) -> dict[str, Any]:
+    """:func:`measure_encoder`, kept as ``quality.json`` beside the cached encoder (measured once per draw,
+    recipe and worlds)."""
+    from core.atomic import write_json
+
+    path = Path(encoder.path) / "quality.json"
+    want = {"recipe": recipe.to_dict(), "train_worlds": list(train_worlds), "heldout_worlds": list(heldout_worlds),
+            "seed": seed}
+    if path.is_file():
+        import json
+
+        try:
+            old = json.loads(path.read_text())
+            if old.get("measured_with") == want:
+                return old
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            pass  # damaged: measured again below
+    record = {**measure_encoder(encoder, train_worlds, heldout_worlds, rig, seed, recipe), "measured_with": want}
+    write_json(path, record)
+    return record
