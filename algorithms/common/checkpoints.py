@@ -57,12 +57,14 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
+from algorithms.common.ledger import WrittenFiles
 from algorithms.common.logging_callbacks import EpisodeTermsCallback, TqdmCallback, configure_logger
 from core.atomic import atomic_path
 
 __all__ = [
     "Checkpoint",
     "CheckpointError",
+    "checkpoints_newest_first",
     "EpisodeStartRecorder",
     "ResumableCheckpointCallback",
     "latest_checkpoint",
@@ -375,8 +377,12 @@ class ResumableCheckpointCallback(BaseCallback):
         extra_state: Callable[[], dict[str, Any]] | None = None,
         keep_last: int = 2,
         verbose: int = 0,
+        ledger: WrittenFiles | None = None,
     ):
+        """ledger: the run's record of the files it wrote (:mod:`algorithms.common.ledger`); each complete
+        checkpoint is added to it, each pruned one removed."""
         super().__init__(verbose)
+        self.ledger = ledger
         if every_steps < 1:
             raise ValueError(f"checkpoint every_steps must be >= 1, got {every_steps}")
         self.save_dir = Path(save_dir)
@@ -436,6 +442,8 @@ class ResumableCheckpointCallback(BaseCallback):
         model_path = base.with_name(base.name + ".zip")
         with atomic_path(model_path) as tmp:
             model.save(tmp)
+        if self.ledger is not None:  # after the zip: a set is recorded only once it is complete
+            self.ledger.add([p for p in (rb_path, extra_path, model_path) if p is not None])
         self._next_due = (steps // self.every_steps + 1) * self.every_steps
         self._prune()
         if self.verbose:
@@ -445,9 +453,11 @@ class ResumableCheckpointCallback(BaseCallback):
     def _prune(self) -> None:
         found = _checkpoints(self.save_dir, self.name_prefix)
         for old in found[: max(0, len(found) - self.keep_last)]:
-            for path in (old.model_path, old.extra_path, old.replay_buffer_path):
-                if path is not None:
-                    path.unlink(missing_ok=True)
+            paths = [p for p in (old.model_path, old.extra_path, old.replay_buffer_path) if p is not None]
+            for path in paths:
+                path.unlink(missing_ok=True)
+            if self.ledger is not None:
+                self.ledger.remove(paths)
 
 
 def _checkpoints(directory: Path, name_prefix: str | None) -> list[Checkpoint]:
@@ -461,6 +471,12 @@ def _checkpoints(directory: Path, name_prefix: str | None) -> list[Checkpoint]:
         rb = path.with_name(stem + ".replay_buffer.npz")
         out.append(Checkpoint(path, extra if extra.exists() else None, rb if rb.exists() else None, int(match["steps"])))
     return sorted(out, key=lambda c: c.steps)
+
+
+def checkpoints_newest_first(directory: str | os.PathLike, name_prefix: str | None = None) -> list[Checkpoint]:
+    """Every complete checkpoint in ``directory``, the newest first (empty when there is none or no folder)."""
+    directory = Path(directory)
+    return list(reversed(_checkpoints(directory, name_prefix))) if directory.is_dir() else []
 
 
 def latest_checkpoint(directory: str | os.PathLike, name_prefix: str | None = None) -> Checkpoint | None:

@@ -28,6 +28,7 @@ env is the training env's observation pipeline without the reward (same ``max_ep
 
 from __future__ import annotations
 
+import logging
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -42,13 +43,14 @@ from algorithms.common.checkpoints import (
     EpisodeTermsCallback,
     ResumableCheckpointCallback,
     TqdmCallback,
+    checkpoints_newest_first,
     configure_logger,
     drop_log_rows_after,
-    latest_checkpoint,
     load_checkpoint,
     load_weights,
     saved_steps,
 )
+from algorithms.common.ledger import WrittenFiles
 from algorithms.common.policy import PolicyEnvs, TrainedPolicy, sb3_policy_fn
 from core.atomic import atomic_path, write_json
 from core.config import ConfigError
@@ -180,11 +182,37 @@ class Trainer:
     def final_dir(self) -> Path:
         return self.out_dir / "final"
 
+    @property
+    def ledger(self) -> WrittenFiles:
+        """The files this run wrote (:mod:`algorithms.common.ledger`): only those are resumed from."""
+        return WrittenFiles(self.out_dir)
+
+    def policy_files(self, stem: Path) -> list[Path]:
+        """``stem.zip`` and its sidecars (``stem.*``)."""
+        return sorted(stem.parent.glob(stem.name + ".*")) if stem.parent.is_dir() else []
+
+    def resume_files(self) -> list[Path]:
+        """Files besides the final model that a finished run's reload reads (GAIfO: its selected policy)."""
+        return []
+
     def save_policy(self, model: Any, stem: Path) -> None:
-        """``stem.zip`` + the algorithm's sidecar; the zip last, so a zip means a complete pair."""
+        """``stem.zip`` + the algorithm's sidecar; the zip last, so a zip means a complete pair; then both
+        go into the run's ledger."""
         self.save_sidecar(stem)
         with atomic_path(stem.with_name(stem.name + ".zip")) as tmp:
             model.save(tmp)
+        self.ledger.add(self.policy_files(stem))
+
+    def _untrusted(self, paths: list[Path], what: str) -> bool:
+        """Set ``paths`` aside (one warning line) if any was not written by this run; True when they were."""
+        bad = self.ledger.untrusted(paths)
+        if not bad:
+            return False
+        moved = self.ledger.set_aside(paths)
+        logging.getLogger(__name__).warning(
+            "%s: %s %s was not written by this run as it is now (not in %s); set aside to %s and trained again",
+            self.out_dir, what, bad[0].name, self.ledger.path.name, moved[0].parent if moved else "?")
+        return True
 
     def _make_venv(self) -> Any:
         from stable_baselines3.common.monitor import Monitor
@@ -200,17 +228,21 @@ class Trainer:
         if not self.resume:
             return None, False
         final = self.final_dir / "model.zip"
-        if final.is_file() and saved_steps(final) >= self.config.total_steps:
+        finals = [*self.policy_files(self.final_dir / "model"), *self.resume_files()]
+        if final.is_file() and not self._untrusted(finals, "final model") \
+                and saved_steps(final) >= self.config.total_steps:
             load_weights(model, final)  # tensors only, never unpickled
             self.load_sidecar(self.final_dir / "model")
             return final, True
-        ckpt = latest_checkpoint(self.out_dir / "checkpoints", name_prefix=self.checkpoint_prefix)
-        if ckpt is None:
-            return None, False
-        extra = load_checkpoint(ckpt, model)
-        drop_log_rows_after(self.out_dir / "logs", ckpt.steps)
-        self.load_extra_state(extra)
-        return ckpt.model_path, False
+        for ckpt in checkpoints_newest_first(self.out_dir / "checkpoints", name_prefix=self.checkpoint_prefix):
+            files = [p for p in (ckpt.model_path, ckpt.extra_path, ckpt.replay_buffer_path) if p is not None]
+            if self._untrusted(files, "checkpoint"):
+                continue  # an older one this run wrote, or from scratch
+            extra = load_checkpoint(ckpt, model)
+            drop_log_rows_after(self.out_dir / "logs", ckpt.steps)
+            self.load_extra_state(extra)
+            return ckpt.model_path, False
+        return None, False
 
     def run(self) -> tuple[Any, dict[str, Any]]:
         """Train (or resume, or reload) -> (the selected SB3 model, the run's meta dict)."""
@@ -239,7 +271,8 @@ class Trainer:
                 callbacks = [
                     *self.callbacks(model),
                     ResumableCheckpointCallback(self.out_dir / "checkpoints", self.config.checkpoint_every_steps,
-                                                name_prefix=self.checkpoint_prefix, extra_state=self.extra_state),
+                                                name_prefix=self.checkpoint_prefix, extra_state=self.extra_state,
+                                                ledger=self.ledger),
                     EpisodeTermsCallback(self.out_dir / "logs" / "episodes.csv"),
                     TqdmCallback(self.config.total_steps, desc=f"{self.algorithm} seed {self.seed}",
                                  disable=not self.progress),

@@ -220,6 +220,9 @@ class GaifoTrainer(Trainer):
             self.disc.load_state_dict(payload["disc"])
         self.state.update(payload["bookkeeping"])
 
+    def resume_files(self) -> list[Path]:
+        return self.policy_files(self.out_dir / "best" / "model")
+
     def select(self, model: PPO) -> tuple[PPO, dict[str, Any]]:
         if self.selector is not None:
             self.selector.close()

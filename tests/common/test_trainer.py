@@ -79,3 +79,36 @@ def test_trainer_clis_refuse_an_absent_cuda_in_one_line(monkeypatch, capsys, tmp
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines == ["error: device='cuda': torch sees 0 CUDA device(s) here; use --set device=cpu"] * 2
     assert not (tmp_path / "v").exists() and not (tmp_path / "g").exists()  # refused before anything ran
+
+
+def test_a_planted_final_model_or_checkpoint_is_not_resumed_from(tmp_path):
+    """Only files the run recorded writing are resumed from: a final model copied in from a shorter run
+    (its step counter edited or not) is set aside and the run trains again, to the same weights."""
+    torch.set_num_threads(1)
+    honest, _ = _PpoOnPendulum(_PendulumConfig(), tmp_path / "honest", seed=0, progress=False).run()
+    short = tmp_path / "short"
+    _PpoOnPendulum(_PendulumConfig(total_steps=32), short, seed=0, progress=False).run()
+
+    planted = tmp_path / "planted"
+    (planted / "final").mkdir(parents=True)
+    (planted / "final" / "model.zip").write_bytes((short / "final" / "model.zip").read_bytes())
+    (planted / "checkpoints").mkdir()
+    for f in (tmp_path / "honest" / "checkpoints").iterdir():  # another run's checkpoint at step 32
+        (planted / "checkpoints" / f.name).write_bytes(f.read_bytes())
+    model, meta = _PpoOnPendulum(_PendulumConfig(), planted, seed=0, progress=False).run()
+    assert meta["resumed_from"] is None and meta["resumed_from_step"] == 0  # trained, not reloaded
+    moved = sorted(p.relative_to(planted / ".unverified").parts[1:] for p in (planted / ".unverified").rglob("*.zip"))
+    assert ("final", "model.zip") in moved and ("checkpoints", "ppo_32_steps.zip") in moved
+    assert all(torch.equal(v, honest.policy.state_dict()[k]) for k, v in model.policy.state_dict().items())
+
+    # its own files it does resume from: the finished run reloads, a larger budget continues from its checkpoint
+    _, meta2 = _PpoOnPendulum(_PendulumConfig(), planted, seed=0, progress=False).run()
+    assert meta2["resumed_from"] == str(planted / "final" / "model.zip")
+    _, meta3 = _PpoOnPendulum(_PendulumConfig(total_steps=96), planted, seed=0, progress=False).run()
+    assert meta3["resumed_from"] == str(planted / "checkpoints" / "ppo_32_steps.zip")
+
+    # a file of its own edited after it was written is not trusted either
+    final = planted / "final" / "model.zip"
+    final.write_bytes(final.read_bytes() + b"\0")
+    _, meta4 = _PpoOnPendulum(_PendulumConfig(total_steps=96), planted, seed=0, progress=False).run()
+    assert meta4["resumed_from"] == str(planted / "checkpoints" / "ppo_64_steps.zip")  # not the edited final

@@ -219,6 +219,7 @@ def test_resumed_run_ends_with_the_uninterrupted_run_weights(tmp_path):
     full, resumed = tmp_path / "full", tmp_path / "resumed"
     train_gaifo_on_envs(_config(total_steps=384), _envs(2, max_steps=20), expert, LATENT, full, seed=5, progress=False)
     shutil.copytree(full / "checkpoints", resumed / "checkpoints")
+    shutil.copy(full / "written.json", resumed / "written.json")  # the run's record of the files it wrote
     for path in (resumed / "checkpoints").glob("gaifo_256_steps*"):
         path.unlink()  # as if killed after the first checkpoint
     assert latest_checkpoint(resumed / "checkpoints").steps == 128
@@ -256,6 +257,7 @@ def test_deterministic_selection_keeps_the_best_mean_action_policy_and_resumes_e
     replay.close()
 
     shutil.copytree(full / "checkpoints", resumed / "checkpoints")
+    shutil.copy(full / "written.json", resumed / "written.json")  # the run's record of the files it wrote
     for path in (resumed / "checkpoints").glob("gaifo_256_steps*"):
         path.unlink()
     _, meta2 = train_gaifo_on_envs(cfg, _envs(2), expert, LATENT, resumed, seed=5, progress=False)

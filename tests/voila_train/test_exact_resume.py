@@ -49,6 +49,7 @@ def test_resume_after_first_checkpoint_is_byte_identical(tiny_road_encoder, demo
     (stopped / "checkpoints").mkdir(parents=True)
     for path in first.parent.glob(first.name[: -len(".zip")] + ".*"):
         shutil.copy(path, stopped / "checkpoints" / path.name)
+    shutil.copy(tmp_path / "full" / "written.json", stopped / "written.json")  # the run's record of its files
     (stopped / "logs").mkdir()
     for name in ("episodes.csv", "progress.csv"):
         shutil.copy(tmp_path / "full" / "logs" / name, stopped / "logs" / name)
