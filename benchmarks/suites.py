@@ -126,10 +126,10 @@ ORACLES = (Entry("oracle", "none"), Entry("oracle-ppo", "none"))
 """The learned references: VOILA's SAC and GAIfO's PPO on the world's own task reward (progress), no
 demonstration, each at its learner's budget: the ceiling each learner can reach when the reward is right."""
 
-ROAD_REFERENCES = (*ORACLES, Entry("expert", "none"), Entry("random", "none"), Entry("straight", "none"))
-"""The road's references: the two oracles, and untrained ones: the demonstrator, a random network, and the
-zero action (driving straight ahead, which the road's spawns make fail; a learner must beat all but the
-expert and the oracles)."""
+ROAD_REFERENCES = (Entry("expert", "none"), Entry("random", "none"), Entry("straight", "none"), *ORACLES)
+"""The road's references: untrained ones (the demonstrator, a random network, and the zero action: driving
+straight ahead, which the road's spawns make fail) and the two oracles; a learner must beat all but the
+expert and the oracles."""
 
 
 def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:

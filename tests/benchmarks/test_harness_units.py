@@ -40,13 +40,15 @@ def test_suites_declare_the_papers_grids():
     mismatch = get_suite("mismatch")
     assert mismatch.eval_worlds == ROAD_ALL and mismatch.train_worlds == ROAD_ALL[:2]
     ids = [c.id for c in mismatch.cells(seeds=2)]
-    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 22
-    assert ids[-2:] == ["straight__none__seed0", "straight__none__seed1"]  # last: old folders resume with it
+    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 26
+    # the oracles last: a folder made before them keeps its entries' order and adds theirs after
+    assert ids[-4:] == ["oracle__none__seed0", "oracle__none__seed1", "oracle-ppo__none__seed0",
+                        "oracle-ppo__none__seed1"]
     hallway = {(e.algorithm, e.condition) for e in SUITES["hallway"].entries}
     assert hallway == {("voila", "mismatched"), ("voila-lidar", "matched"), ("voila", "matched"),
-                       ("suboptimal", "none"), ("random", "none")} | {
+                       ("suboptimal", "none"), ("random", "none"), ("oracle", "none"), ("oracle-ppo", "none")} | {
         (control, condition) for control in ("survival", "voila-shuffled") for condition in ("matched", "mismatched")}
-    for suite in SUITES.values():  # every condition VOILA runs under has both controls (issue 11)
+    for suite in SUITES.values():  # every condition VOILA runs under has both controls
         entries = {(e.algorithm, e.condition) for e in suite.entries}
         for condition in {c for a, c in entries if a == "voila"}:
             assert {("survival", condition), ("voila-shuffled", condition)} <= entries, suite.name

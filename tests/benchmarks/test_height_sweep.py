@@ -31,10 +31,11 @@ def test_the_suite_lists_its_cells_from_the_height_table():
     entries = {(e.algorithm, e.condition) for e in SUITE.entries}
     for c in conditions:
         assert ("voila", c) in entries and ("gaifo", c) in entries
-    for control in ("survival", "voila-shuffled"):  # both controls at every height (issue 11)
+    for control in ("survival", "voila-shuffled"):  # both controls at every height
         assert [e.condition for e in SUITE.entries if e.algorithm == control] == conditions
-    assert [e.algorithm for e in SUITE.entries if e.condition == "none"] == ["expert", "random", "straight"]
-    assert len(SUITE.cells(3)) == 3 * (4 * len(HEIGHT_SWEEP_M) + 3)
+    assert [e.algorithm for e in SUITE.entries if e.condition == "none"] == ["expert", "random", "straight",
+                                                                              "oracle", "oracle-ppo"]
+    assert len(SUITE.cells(3)) == 3 * (4 * len(HEIGHT_SWEEP_M) + 5)
     assert SUITE.train_worlds == ("voila/Road-01-v0", "voila/Road-02-v0")
     assert SUITE.eval_worlds == tuple(f"voila/Road-{i:02d}-v0" for i in range(3, 13))  # held-out only
     assert {SUITE.provider.split(w) for w in SUITE.eval_worlds} == {"heldout"}
@@ -159,13 +160,15 @@ def test_height_differences_judge_each_learner_against_controls_and_references_p
     # Road-03 is the only world survival has: voila 28 / 32 there against survival 40 / 41
     row = table.loc[(1.2, "voila", "survival")]
     assert row["diff_m"] == pytest.approx(-10.5) and row["verdict"] == "better"
-    assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([-13.0, -8.0])
+    # paired by seed (seed 0: 28 - 40 = -12, seed 1: 32 - 41 = -9); the unpaired interval is kept beside it
+    assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([-12.0, -9.0])
+    assert [row["unpaired_ci_low_m"], row["unpaired_ci_high_m"]] == pytest.approx([-13.0, -8.0])
     assert table.loc[(2.8, "voila", "survival"), "verdict"] == "worse"  # 46 m against 40.5 m
     assert table.loc[(1.2, "voila", "random"), "diff_m"] == pytest.approx(-50.0)  # references: condition none
     assert table.loc[(2.8, "gaifo", "straight"), "diff_m"] == pytest.approx(76.0 - 70.0)
     assert (2.8, "voila", "voila-shuffled") not in table.index  # no shuffled cells at 2.8 m: left out
     text = heights.differences_markdown(table.reset_index())
-    assert "| 1.2 | voila | **-10.5 [-13.0, -8.0]** |" in text and "- voila-shuffled [m]" in text
+    assert "| 1.2 | voila | **-10.5 [-12.0, -9.0]** |" in text and "- voila-shuffled [m]" in text
 
 
 def test_height_sweep_figure_from_a_synthetic_summary():
@@ -203,7 +206,7 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
 
     assert main(["--suite", "height-sweep", "--list", "--profile", "standard", "--seeds", "3"]) == 0
     out = capsys.readouterr().out
-    assert "grid of height-sweep on standard: 69 cells" in out and "gaifo__height-4.4m__seed2" in out
+    assert "grid of height-sweep on standard: 75 cells" in out and "gaifo__height-4.4m__seed2" in out
     # the harness's own redraw copes with the sweep's conditions (a published folder: summary.csv only)
     summary = _summary()
     for column, value in (("suite", "height-sweep"), ("profile", "smoke"), ("episode", 0), ("collided", False),
