@@ -509,6 +509,7 @@ def markdown_report(summary: pd.DataFrame, cameras: pd.DataFrame | None = None, 
              "parking rollout's return minus the expert's (x: over the expert's when that is positive); "
              "`pays parking`: a parking rollout earns at least the expert's return.", ""]
     cams = cameras if cameras is not None else pd.DataFrame()
+    lines += _overview_lines(summary)
     for world, rows in summary.groupby("world", sort=False):
         lines += [f"## {world}", ""]
         named = rows[~rows["camera"].astype(str).str.startswith("h")]
@@ -530,6 +531,27 @@ def markdown_report(summary: pd.DataFrame, cameras: pd.DataFrame | None = None, 
             lines.append(f"| {row['world']} | {row['cameras']} | {row['wall_s']:.0f} | {row['cpu_s']:.0f} |")
         lines.append("")
     return "\n".join(lines)
+
+
+def _overview_lines(summary: pd.DataFrame) -> list[str]:
+    """One row per (world, named camera): tau per reward, and the rewards a parking rollout out-earns the
+    expert under (with the larger parking return over the expert's)."""
+    named = summary[~summary["camera"].astype(str).str.startswith("h")]
+    if "world" not in named.columns or not len(named):
+        return []
+    rewards = [r for r in REWARDS if r in set(named["reward"])]
+    lines = ["## Overview: tau per reward (named cameras)", "",
+             "| world | camera | " + " | ".join(rewards) + " | pays parking (best park / expert) |",
+             "| --- | --- | " + " | ".join("---" for _ in rewards) + " | --- |"]
+    for (world, camera), group in named.groupby(["world", "camera"], sort=False):
+        taus = dict(zip(group["reward"], group["kendall_tau"], strict=True))
+        paying = []
+        for _, row in group[group["pays_parking"].astype(bool)].iterrows():
+            ratios = [row[c] for c in row.index if c.endswith("_over_expert") and pd.notna(row[c])]
+            paying.append(f"{row['reward']} ({max(ratios):.2f}x)" if ratios else str(row["reward"]))
+        lines.append(f"| {world} | {camera} | " + " | ".join(_fmt(taus.get(r, float('nan'))) for r in rewards)
+                     + f" | {', '.join(paying) or '-'} |")
+    return [*lines, ""]
 
 
 def _camera_info(cameras: pd.DataFrame, world: str, camera: str) -> str:
@@ -675,6 +697,16 @@ def score_world(world_id: str, config: Any, sweep: str, seed: int, gaifo: bool =
     return pd.concat(returns, ignore_index=True), pd.DataFrame(cameras)
 
 
+def registry_order(frame: pd.DataFrame) -> pd.DataFrame:
+    """Rows sorted by world in registration order (road tracks, then the hallway floors), stable within one."""
+    import envs  # noqa: F401
+    from envs import registry
+
+    order = {w: i for i, w in enumerate(registry.world_ids())}
+    place = frame["world"].map(lambda w: order.get(w, len(order)))
+    return frame.assign(_place=place).sort_values("_place", kind="stable").drop(columns="_place").reset_index(drop=True)
+
+
 def write_report(out: Path) -> list[Path]:
     """Rebuild ``rewards.csv``, ``returns.csv``, ``cameras.csv``, ``rewards.md`` and the figures from every
     world saved under ``out/rows/``."""
@@ -684,10 +716,11 @@ def write_report(out: Path) -> list[Path]:
     returns_files = sorted(rows_dir.glob("*.returns.csv"))
     if not returns_files:
         raise ValueError(f"{rows_dir}: no scored worlds yet; run python -m benchmarks.rewards --worlds ... --out {out}")
-    returns = pd.concat([pd.read_csv(p) for p in returns_files], ignore_index=True)
-    cameras = pd.concat([pd.read_csv(p) for p in sorted(rows_dir.glob("*.cameras.csv"))], ignore_index=True)
+    returns = registry_order(pd.concat([pd.read_csv(p) for p in returns_files], ignore_index=True))
+    cameras = registry_order(pd.concat([pd.read_csv(p) for p in sorted(rows_dir.glob("*.cameras.csv"))],
+                                       ignore_index=True))
     timing_files = sorted(rows_dir.glob("*.timing.csv"))
-    timing = pd.concat([pd.read_csv(p) for p in timing_files], ignore_index=True) if timing_files else None
+    timing = registry_order(pd.concat([pd.read_csv(p) for p in timing_files], ignore_index=True)) if timing_files else None
     summary = summarise(returns)
     written = []
     for name, frame in (("rewards.csv", summary), ("returns.csv", returns), ("cameras.csv", cameras)):
