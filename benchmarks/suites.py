@@ -193,8 +193,8 @@ SUITES: dict[str, Suite] = {
         Suite("smoke", "one train and one held-out track, every stage once (CI)",
               ROAD_TRAIN[:1], ("voila/Road-01-v0", "voila/Road-03-v0"),
               (Entry("voila", "mismatched"), Entry("gaifo", "mismatched"), *_controls(("mismatched",)),
-               Entry("expert", "none"), Entry("random", "none")),
-              figure_algorithms=("voila", "gaifo", *CONTROLS)),
+               Entry("expert", "none"), Entry("random", "none"), *ORACLES),
+              figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo")),
         _height_sweep(),
     )
 }

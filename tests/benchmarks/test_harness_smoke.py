@@ -27,7 +27,18 @@ def test_smoke_suite_outputs(smoke_root):
     assert list(summary.columns[: len(DESIGN_COLUMNS)]) == DESIGN_COLUMNS
     cells = suite.cells(seeds=1)
     assert len(summary) == len(cells) * len(suite.eval_worlds) * 1  # smoke: 1 seed, 1 episode per world
-    assert set(summary["algorithm"]) == {"voila", "gaifo", "survival", "voila-shuffled", "expert", "random"}
+    assert set(summary["algorithm"]) == {"voila", "gaifo", "survival", "voila-shuffled", "expert", "random",
+                                         "oracle", "oracle-ppo"}
+    # the paired protocol: every entry met the same episode on each world, and the oracles saw no video
+    assert summary.groupby("world")["eval_seed"].nunique().tolist() == [1, 1]
+    for oracle in ("oracle__none__seed0", "oracle-ppo__none__seed0"):
+        meta = json.loads((smoke_root / "runs" / oracle / "meta.json").read_text())
+        assert meta["demo_paths"] == {} and meta["trained_meta"]["demos"] == []
+        assert meta["rae"]["seed"] == 0 and meta["rae"]["quality"]["train"]["n_frames"] == 20
+    assert json.loads((smoke_root / "runs" / "oracle__none__seed0" / "meta.json").read_text()
+                      )["trained_meta"]["reward"] == "progress_m"
+    encoders = pd.read_csv(smoke_root / "encoders.csv")
+    assert encoders["recon_mse_train"].notna().all() and set(encoders["rae_seed"]) == {0}
     assert set(summary["world"]) == set(suite.eval_worlds)
     assert dict(zip(summary["world"], summary["split"], strict=False)) == {"voila/Road-01-v0": "train",
                                                                           "voila/Road-03-v0": "heldout"}
@@ -91,7 +102,9 @@ def test_smoke_cells_record_the_drivers_rae_and_demo_hashes(smoke_root):
         assert set(meta["demo_sha256"]) == set(meta["train_worlds"])
         for world, path in meta["demo_paths"].items():
             assert file_sha256(Path(path)) == meta["demo_sha256"][world]
-    assert all(metas[k]["rae"] is None for k in metas if k not in learned)
+    oracles = {k for k, m in metas.items() if m["algorithm"] in ("oracle", "oracle-ppo")}
+    assert {(metas[k]["rae"]["key"], metas[k]["rae"]["sha256"]) for k in oracles} == used  # the same latent
+    assert all(metas[k]["rae"] is None for k in metas if k not in learned and k not in oracles)
     for cell in metas:
         assert verify_cell(smoke_root / "runs" / cell).ok
 
