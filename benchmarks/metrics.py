@@ -357,6 +357,12 @@ class Difference:
     n_seeds: int
     mdd: float
     seeds_needed: float
+    paired_boot_low: float = float("nan")
+    paired_boot_high: float = float("nan")
+    """The paired percentile bootstrap alone (``paired_low``/``high`` is its envelope with the paired t)."""
+    paired_t_low: float = float("nan")
+    paired_t_high: float = float("nan")
+    """The paired t interval alone (per-seed differences of the mean; NaN for other statistics)."""
 
     @property
     def underpowered(self) -> bool:
@@ -373,15 +379,35 @@ def compare(a: SeedScores, b: SeedScores, statistic: str = "mean", seed: int = 0
     group's (unpaired)."""
     kwargs = dict(statistic=statistic, seed=seed, confidence=confidence, n_resamples=n_resamples, resample=resample)
     diff, unpaired_low, unpaired_high = difference_interval(a, b, **kwargs)
-    _, paired_low, paired_high = paired_difference_interval(a, b, **kwargs)
+    _, boot_low, boot_high = paired_difference_interval(a, b, **kwargs)
     gaps = paired_seed_differences(a, b)
     gaps = gaps[np.isfinite(gaps)]
     sd = float(np.std(gaps, ddof=1)) if gaps.size >= 2 else float("nan")
+    t_low, t_high = paired_t_interval(gaps, confidence) if statistic == "mean" else (float("nan"), float("nan"))
+    # With 5 seeds the percentile bootstrap of a mean covers less than it says (its interval is about a third
+    # narrower than the t interval of the same differences), so a paired verdict needs both to agree: the
+    # interval used is the envelope of the two (never narrower than the t interval the power figures assume).
+    paired_low, paired_high = np.fmin(boot_low, t_low), np.fmax(boot_high, t_high)
     paired = set(a.seeds) == set(b.seeds) and a.n_seeds >= 2
     low, high = (paired_low, paired_high) if paired else (unpaired_low, unpaired_high)
-    return Difference(diff, low, high, paired, paired_low, paired_high, unpaired_low, unpaired_high,
-                      len(gaps) if paired else min(a.n_seeds, b.n_seeds),
-                      minimum_detectable_difference(sd, gaps.size), seeds_for_power(diff, sd))
+    return Difference(diff, float(low), float(high), paired, float(paired_low), float(paired_high), unpaired_low,
+                      unpaired_high, len(gaps) if paired else min(a.n_seeds, b.n_seeds),
+                      minimum_detectable_difference(sd, gaps.size), seeds_for_power(diff, sd),
+                      boot_low, boot_high, t_low, t_high)
+
+
+def paired_t_interval(gaps: np.ndarray, confidence: float = 0.95) -> tuple[float, float]:
+    """The t interval of the mean of per-seed differences ``gaps`` [S] (scipy's one-sample t test); NaN
+    below two; the point itself when they do not vary."""
+    from scipy.stats import ttest_1samp
+
+    gaps = np.asarray(gaps, dtype=np.float64)
+    if gaps.size < 2:
+        return float("nan"), float("nan")
+    if np.all(gaps == gaps[0]):
+        return float(gaps[0]), float(gaps[0])
+    ci = ttest_1samp(gaps, 0.0).confidence_interval(confidence)
+    return float(ci.low), float(ci.high)
 
 
 def _p_lower(x: np.ndarray, y: np.ndarray) -> np.ndarray:

@@ -274,3 +274,20 @@ def test_seeds_for_power_is_the_first_seed_count_that_reaches_it():
     assert n == seeds_for_power(-1.0, 2.0)  # two-sided: the sign does not matter
     assert seeds_for_power(minimum_detectable_difference(2.0, 7) * 1.0001, 2.0) == 7
     assert np.isnan(seeds_for_power(0.0, 2.0)) and np.isnan(minimum_detectable_difference(2.0, 1))
+
+
+def test_the_paired_verdict_interval_is_never_narrower_than_the_paired_t_interval():
+    from scipy.stats import t as student_t
+
+    from benchmarks.metrics import SeedScores, compare, paired_t_interval
+
+    # five seeds, per-seed differences -4, -2, -3, -1, -5 m (mean -3, sd 1.58): t interval by hand
+    b = np.array([[50.0, 40.0, 45.0, 42.0, 48.0]])
+    a = b + np.array([[-4.0, -2.0, -3.0, -1.0, -5.0]])
+    half = student_t.ppf(0.975, 4) * np.std([-4, -2, -3, -1, -5], ddof=1) / np.sqrt(5)
+    assert paired_t_interval(np.array([-4.0, -2.0, -3.0, -1.0, -5.0])) == pytest.approx((-3 - half, -3 + half))
+    d = compare(SeedScores(("w",), tuple(range(5)), a, 5), SeedScores(("w",), tuple(range(5)), b, 5))
+    assert (d.paired_t_low, d.paired_t_high) == pytest.approx((-3 - half, -3 + half))
+    assert d.paired_boot_low >= d.paired_t_low and d.paired_boot_high <= d.paired_t_high  # the bootstrap is narrower
+    assert (d.low, d.high) == pytest.approx((d.paired_t_low, d.paired_t_high))  # the envelope decides
+    assert paired_t_interval(np.array([2.0, 2.0])) == (2.0, 2.0) and np.isnan(paired_t_interval(np.array([1.0]))[0])

@@ -159,16 +159,20 @@ def test_height_differences_judge_each_learner_against_controls_and_references_p
     table = heights.height_differences(_summary()).set_index(["height_m", "learner", "against"])
     # Road-03 is the only world survival has: voila 28 / 32 there against survival 40 / 41
     row = table.loc[(1.2, "voila", "survival")]
-    assert row["diff_m"] == pytest.approx(-10.5) and row["verdict"] == "better"
-    # paired by seed (seed 0: 28 - 40 = -12, seed 1: 32 - 41 = -9); the unpaired interval is kept beside it
-    assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([-12.0, -9.0])
+    # paired by seed (seed 0: 28 - 40 = -12, seed 1: 32 - 41 = -9): the verdict's interval is the envelope of
+    # the paired bootstrap [-12, -9] and the paired t interval, -10.5 +- 12.706 * 1.5 (df 1): two seeds
+    # decide nothing, and the table says so; the unpaired bootstrap is kept beside it
+    assert row["diff_m"] == pytest.approx(-10.5) and row["verdict"] == "not distinguishable (underpowered)"
+    assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([-10.5 - 12.7062 * 1.5, -10.5 + 12.7062 * 1.5],
+                                                                abs=1e-3)
     assert [row["unpaired_ci_low_m"], row["unpaired_ci_high_m"]] == pytest.approx([-13.0, -8.0])
-    assert table.loc[(2.8, "voila", "survival"), "verdict"] == "worse"  # 46 m against 40.5 m
+    assert row["unpaired_verdict"] == "better"
+    assert table.loc[(2.8, "voila", "survival"), "diff_m"] == pytest.approx(5.5)  # 46 m against 40.5 m
     assert table.loc[(1.2, "voila", "random"), "diff_m"] == pytest.approx(-50.0)  # references: condition none
     assert table.loc[(2.8, "gaifo", "straight"), "diff_m"] == pytest.approx(76.0 - 70.0)
     assert (2.8, "voila", "voila-shuffled") not in table.index  # no shuffled cells at 2.8 m: left out
     text = heights.differences_markdown(table.reset_index())
-    assert "| 1.2 | voila | **-10.5 [-12.0, -9.0]** |" in text and "- voila-shuffled [m]" in text
+    assert "| 1.2 | voila | -10.5 [-29.6, +8.6] |" in text and "- voila-shuffled [m]" in text
 
 
 def test_height_sweep_figure_from_a_synthetic_summary():
