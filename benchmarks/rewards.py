@@ -627,12 +627,22 @@ def viewpoint_figure(summary: pd.DataFrame, cameras: pd.DataFrame, world: str):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cams = cameras[(cameras["world"] == world) & cameras["sweep"].astype(bool)]
+    import envs  # noqa: F401
+    from envs import registry
+
+    cams = cameras[(cameras["world"] == world) & cameras["sweep"].astype(bool)].copy()
+    # the road sweep's pitch follows its height (envs.road.sweep_rig): one curve; the hallway's is a second axis
+    if registry.get_world(world).domain == "road":
+        cams["pitch_deg"] = float("nan")
     rows = summary[summary["world"] == world].merge(cams[["camera", "height_m", "pitch_deg"]], on="camera")
-    pitches = sorted(set(rows["pitch_deg"])) if len(rows) else []
+    pitches = list(dict.fromkeys(sorted(rows["pitch_deg"].fillna(-999.0)))) if len(rows) else []
+    pitches = [float("nan") if p == -999.0 else p for p in pitches]
     fig, axes = plt.subplots(1, len(pitches) + 1, figsize=(4.2 * (len(pitches) + 1), 3.6), squeeze=False)
+    def at_pitch(frame: pd.DataFrame, pitch: float) -> pd.DataFrame:
+        return frame[frame["pitch_deg"].isna()] if np.isnan(pitch) else frame[frame["pitch_deg"] == pitch]
+
     for ax, pitch in zip(axes[0], pitches, strict=False):
-        at = rows[rows["pitch_deg"] == pitch]
+        at = at_pitch(rows, pitch)
         for reward in [r for r in REWARDS if r in set(at["reward"])]:
             line = at[at["reward"] == reward].sort_values("height_m")
             colour, style = REWARD_STYLES.get(reward, (None, "-"))
@@ -640,12 +650,13 @@ def viewpoint_figure(summary: pd.DataFrame, cameras: pd.DataFrame, world: str):
                     lw=2.2 if reward == "voila" else 1.2)
         ax.axhline(0, color="k", lw=0.5)
         ax.set(xlabel="demonstrator camera height [m]", ylabel="Kendall tau (return vs progress)", ylim=(-1.05, 1.05),
-               title=f"pitch {pitch:+g} deg" if len(pitches) > 1 else "tau by height")
+               title="tau by height" if np.isnan(pitch) else f"pitch {pitch:+g} deg")
     axes[0, 0].legend(fontsize=7)
     ax = axes[0, -1]
     for pitch in pitches:
-        line = cams[cams["pitch_deg"] == pitch].sort_values("height_m")
-        ax.plot(line["height_m"], line["tracking_accuracy"], marker="o", label=f"pitch {pitch:+g} deg")
+        line = at_pitch(cams, pitch).sort_values("height_m")
+        ax.plot(line["height_m"], line["tracking_accuracy"], marker="o",
+                label="pitch by height (sweep_rig)" if np.isnan(pitch) else f"pitch {pitch:+g} deg")
     ax.set(xlabel="demonstrator camera height [m]", ylabel="tracking accuracy on the expert", ylim=(-0.02, 1.02),
            title="VOILA's tracker")
     ax.legend(fontsize=7)
