@@ -48,6 +48,7 @@ from benchmarks.store import (
     verify_cell,
 )
 from benchmarks.suites import SUITES, Suite, UnknownSuiteError, get_suite
+from benchmarks.world_versions import recorded_versions
 from benchmarks.worlds import demo_rig
 from core.atomic import atomic_write_bytes, write_json
 from core.config import ConfigError
@@ -148,10 +149,12 @@ def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
 
 def experiment_record(suite: Suite, profile: str, config: ExperimentConfig, user_demos: UserDemos | None = None) -> dict:
     """What makes a results folder one experiment: suite, profile, config, worlds (and their code), demos."""
+    from benchmarks.world_versions import world_versions
     from envs.demos import code_version
 
     return {"suite": suite.name, "profile": profile, "config_hash": config.content_hash(),
-            "worlds_code": code_version(),
+            "world_versions": world_versions(suite.train_worlds + suite.eval_worlds),
+            "worlds_code": code_version(),  # for the record only: folders match on the declared versions
             "config": config.to_dict(), "train_worlds": list(suite.train_worlds),
             "eval_worlds": list(suite.eval_worlds), "entries": [[e.algorithm, e.condition] for e in suite.entries],
             "figure_algorithms": list(suite.figure_algorithms), "user_demos": dict(user_demos or {})}
@@ -182,14 +185,18 @@ def check_same_experiment(layout: Layout, record: dict) -> None:
     old = read_json(layout.experiment_json, fix=EXPERIMENT_FIX)
     if not isinstance(old, dict):
         raise StoreError(f"{layout.experiment_json} is not an experiment record; {EXPERIMENT_FIX}")
-    if "worlds_code" not in old:
-        raise StoreError(f"{layout.root} was made before results recorded the worlds' code (envs source now "
-                         f"{record['worlds_code']}), so its cells may come from other worlds; pass another "
-                         "--results-dir, or delete its experiment.json to accept its cells as they are")
-    if old["worlds_code"] != record["worlds_code"]:
-        raise StoreError(f"{layout.root} holds a run made with other world code (envs source {old['worlds_code']} "
-                         f"vs {record['worlds_code']}); finish it on a commit listed in its invocations.jsonl, "
-                         "or pass another --results-dir")
+    versions = recorded_versions(old)
+    if versions is None:
+        raise StoreError(f"{layout.root} was made before results recorded their worlds' versions (its envs source "
+                         f"{old.get('worlds_code')} is not one benchmarks.world_versions knows), so its cells may "
+                         "come from other worlds; pass another --results-dir, or delete its experiment.json to "
+                         "accept its cells as they are")
+    changed = {w: (v, record["world_versions"].get(w)) for w, v in versions.items()
+               if w in record["world_versions"] and record["world_versions"][w] != v}
+    if changed:
+        (world, (was, now)), = list(changed.items())[:1]
+        raise StoreError(f"{layout.root} holds a run made on other world versions ({world} v{was}, now v{now}); "
+                         "finish it on a commit listed in its invocations.jsonl, or pass another --results-dir")
     for key in ("config_hash", "eval_worlds", "train_worlds"):
         if old.get(key) != record[key]:
             raise StoreError(f"{layout.root} holds a run with a different {key.replace('_', ' ')} "

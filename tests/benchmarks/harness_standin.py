@@ -22,7 +22,7 @@ from benchmarks.algorithms import ALGORITHMS, AlgorithmEntry, EvalEpisode
 from benchmarks.suites import SUITES, Entry, Suite
 
 HERE = Path(__file__).resolve().parent
-WORLDS = {"standin/Line-A": "train", "standin/Line-B": "heldout"}
+WORLDS = {"standin/Line-A-v0": "train", "standin/Line-B-v0": "heldout"}
 OFFSET_B_M = 1.0
 NOISE_M = 0.05
 
@@ -88,7 +88,7 @@ def evaluate_line(trained, ctx, world_id, seeds):
     for s in seeds:
         rng = np.random.default_rng(s)
         xy = ctx.expert_xy[world_id].copy()
-        xy[:, 1] += rng.normal(0.0, trained["noise_m"], size=len(xy)) + (OFFSET_B_M if world_id.endswith("B") else 0)
+        xy[:, 1] += rng.normal(0.0, trained["noise_m"], size=len(xy)) + (OFFSET_B_M if "Line-B" in world_id else 0)
         episodes.append(EvalEpisode(xy, collided=False, length_steps=len(xy) - 1, return_=1.0))
     return episodes
 
@@ -116,7 +116,7 @@ BROKEN = AlgorithmEntry("broken", "always fails", train_broken, evaluate_line, n
 
 def suite(name: str = "standin", entries=None) -> Suite:
     entries = entries or (Entry("line", "matched"), Entry("line", "mismatched"), Entry("line-ref", "none"))
-    return Suite(name, "stand-in", ("standin/Line-A",), tuple(WORLDS), tuple(entries),
+    return Suite(name, "stand-in", ("standin/Line-A-v0",), tuple(WORLDS), tuple(entries),
                  figure_algorithms=("line", "line-ref"), provider=StandInProvider())
 
 

@@ -32,9 +32,12 @@ def standin(monkeypatch):
     harness_standin.uninstall()
 
 
-def _run(results: Path, *extra: str, suite: str = "standin-enc") -> int:
+def _run(results: Path, *extra: str, suite: str = "standin-enc", one_draw: bool = True) -> int:
+    """The stand-in suite on the smoke profile; ``one_draw``: every seed reads RAE draw 0 (the protocol
+    where a draw resumed on another machine is shared by old and new cells)."""
+    draws = ["--set", "encoder_per_seed=false"] if one_draw else []
     return run.main(["--suite", suite, "--profile", "smoke", "--results-dir", str(results), "--quiet",
-                     "--workers", "1", *extra])
+                     "--workers", "1", *draws, *extra])
 
 
 def _encoders_lines(out: str) -> list[str]:
@@ -86,8 +89,7 @@ def test_mix_message_names_each_encoder_most_used_first():
 
 
 def test_an_encoder_per_seed_is_shared_by_the_entries_of_a_seed_and_not_across_seeds(standin, tmp_path, capsys):
-    assert _run(tmp_path, "--seeds", "2", "--set", "encoder_per_seed=true", "--set", "eval.spawns=common",
-                suite="standin-enc2") == 0
+    assert _run(tmp_path, "--seeds", "2", "--set", "eval.spawns=common", suite="standin-enc2", one_draw=False) == 0
     assert _encoders_lines(capsys.readouterr().out) == []  # several draws by design, each with one weight
     root = tmp_path / "standin-enc2" / "smoke"
     encoders = pd.read_csv(root / "encoders.csv").set_index("cell")

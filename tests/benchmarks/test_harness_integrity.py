@@ -156,21 +156,21 @@ def test_user_demo_replaces_the_training_worlds_demo_and_is_recorded(standin, tm
     from core.cache import file_sha256
 
     sha = file_sha256(video)
-    assert main(_cli(tmp_path / "r", "--demo", f"standin/Line-A={video}")) == 0
+    assert main(_cli(tmp_path / "r", "--demo", f"standin/Line-A-v0={video}")) == 0
     root = tmp_path / "r" / "standin" / "smoke"
     assert json.loads((root / "experiment.json").read_text())["user_demos"] == {
-        "standin/Line-A": {"path": str(video.resolve()), "sha256": sha}}
+        "standin/Line-A-v0": {"path": str(video.resolve()), "sha256": sha}}
     for cell in ("line__matched__seed0", "line__mismatched__seed0"):  # every demo-using cell
         meta = json.loads((root / "runs" / cell / "meta.json").read_text())
-        assert meta["demo_paths"] == {"standin/Line-A": str(video.resolve())}
-        assert meta["demo_sha256"] == {"standin/Line-A": sha}
+        assert meta["demo_paths"] == {"standin/Line-A-v0": str(video.resolve())}
+        assert meta["demo_sha256"] == {"standin/Line-A-v0": sha}
         assert (root / "runs" / cell / "train" / "demos.txt").read_text().strip() == str(video.resolve())
     assert json.loads((root / "runs" / "line-ref__none__seed0" / "meta.json").read_text())["demo_paths"] == {}
     capsys.readouterr()
 
     # the same folder with another video (or none) is another experiment
     other = harness_standin.write_noise_video(tmp_path / "other.mp4", seed=8)
-    for extra in (["--demo", f"standin/Line-A={other}"], []):
+    for extra in (["--demo", f"standin/Line-A-v0={other}"], []):
         assert main(_cli(tmp_path / "r", *extra)) == 2
         err = capsys.readouterr().err.strip()
         assert "\n" not in err and "other demonstrations" in err
@@ -187,12 +187,12 @@ def _black_video(path: Path) -> Path:
 
 
 @pytest.mark.parametrize("demo, message", [
-    ("standin/Line-A", "expected WORLD=PATH"),
-    ("standin/Line-B={ok}", "not a training world of suite standin (its training worlds: standin/Line-A)"),
-    ("standin/Line-A={missing}", "does not exist"),
-    ("standin/Line-A={empty}", "is empty (0 bytes)"),
-    ("standin/Line-A={garbage}", "could not be decoded"),
-    ("standin/Line-A={black}", "is blank"),
+    ("standin/Line-A-v0", "expected WORLD=PATH"),
+    ("standin/Line-B-v0={ok}", "not a training world of suite standin (its training worlds: standin/Line-A-v0)"),
+    ("standin/Line-A-v0={missing}", "does not exist"),
+    ("standin/Line-A-v0={empty}", "is empty (0 bytes)"),
+    ("standin/Line-A-v0={garbage}", "could not be decoded"),
+    ("standin/Line-A-v0={black}", "is blank"),
 ])
 def test_bad_user_demo_is_one_line_exit_2_nothing_written(standin, tmp_path, capsys, demo, message):
     files = {"ok": harness_standin.write_noise_video(tmp_path / "ok.mp4"), "missing": tmp_path / "missing.mp4",
@@ -223,9 +223,9 @@ def test_cell_refuses_a_demo_that_changed_after_the_driver_checked_it(standin, t
     from core.cache import file_sha256
 
     video = harness_standin.write_noise_video(tmp_path / "d.mp4", seed=1)
-    ctx = CellContext("s", "smoke", "line", "matched", 0, resolve_config("smoke"), ("standin/Line-A",),
-                      ("standin/Line-A",), {}, {}, {"standin/Line-A": str(video)}, {},
-                      demo_sha256={"standin/Line-A": file_sha256(video)})
+    ctx = CellContext("s", "smoke", "line", "matched", 0, resolve_config("smoke"), ("standin/Line-A-v0",),
+                      ("standin/Line-A-v0",), {}, {}, {"standin/Line-A-v0": str(video)}, {},
+                      demo_sha256={"standin/Line-A-v0": file_sha256(video)})
     assert ctx.demo_path_list() == [video]
     harness_standin.write_noise_video(video, seed=2)
     with pytest.raises(SharedArtifactError, match="changed since the run started"):

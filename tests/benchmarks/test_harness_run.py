@@ -97,17 +97,25 @@ def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_pa
     assert main(_cli(tmp_path, "--set", "eval.episodes_per_world=2")) == 2
     assert "different config hash" in capsys.readouterr().err
 
-    # so is other world code (an edited envs/ package: new spawns, new scenes), and a record without it;
-    # the refusal writes nothing
+    # so are other world versions (a world that shows or does something else), and a record from before
+    # versions whose envs source hash is not a known one; the refusal writes nothing
     record = json.loads((root / "experiment.json").read_text())
-    for stale in ({**record, "worlds_code": "0123456789ab"}, {k: v for k, v in record.items() if k != "worlds_code"}):
+    assert record["world_versions"] == {"standin/Line-A-v0": 0, "standin/Line-B-v0": 0}
+    without_versions = {k: v for k, v in record.items() if k != "world_versions"}
+    for stale, message in (({**record, "world_versions": {"standin/Line-A-v0": 1}}, "other world versions "
+                            "(standin/Line-A-v0 v1, now v0)"),
+                           ({**without_versions, "worlds_code": "0123456789ab"}, "before results recorded their "
+                            "worlds' versions (its envs source 0123456789ab")):
         (root / "experiment.json").write_text(json.dumps(stale))
         assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 2
         err = capsys.readouterr().err
-        assert ("other world code (envs source 0123456789ab" in err if "worlds_code" in stale
-                else "before results recorded the worlds' code" in err), err
+        assert message in err and "\n" not in err.strip(), err
         assert json.loads((root / "experiment.json").read_text()) == stale
         assert (cell / "meta.json").stat().st_mtime_ns == stamp
+    # a folder from before versions, made on the envs source every world was v0 on, resumes
+    (root / "experiment.json").write_text(json.dumps({**without_versions, "worlds_code": "486593092bcb"}))
+    assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
+    assert capsys.readouterr().out.count("[skip]") == 6
 
 
 def test_failing_cell_is_recorded_others_kept(standin, tmp_path, capsys):
@@ -129,7 +137,7 @@ def test_failing_cell_is_recorded_others_kept(standin, tmp_path, capsys):
     (["--set", "voila.total_steps=many"], "expected int"),
     (["--set", "noequals"], "expected KEY=VALUE"),
     (["--backend", "slurm"], "unknown backend"),
-    (["--worlds", "standin/Line-A,standin/Line-B,standin/Line-A"], "names standin/Line-A more than once"),
+    (["--worlds", "standin/Line-A-v0,standin/Line-B-v0,standin/Line-A-v0"], "names standin/Line-A-v0 more than once"),
     pytest.param(["--set", "voila.device=cuda"], "torch sees 0 CUDA device(s) here",
                  marks=pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="this machine has CUDA")),
     pytest.param(["--set", "gaifo.device=cuda:0"], "use --set gaifo.device=cpu",
