@@ -58,6 +58,33 @@ def sidecar_path(video_path: str | os.PathLike) -> Path:
     return Path(video_path).with_suffix(".poses.json")
 
 
+SIDECAR_SHAPE = '{"poses": [[x_m, y_m, yaw_rad], ...], ...}'
+
+
+def _read_sidecar(side: Path) -> dict[str, Any]:
+    """A pose sidecar's JSON object; :class:`DemoError` naming the file and what was expected otherwise."""
+    try:
+        loaded = json.loads(side.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise DemoError(f"pose sidecar {side} is not valid JSON; delete it or re-record the demo") from None
+    if not isinstance(loaded, dict):
+        raise DemoError(f"pose sidecar {side} holds a JSON {type(loaded).__name__}, not an object like "
+                        f"{SIDECAR_SHAPE}; delete it or re-record the demo")
+    return loaded
+
+
+def _sidecar_poses(side: Path, poses: Any) -> np.ndarray:
+    """The sidecar's poses as float64 [N, 3]; :class:`DemoError` naming the file when they are not numbers."""
+    try:
+        array = np.asarray(poses, np.float64)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.ndim != 2 or array.shape[1] != 3 or not np.isfinite(array).all():
+        raise DemoError(f"pose sidecar {side}: \"poses\" must be a list of [x_m, y_m, yaw_rad] number triples "
+                        f"({SIDECAR_SHAPE}); delete it or re-record the demo")
+    return array
+
+
 def _write_video(path: Path, frames: np.ndarray, fps: float) -> None:
     """frames uint8 [N,H,W,3] RGB -> ``path``, codec by suffix (:data:`VIDEO_CODECS`)."""
     fourcc = VIDEO_CODECS.get(path.suffix.lower())
@@ -348,11 +375,8 @@ def load_demo(path: str | os.PathLike, resolution: int | None = None) -> Demo:
     poses = None
     side = sidecar_path(path)
     if side.is_file():
-        try:
-            meta.update(json.loads(side.read_text()))
-        except json.JSONDecodeError:
-            raise DemoError(f"pose sidecar {side} is not valid JSON; delete it or re-record the demo") from None
-        poses = np.asarray(meta.pop("poses"), np.float64).reshape(-1, 3) if "poses" in meta else None
+        meta.update(_read_sidecar(side))
+        poses = _sidecar_poses(side, meta.pop("poses")) if "poses" in meta else None
         if poses is not None and len(poses) != len(frames):
             raise DemoError(f"{path}: {len(frames)} frames but {side} has {len(poses)} poses; re-record the demo")
     return Demo(frames=np.stack(frames), poses=poses, meta=meta)

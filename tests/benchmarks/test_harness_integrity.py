@@ -207,6 +207,27 @@ def test_bad_user_demo_is_one_line_exit_2_nothing_written(standin, tmp_path, cap
     assert not results.exists()
 
 
+@pytest.mark.parametrize("sidecar, message", [
+    ("[1, 2, 3]", "holds a JSON list, not an object"),
+    ('{"poses": "abc"}', '"poses" must be a list of [x_m, y_m, yaw_rad] number triples'),
+    ('{"poses": [[1, 2]]}', '"poses" must be a list of [x_m, y_m, yaw_rad] number triples'),
+])
+def test_a_bad_pose_sidecar_beside_a_users_video_is_one_line_naming_it(standin, tmp_path, capsys, sidecar,
+                                                                      message):
+    from algorithms.voila.diagnose import main as diagnose_main
+
+    video = harness_standin.write_noise_video(tmp_path / "clip.mp4")
+    (tmp_path / "clip.poses.json").write_text(sidecar)
+    results = tmp_path / "results"
+    assert main(_cli(results, "--demo", f"standin/Line-A-v0={video}")) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "clip.poses.json" in err and "\n" not in err and err.startswith("error: ")
+    assert not results.exists()
+    assert diagnose_main(["voila/Road-01-v0", "--demo", str(video), "--rig", "car"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "clip.poses.json" in err and "\n" not in err
+
+
 def test_recorded_demo_that_fails_the_check_stops_the_run_before_training(standin, tmp_path, capsys,
                                                                          monkeypatch):
     black = _black_video(tmp_path / "black.mp4")
