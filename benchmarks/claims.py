@@ -56,7 +56,8 @@ from benchmarks.metrics import (
     score_interval,
     seed_scores,
 )
-from benchmarks.tables import short_world, to_markdown
+from benchmarks.store import Layout, StoreError
+from benchmarks.tables import read_summary, short_world, to_markdown
 from core.atomic import atomic_write_text
 
 REPRODUCED, NOT_REPRODUCED, REVERSED, NO_DATA = "reproduced", "not reproduced", "reversed", "no data"
@@ -450,11 +451,15 @@ def main(argv: list[str] | None = None) -> int:
     tables, differences = [], []
     for folder in args.dirs:
         path = folder / "summary.csv"
-        if not path.is_file():
+        if not path.is_file() and not Layout(folder).finished_cells():
             print(f"error: {path} not found; run python -m benchmarks.run (or benchmarks.figures {folder}) first",
                   file=sys.stderr)
             return 2
-        summary = pd.read_csv(path)
+        try:
+            summary = read_summary(Layout(folder))
+        except StoreError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
         table = judge_claims(summary, claims_for(summary))
         tables.append(table.assign(source=str(folder)))
         differences.append(voila_differences(summary).assign(panel=f"{folder.parent.name}/{folder.name}",

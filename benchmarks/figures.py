@@ -41,13 +41,15 @@ from benchmarks.tables import (  # noqa: E402
     hausdorff_table,
     load_arrays,
     oracle_note,
+    read_summary,
     short_world,
     time_limits,
     write_behaviour,
     write_endings,
+    write_summary,
     write_tables,
 )
-from core.atomic import atomic_path, atomic_write_text  # noqa: E402
+from core.atomic import atomic_path  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
@@ -535,13 +537,12 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
     """
     layout = Layout(Path(root))
     from_summary = not layout.finished_cells() and layout.summary_csv.is_file()
-    summary = pd.read_csv(layout.summary_csv) if from_summary else collect_summary(layout)
+    summary = read_summary(layout) if from_summary else collect_summary(layout)
     if summary.empty:
         raise StoreError(f"{root}: no finished cells under {layout.runs}; run python -m benchmarks.run first")
     written = []
     if not from_summary:
-        atomic_write_text(layout.summary_csv, summary.to_csv(index=False))
-        written.append(layout.summary_csv)
+        written += write_summary(layout, summary)
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
     record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}

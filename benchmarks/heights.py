@@ -163,7 +163,7 @@ def differences_markdown(differences: pd.DataFrame) -> str:
 def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
     """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
     from benchmarks.figures import _save, height_sweep
-    from benchmarks.tables import collect_summary
+    from benchmarks.tables import collect_summary, read_summary
 
     root = Path(root)
     layout = Layout(root)
@@ -171,7 +171,7 @@ def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) 
         raise StoreError(f"{root}: no experiment.json; run python -m benchmarks.run --suite height-sweep first")
     config = ExperimentConfig.from_dict(read_json(layout.experiment_json)["config"])
     summary = collect_summary(layout) if layout.finished_cells() else (
-        pd.read_csv(layout.summary_csv) if layout.summary_csv.is_file() else pd.DataFrame())
+        read_summary(layout) if layout.summary_csv.is_file() else pd.DataFrame())
     if summary.empty:
         raise StoreError(f"{root}: no finished cells and no summary.csv; run the suite first")
     diagnostics = run_diagnostics(root, config, progress=progress, say=say) if diagnose else load_diagnostics(root)

@@ -57,6 +57,75 @@ def collect_summary(layout: Layout) -> pd.DataFrame:
     return with_behaviour(summary, layout).drop(columns="_cell")
 
 
+# -- summary.csv on disk: written with a record of itself, read only when it matches ------------------
+SUMMARY_RECORD = "summary.json"
+"""Beside ``summary.csv``: its sha256, row count and columns, written after it. A summary that does not match
+its record (truncated mid-row, edited, cut columns) is rebuilt from the verified cells, or refused."""
+SUMMARY_KEY_COLUMNS = tuple(c for c in EPISODE_COLUMNS if c != "return")
+"""Columns every episode row has a value in (references have no return): a row cut short lacks some."""
+
+
+def write_summary(layout: Layout, summary: pd.DataFrame) -> list[Path]:
+    """``summary.csv`` and then its record ``summary.json``; returns both paths."""
+    import hashlib
+    import json
+
+    text = summary.to_csv(index=False)
+    atomic_write_text(layout.summary_csv, text)
+    record = {"sha256": hashlib.sha256(text.encode()).hexdigest(), "rows": int(len(summary)),
+              "columns": [str(c) for c in summary.columns]}
+    path = layout.root / SUMMARY_RECORD
+    atomic_write_text(path, json.dumps(record, indent=1) + "\n")
+    return [layout.summary_csv, path]
+
+
+def summary_problem(layout: Layout) -> str:
+    """Why ``summary.csv`` cannot be read as it is ("" if it can): missing, not matching its record, or (no
+    record: a folder from before records) not a whole table of episode rows."""
+    import hashlib
+    import json
+
+    path = layout.summary_csv
+    if not path.is_file():
+        return "summary.csv is missing"
+    record_path = layout.root / SUMMARY_RECORD
+    if record_path.is_file():
+        try:
+            record = json.loads(record_path.read_text())
+            want = str(record["sha256"])
+        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError):
+            return f"{SUMMARY_RECORD} is damaged"
+        if hashlib.sha256(path.read_bytes()).hexdigest() != want:
+            return f"summary.csv does not match the sha256 in {SUMMARY_RECORD} (truncated or edited)"
+        return ""
+    try:
+        table = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+        return f"summary.csv does not parse ({str(err).splitlines()[0][:120]})"
+    missing = [c for c in SUMMARY_KEY_COLUMNS if c not in table.columns]
+    if missing:
+        return f"summary.csv lacks the columns {', '.join(missing)}"
+    if table.empty or table[list(SUMMARY_KEY_COLUMNS)].isna().any().any():
+        return "summary.csv has no rows or a row cut short"
+    return ""
+
+
+def read_summary(layout: Layout, say=print) -> pd.DataFrame:
+    """The folder's episode rows: ``summary.csv`` when it is whole; rebuilt from the verified cells (and
+    rewritten, one line through ``say``) when it is not and ``runs/`` holds cells; else :class:`StoreError`
+    in one line naming the problem and the fix."""
+    problem = summary_problem(layout)
+    if not problem:
+        return pd.read_csv(layout.summary_csv)
+    if layout.finished_cells():
+        summary = collect_summary(layout)
+        write_summary(layout, summary)
+        say(f"{layout.root}: {problem}; rebuilt it from the {len(layout.finished_cells())} verified cells")
+        return summary
+    raise StoreError(f"{layout.root}: {problem}, and there are no cells under {layout.runs} to rebuild it from; "
+                     "restore it from git (git checkout -- <folder>/summary.csv) or rerun the suite")
+
+
 def expert_key(world_id: str) -> str:
     """The ``experts.npz`` key of a world: ``voila/Road-01-v0`` -> ``voila__Road-01-v0``."""
     return world_id.replace("/", "__")

@@ -94,6 +94,52 @@ def test_summary_of_a_damaged_folder_is_a_one_line_error(finished, capsys):
     assert (root / "summary.csv").read_text() == summary_before  # not overwritten with fewer rows
 
 
+SUMMARY_DAMAGE = {
+    "truncated mid-row": lambda text: text[: len(text) * 2 // 3],
+    "garbage": lambda text: "\x00\x13 not a table \xff\n",
+    "empty": lambda text: "",
+    "columns cut": lambda text: "\n".join(",".join(line.split(",")[:4]) for line in text.splitlines()) + "\n",
+    "a number edited": lambda text: text.replace(text.splitlines()[1], text.splitlines()[1].replace(",", ",9", 1)),
+}
+
+
+@pytest.mark.parametrize("damage", list(SUMMARY_DAMAGE))
+def test_a_damaged_summary_is_rebuilt_from_the_cells_or_refused(finished, capsys, tmp_path, damage):
+    """claims and figures never draw from a damaged summary.csv: with runs/ it is rebuilt from the verified
+    cells (one line); without (a published folder), refused in one line, and nothing is overwritten."""
+    import shutil
+
+    from benchmarks.claims import main as claims_main
+
+    root, summary_before = finished
+    spoiled = SUMMARY_DAMAGE[damage](summary_before)
+    (root / "summary.csv").write_text(spoiled)
+    assert claims_main([str(root)]) == 0
+    out = capsys.readouterr().out
+    assert "rebuilt it from the 3 verified cells" in out and "does not match the sha256" in out
+    assert (root / "summary.csv").read_text() == summary_before
+
+    published = tmp_path / "published" / "standin" / "smoke"  # summary, its record and experiment, no runs/
+    published.mkdir(parents=True)
+    for name in ("summary.csv", "summary.json", "experiment.json"):
+        shutil.copy(root / name, published / name)
+    (published / "summary.csv").write_text(spoiled)
+    for cli in (lambda: claims_main([str(published)]), lambda: figures.main([str(published)])):
+        assert cli() == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and "does not match the sha256 in summary.json" in err and "restore it" in err
+    assert (published / "summary.csv").read_text() == spoiled  # refused, not rewritten
+    # a published summary from before records is still read when it is a whole table, and refused when not
+    (published / "summary.json").unlink()
+    (published / "summary.csv").write_text(summary_before)
+    assert claims_main([str(published)]) == 0
+    capsys.readouterr()
+    if damage != "a number edited":  # an edit that keeps the table whole cannot be seen without the record
+        (published / "summary.csv").write_text(spoiled)
+        assert claims_main([str(published)]) == 2
+        assert "\n" not in capsys.readouterr().err.strip()
+
+
 def test_truncated_experiment_json_names_the_file(finished, capsys):
     root, _ = finished
     _truncate(root / "experiment.json")
