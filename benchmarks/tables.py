@@ -61,8 +61,8 @@ def collect_summary(layout: Layout) -> pd.DataFrame:
 SUMMARY_RECORD = "summary.json"
 """Beside ``summary.csv``: its sha256, row count and columns, written after it. A summary that does not match
 its record (truncated mid-row, edited, cut columns) is rebuilt from the verified cells, or refused."""
-SUMMARY_KEY_COLUMNS = tuple(c for c in EPISODE_COLUMNS if c != "return")
-"""Columns every episode row has a value in (references have no return): a row cut short lacks some."""
+SUMMARY_KEY_COLUMNS = ("algorithm", "condition", "world", "split", "seed", "hausdorff_m")
+"""What the claims and tables read from every row."""
 
 
 def write_summary(layout: Layout, summary: pd.DataFrame) -> list[Path]:
@@ -98,14 +98,19 @@ def summary_problem(layout: Layout) -> str:
         if hashlib.sha256(path.read_bytes()).hexdigest() != want:
             return f"summary.csv does not match the sha256 in {SUMMARY_RECORD} (truncated or edited)"
         return ""
+    import csv
+
     try:
+        text = path.read_text()
+        rows = list(csv.reader(text.splitlines()))
         table = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, csv.Error) as err:
         return f"summary.csv does not parse ({str(err).splitlines()[0][:120]})"
     missing = [c for c in SUMMARY_KEY_COLUMNS if c not in table.columns]
     if missing:
         return f"summary.csv lacks the columns {', '.join(missing)}"
-    if table.empty or table[list(SUMMARY_KEY_COLUMNS)].isna().any().any():
+    short = sum(len(r) != len(rows[0]) for r in rows[1:])
+    if table.empty or short or not text.endswith("\n") or table[list(SUMMARY_KEY_COLUMNS)].isna().any().any():
         return "summary.csv has no rows or a row cut short"
     return ""
 
