@@ -11,7 +11,6 @@ the newest file it can trust, or from scratch: the same numbers, later).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
@@ -19,16 +18,9 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from core.atomic import atomic_write_text
+from core.cache import file_sha256
 
 LEDGER = "written.json"
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 class WrittenFiles:
@@ -52,7 +44,7 @@ class WrittenFiles:
         """Record ``paths`` (complete files under the run folder) as written by this run."""
         entries = self._read()
         for path in paths:
-            entries[self._rel(path)] = _sha256(Path(path))
+            entries[self._rel(path)] = file_sha256(path)
         atomic_write_text(self.path, json.dumps(entries, indent=1, sort_keys=True))
 
     def remove(self, paths: Iterable[str | os.PathLike]) -> None:
@@ -66,7 +58,7 @@ class WrittenFiles:
         entries = self._read()
         out = []
         for path in (Path(p) for p in paths):
-            if path.is_file() and entries.get(self._rel(path)) != _sha256(path):
+            if path.is_file() and entries.get(self._rel(path)) != file_sha256(path):
                 out.append(path)
         return out
 

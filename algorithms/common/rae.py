@@ -34,7 +34,7 @@ import torch
 from tqdm.auto import tqdm
 
 from algorithms.common import rae_nets
-from core.cache import cache_root, content_key
+from core.cache import cache_root, content_key, file_sha256
 from core.config import Config, require
 from core.machine import cpu_description
 from core.numerics import kernel_settings
@@ -209,14 +209,6 @@ class FrozenEncoder:
         return cls(encoder, config, path=directory, device=device)
 
 
-def _file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def damaged_cache_entry(folder: Path) -> str:
     """What is wrong with a cached RAE folder ("" when it is whole): a missing or unreadable file, weights
     that are not the ones its meta.json recorded (entries from before the record are checked by loading)."""
@@ -230,7 +222,7 @@ def damaged_cache_entry(folder: Path) -> str:
         return f"its meta.json or config.json does not parse ({type(err).__name__})"
     want = meta.get("model_sha256") if isinstance(meta, dict) else None
     if want is not None:
-        return "" if _file_sha256(folder / "model.pt") == want else "model.pt does not match its sha256 in meta.json"
+        return "" if file_sha256(folder / "model.pt") == want else "model.pt does not match its sha256 in meta.json"
     try:
         FrozenEncoder.load(folder, device="cpu")
     except RuntimeError as err:
@@ -455,7 +447,7 @@ def load_or_train_rae(
         (tmp / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
         meta = {
             "key": key,
-            "model_sha256": _file_sha256(tmp / "model.pt"),  # what a later load checks the weights against
+            "model_sha256": file_sha256(tmp / "model.pt"),  # what a later load checks the weights against
             "seed": seed,
             "worlds": list(world_ids),
             "rig": _rig_key(rig),
