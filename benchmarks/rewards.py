@@ -703,7 +703,7 @@ def score_world(world_id: str, config: Any, sweep: str, seed: int, gaifo: bool =
         labels = {"world": world_id, "camera": camera.name}
         returns.append(returns_rows(bank.rollouts, scores.runs, **labels))
         cameras.append({**labels, "height_m": camera.height_m, "pitch_deg": camera.pitch_deg, "sweep": camera.sweep,
-                        "rig": camera.rig.name, **scores.info})
+                        "rig": camera.rig.name, "worlds_code": bank.code_version, **scores.info})
         say(f"{world_id} {camera.name}: tracking {_fmt(scores.info['tracking_accuracy'])}")
     return pd.concat(returns, ignore_index=True), pd.DataFrame(cameras)
 
