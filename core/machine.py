@@ -1,6 +1,7 @@
 """What CPU a result was made on: float kernels differ by instruction set, so weights trained from the same
 seed and data (the shared RAE) are bit-equal on one CPU kind and not across kinds (measured: the road RAE
-under one cache key had sha256 5369f8f0... on the machines of sessions 7 and 9 and 937f85b2... in session 8)."""
+under one cache key had sha256 5369f8f0... on an AMD EPYC AVX2 machine, results/height-sweep/standard-v1/,
+and 937f85b2... on a machine whose CPU was not recorded, results/mismatch/standard-v1/)."""
 
 from __future__ import annotations
 

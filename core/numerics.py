@@ -1,13 +1,14 @@
 """Cap torch's CPU kernels at AVX2, so that a machine with AVX-512 picks the code paths an AVX2 machine does.
 
 Why: the shared RAE trained under one cache key came out with other weights on another CPU kind (road RAE
-``5369f8f0...`` on the AMD EPYC AVX2 machines of sessions 7, 9 and 10, ``937f85b2...`` in session 8), and
+``5369f8f0...`` on AMD EPYC AVX2 machines, as in results/height-sweep/standard-v1/, ``937f85b2...`` on a
+machine whose CPU was not recorded, as in results/mismatch/standard-v1/), and
 that moves results as much as a seed does (results/REPORT.md, "The shared encoder is one draw"). Three
 libraries pick their code path by CPU: ATen's vector kernels (``ATEN_CPU_CAPABILITY``), oneDNN's
 convolutions (``ONEDNN_MAX_CPU_ISA``) and MKL's BLAS (``MKL_CBWR``, its conditional numerical
 reproducibility); pytorch/pytorch#155552 and Deep-MI/FastSurfer#892 found the ATen cap alone not enough.
 
-What is capped by default, and why only that (measured in session 10 on the AMD EPYC AVX2 machine):
+What is capped by default, and why only that (measured on an AMD EPYC AVX2 machine):
 - ATen and oneDNN at AVX2: the RAE's weights and the whole ``mismatch`` smoke summary are byte-identical
   with and without them, so no result made on such a machine moves.
 - MKL is **not** capped by default: ``MKL_CBWR=AVX2`` leaves the RAE and VOILA's cells identical but

@@ -393,7 +393,7 @@ def _expert_xy(world_id: str, seed: int) -> np.ndarray:
         env.close()
     if episode.collided or episode.offroad:
         # a reference path that stops at the spawn makes every Hausdorff distance against it meaningless
-        # (session 7: a spawn law that put the seed-0 car's corner on a parked car gave 3-point references)
+        # (a spawn law that put the seed-0 car's corner on a parked car once gave 3-point references)
         raise RuntimeError(f"{world_id}: the scripted expert from reset(seed={seed}) "
                            f"{'collided' if episode.collided else 'left its side of the road'} after "
                            f"{len(episode.actions)} steps, so it gives no reference path; the world's spawns "

@@ -20,17 +20,19 @@ from envs.scene.builder import Prim
 from envs.scene.camera import Lighting
 
 SPAWN_LATERAL_M = 0.5
-"""Spawn offset from the lane centre is uniform in +-this [m] (0.7 before session 7: with the wider heading
-errors below, 0.6 m right and turned 0.2 rad right put the car's front corner on a parked car at once)."""
+"""Spawn offset from the lane centre is uniform in +-this [m] (0.7 in the former spawn law: with the wider
+heading errors below, 0.6 m right and turned 0.2 rad right put the car's front corner on a parked car at
+once)."""
 SPAWN_HEADING_MIN_RAD = 0.05
 SPAWN_HEADING_MAX_RAD = 0.20
-"""Spawn heading error is uniform in [MIN, MAX] rad (3-11 deg), either side. Session 6 measured the old
-law (uniform in +-0.12 rad, so often near 0): holding the controls reached the route end in 53% of the
-evaluation episodes and beat every learner. From at least 0.05 rad the uncorrected drift over a 84-109 m
-route is 4-22 m: into the parked cars or kerb on the right, across the centre line on the left. Measured on
-the env's own spawns (reset seeds 0-39 and 1000-1039 on all 12 tracks, world model only): straight ahead
-reaches the end in 0% (62% off its side, 38% collisions), the scripted expert in 100%; +-0.25 rad or a
-lateral offset of +-0.7 m let the expert hit cars parked beside the spawn."""
+"""Spawn heading error is uniform in [MIN, MAX] rad (3-11 deg), either side. Under the former law
+(uniform in +-0.12 rad, so often near 0) holding the controls reached the route end in 53% of the
+evaluation episodes and beat every learner (results/archive/mismatch-standard-old-spawns/). From at least
+0.05 rad the uncorrected drift over a 84-109 m route is 4-22 m: into the parked cars or kerb on the right,
+across the centre line on the left. Measured on the env's own spawns (reset seeds 0-39 and 1000-1039 on all
+12 tracks, world model only): straight ahead reaches the end in 0% (62% off its side, 38% collisions), the
+scripted expert in 100%; +-0.25 rad or a lateral offset of +-0.7 m let the expert hit cars parked beside
+the spawn."""
 LOOKAHEAD_M = 7.0
 """Pure-pursuit look-ahead of the scripted expert [m]."""
 
