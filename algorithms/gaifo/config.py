@@ -18,7 +18,7 @@ ABSORBING_MODES = ("dac", "fixed_length")
 
 - ``dac``: DAC's infinite tail: one copy of each tail window joins D's agent data; the crash step earns
   the tail's discounted reward for ever (``r_A / (1 - gamma)`` after the mixed windows).
-- ``fixed_length``: every episode lasts the time limit T (issue 12's fixed-length option): a crash after
+- ``fixed_length``: every episode lasts the time limit T: a crash after
   t steps continues in the absorbing state for the remaining T - t steps. D trains on all T - t tail
   windows (repeated, so D sees absorbing windows in the share a fixed-length episode has), and the crash
   step earns the tail's discounted reward over those T - t steps only."""
@@ -43,7 +43,7 @@ achieved maximum on-policy returns during training"):
 - ``disc_return``: the discriminator-reward return PPO optimises. Not comparable across rounds: as D
   sharpens, the same behaviour earns less, so it tends to pick early policies (on the stand-in world of
   tests/gaifo it chose step ~12k policies with Hausdorff 0.1-1.5 m while the final ones were 0.06-0.11 m).
-- ``deterministic_return`` (default since session 6): the same task reward, earned by the *mean* action
+- ``deterministic_return`` (the default): the same task reward, earned by the *mean* action
   (what the harness evaluates), one episode per training world from fixed spawns after each round
   (:mod:`algorithms.gaifo.selection`). On the road the stochastic on-policy progress kept rising while the
   mean action crawled, so ``env_return`` kept worse policies the longer it trained. Measured, matched
@@ -85,7 +85,7 @@ class GaifoConfig(Config):
     """Discriminator MLP hidden sizes over the flattened window (``disc_frames`` latents + flags)."""
     disc_frames: int = 3
     """Latents per discriminator transition. 3 = (s_t, s_{t+1}) with the policy's state s_t = (z_t, z_{t-1}),
-    i.e. (z_{t-1}, z_t, z_{t+1}): D sees speed and its change (issue 12: with 2, a car parked at the
+    i.e. (z_{t-1}, z_t, z_{t+1}): D sees speed and its change (with 2, a car parked at the
     expert's poses was paid as much as the moving expert). 2 = the original pair (z_t, z_{t+1})."""
     disc_frame_stride: int = 1
     """Steps between the window's latents (k): (z_{t+1-2k}, z_{t+1-k}, z_{t+1}); > 1 sees slower motion."""
@@ -95,14 +95,15 @@ class GaifoConfig(Config):
     """D sees the window as (z_first, z_{k+1} - z_k for each later slot), differences standardised by their
     own running mean/std (needs ``disc_input_norm``). The same information as the latents, but a step's change
     (about a third of a latent's std) is on a unit scale, which a gradient-penalised D can weigh: meant for
-    the policy that crawls at a third of the expert's pace (issue 12)."""
+    a policy that crawls at a third of the expert's pace, as GAIfO's did on the road."""
     absorbing: bool = True
     """DAC absorbing states (Kostrikov et al. 2019): a terminated episode (crash, off-road) continues in an
     absorbing state that D judges, so ending an episode pays what D thinks of it, not a fixed 0. Expert
     demos never terminate, so D learns the absorbing state is the agent's: under ``logit`` a crash then earns
-    a negative logit for ever, so crashing at once no longer escapes negative rewards (the 3-13 step
-    episodes of issue 12); under ``softplus`` it earns softplus(l_A) / (1 - gamma), which pays for crashing
-    unless l_A is very negative (see ``reward_transform``). False: episodes just end (GAIL)."""
+    a negative logit for ever, so crashing at once no longer escapes negative rewards (without absorbing
+    states GAIfO's road episodes shrank to 3-13 steps); under ``softplus`` it earns softplus(l_A) / (1 - gamma),
+    which pays for crashing unless l_A is very negative (see ``reward_transform``). False: episodes just end
+    (GAIL)."""
     absorbing_mode: str = "fixed_length"
     """``fixed_length`` (T - t tail windows) or ``dac`` (infinite tail, one window each); see ABSORBING_MODES.
     fixed_length is the default: matched, quick budget, 3 seeds it gave 46.7 m (55.4 / 63.3 / 21.4) against
@@ -116,13 +117,13 @@ class GaifoConfig(Config):
     """Discriminator Adam learning rate."""
     disc_label_smoothing: float = 0.0
     """Label smoothing eps of D's BCE targets: expert 1 - eps, agent eps (0 = hard labels). With eps > 0 the
-    BCE optimum is a logit of +-log((1 - eps) / eps), so D cannot saturate (issue 12: at 97% accuracy the
+    BCE optimum is a logit of +-log((1 - eps) / eps), so D cannot saturate (on the road, at 97% accuracy the
     reward was flat and gave the crawling policy no gradient toward the expert's pace). Measured, seed 0: 0.2
     gave 69.3 m vs the default's 23.2 m (the policy parked; results/gaifo-matched-quick/screens-seed0/)."""
     disc_input_noise_std: float = added_later(0.0)
     """Instance noise: std of Gaussian noise added to D's standardised latent inputs in its updates (not to
     the reward's inputs), expert and agent alike; 0 = none. A D that separates a single demonstration's
-    windows from every agent window (issue 12: 100% / 93-98% accuracy from the second round) pays every
+    windows from every agent window (on the road: 100% / 93-98% accuracy from the second round) pays every
     agent step about the same; noise on a unit scale blurs that boundary (Sonderby et al. 2017)."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""

@@ -7,12 +7,12 @@ state ``(z_t, z_{t-1})`` and the next one, see :mod:`algorithms.gaifo.transition
 absorbing-state flag (DAC). Never actions: observation only.
 
 With ``disc_motion_features`` the window enters as its first latent and the differences between its
-latents, each standardised on its own scale (issue 12: the policy crawled, and on the latents' scale one
+latents, each standardised on its own scale (on the road the policy crawled, and on the latents' scale one
 step's change is a fraction of a standard deviation).
 
 Inputs are standardised by a running mean/std over every expert and agent minibatch D trains on (as
 imitation's ``RunningNorm``): raw RAE latents have per-dimension std ~0.12, so without it the gradient
-penalty held D's output near constant (mean reward 0.2-0.65 in every latent run of issue 12). The
+penalty held D's output near constant (mean reward 0.2-0.65 in every run on the road's RAE latents). The
 gradient penalty ``(||grad_x logit(x)|| - 1)^2`` (Gulrajani et al. 2017) acts on the *standardised*
 input, on random interpolates of expert and agent windows.
 

@@ -1,4 +1,4 @@
-"""Checkpoint selection by deterministic rollouts (``gaifo.best_by="deterministic_return"``, issue 12).
+"""Checkpoint selection by deterministic rollouts (``gaifo.best_by="deterministic_return"``).
 
 The paper's selection (``env_return``) ranks rounds by the *stochastic* on-policy episodes PPO collected,
 but the harness evaluates the *mean* action. Measured on the road (matched cameras, 2 seeds, 10k-40k PPO

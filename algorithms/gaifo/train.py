@@ -266,7 +266,8 @@ def demo_pipeline(demo: Any, policy_px: int) -> dict:
     """How a demonstration reached D, vs the learner's frames (rendered at ``policy_px``, never coded).
 
     ``same_as_policy``: recorded at the policy's resolution into a lossless file, so its frames took the
-    learner's path (issue 12: 128 px -> mp4 -> 64 px frames were 7/255 per pixel off and separable).
+    learner's path (frames that went 128 px -> mp4 -> 64 px were 7/255 per pixel off the learner's, and D
+    separated them on that alone).
     """
     from envs.demos import LOSSLESS_SUFFIXES
 

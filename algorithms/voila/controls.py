@@ -1,4 +1,4 @@
-"""Controls for VOILA (issue 11): what the same trainer learns when the reward carries no imitation.
+"""Controls for VOILA: what the same trainer learns when the reward carries no imitation.
 
 Both train with VOILA's trainer (same SAC, policy input, seeds, budget), so a VOILA result that does
 not beat them is explained by survival, not by the demonstration.

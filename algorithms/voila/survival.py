@@ -1,4 +1,4 @@
-"""The ``survival`` control (issue 11): VOILA's trainer on a reward that carries no imitation.
+"""The ``survival`` control: VOILA's trainer on a reward that carries no imitation.
 
 A constant alive bonus every step, ``done_penalty`` (-10) on VOILA's done events: the env's collision /
 off-road and VOILA's "fewer than ``min_matches`` matches" rule (a VoilaReward runs alongside only to

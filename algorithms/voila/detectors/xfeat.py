@@ -5,7 +5,7 @@ because its weights ship in a pip package. Matching is mutual nearest neighbour 
 floor (``min_cossim``, 0.82, XFeat's own matcher): that threshold is what rejects non-matches. An optional
 Lowe 2-NN ratio test on top (``mnn_ratio`` < 1) lowers the density of unrelated frames, but at 128 px
 under the camera-height gap it pushes true matches below the paper's 10-match "lost" rule: measured with
-``python -m algorithms.voila.diagnose`` (session 2), hallway human->robot lost 80% of on-path steps at
+``python -m algorithms.voila.diagnose``, hallway human->robot lost 80% of on-path steps at
 0.9 and 11% at 0.95 (0% without), so the default is off (1.0).
 """
 
