@@ -61,7 +61,8 @@ class AlgorithmEntry:
     demo_at_policy_px: bool = False
     """Its demonstrations are recorded losslessly at the policy camera's resolution (``rae.resolution_px``)
     instead of ``demo.resolution_px``: GAIfO's discriminator compares demo frames with the policy's own
-    renders, so both must take the same path (issue 12)."""
+    renders, so both must take the same path (demo frames that went 128 px -> mp4 -> 64 px were 7/255 per
+    pixel off the renders, and D separated them on that alone)."""
     budget: str | None = "voila"
     """Whose ``total_steps`` it trains for: ``"voila"`` (SAC learners and the controls), ``"gaifo"``, or
     None (references: no training)."""

@@ -1,4 +1,4 @@
-"""``python -m benchmarks.budget``: learning curves that size the training budget (issue 15, part 1).
+"""``python -m benchmarks.budget``: learning curves that size the training budget.
 
     python -m benchmarks.budget --profile quick --seeds 2 --steps 2000,4000,8000,16000,32000 --workers 2
     python -m benchmarks.budget --profile smoke --steps 40,80 --only voila --domains road   # seconds
@@ -551,15 +551,15 @@ def oracle_suggestion_text(per_domain: dict[str, dict[str, Any]]) -> list[str]:
 # -- what a suite costs ------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class StepCosts:
-    """Costs on one core [s per env step]; defaults: what the quick curve run of session 8 measured in CPU
-    seconds (``results/budget-curves/quick/suggestion.json``, road only, 54 budget cells; one torch thread per
+    """Costs on one core [s per env step]; defaults: what the quick curve run measured in CPU seconds
+    (``results/budget-curves/quick/suggestion.json``, road only, 54 budget cells; one torch thread per
     cell, 2-core machine).
 
     ``sac_s``: VOILA trainer step (two renders, XFeat, one SAC gradient step, its checkpoints): 45 ms.
     ``ppo_s``: GAIfO step (render, encode, PPO + D): 4.9 ms. ``eval_s``: evaluation step (one 64 px render,
     encode, policy, episode resets): 7.8 ms. ``prepare_s``: the driver's serial set-up (demos, RAE,
-    calibration) before any cell. (Session 6's curves on the old spawns read 117 / 15.4 / 24 ms and 173-step
-    episodes.)
+    calibration) before any cell. (The curves on the former spawns,
+    ``results/archive/budget-curves-old-spawns/``, read 117 / 15.4 / 24 ms and 173-step episodes.)
     """
 
     sac_s: float = 0.0449
@@ -569,7 +569,7 @@ class StepCosts:
     """Mean evaluation episode length [steps] of the learners at the curves' largest budget (road time
     limit 200)."""
     prepare_s: float = 600.0
-    source: str = "defaults: the quick budget curves of session 8 (CPU seconds)"
+    source: str = "defaults: the quick budget curves of results/budget-curves/quick/ (CPU seconds)"
 
 
 def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = StepCosts()) -> StepCosts:

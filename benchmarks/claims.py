@@ -24,7 +24,7 @@ Operational definitions (decided once, here, before any result was read):
 - *collision-free*: no evaluation episode of A on that world collided.
 - *partly fails on a new world*: A beats random at home (premise), and on the new world its distance is
   higher than at home or some episode collided.
-- *controls* (issue 11): per condition and split, VOILA must beat ``survival`` (SAC on a constant alive
+- *controls*: per condition and split, VOILA must beat ``survival`` (SAC on a constant alive
   bonus with VOILA's done events) and ``voila-shuffled`` (VOILA on the demonstration's frames in a
   random order). A VOILA claim that would be *reproduced* but whose VOILA group does not beat a control on
   the same condition and worlds is reported *not distinguishable from survival* (or *from the shuffled
@@ -285,7 +285,7 @@ def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Judge:
     return judge
 
 
-# -- controls (issue 11) -----------------------------------------------------------------------------
+# -- controls ----------------------------------------------------------------------------------------
 def control_claim(subject: Group, control: str) -> Judge:
     """VOILA (``subject``) beats ``control`` trained under the same condition, on the same worlds."""
     what = {"survival": "a constant alive bonus with VOILA's done events (survival)",
@@ -335,10 +335,11 @@ def control_claims(subjects: Sequence[Group]) -> tuple[Judge, ...]:
 
 def reference_claims(learners: Sequence[str], conditions: Sequence[str], splits: Sequence[str],
                      reference: str = "straight") -> tuple[Judge, ...]:
-    """Each learner beats holding the controls (``straight``: the zero action) on each split (session 6).
+    """Each learner beats holding the controls (``straight``: the zero action) on each split.
 
     Reported beside the paper's claims, not gating them: a learner that does not beat the zero action has
-    learned nothing the Hausdorff distance can see, whatever it does against random.
+    learned nothing the Hausdorff distance can see, whatever it does against random (under a former spawn
+    law the zero action beat every learner: results/archive/mismatch-standard-old-spawns/).
     """
     return tuple(better(f"ref-{a}-{c}-{w}-{reference}",
                         f"reference, {c}: {a.upper()} beats holding the controls ({reference}) on {w}",

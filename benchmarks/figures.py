@@ -231,7 +231,7 @@ def learning_curves(curves: pd.DataFrame, ylabel: str | None = None) -> Figure:
 
 
 def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figure:
-    """Hausdorff distance against the training budget (log x), one panel per domain (issue 15, part 1).
+    """Hausdorff distance against the training budget (log x), one panel per domain.
 
     table: rows ``domain, algorithm, condition, budget_steps, mean_m, ci_low_m, ci_high_m`` (mean over seeds
     and the domain's training worlds, 95% bootstrap interval over seeds: :func:`benchmarks.budget.curve_table`).
@@ -273,7 +273,7 @@ def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figu
 
 
 def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
-    """The camera-height sweep (issue 15, part 3): against the demonstrator's height gap [m] above the
+    """The camera-height sweep: against the demonstrator's height gap [m] above the
     imitator's camera, (left) Hausdorff distance on the held-out tracks per learner with 95% intervals over
     seeds, the ``survival`` control as a band (its interval, per height or one for all), ``voila-shuffled``
     as a dotted line, ``random`` as a dash and ``straight`` as a dash-dot; (right) the reward's
@@ -440,8 +440,8 @@ def _load_experts(path: Path) -> dict[str, np.ndarray]:
 
 
 SPLIT_NAMES = {"train": "training worlds", "heldout": "held-out worlds", "deploy": "deployment worlds"}
-"""The world splits of ``envs.registry.SPLITS`` in their order, as the split figure labels them (session 7:
-the hallway's ``deploy`` split was missing from it)."""
+"""The world splits of ``envs.registry.SPLITS`` in their order, as the split figure labels them (every split,
+the hallway's ``deploy`` included)."""
 
 
 def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:

@@ -1,4 +1,4 @@
-"""``python -m benchmarks.heights DIR``: the camera-height sweep's reward diagnostics and figure (issue 15, part 3).
+"""``python -m benchmarks.heights DIR``: the camera-height sweep's reward diagnostics and figure.
 
     python -m benchmarks.run --suite height-sweep --profile standard --seeds 3 --workers 2
     python -m benchmarks.heights results/height-sweep/standard            # diagnostics + figure

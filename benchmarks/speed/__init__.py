@@ -1,13 +1,13 @@
 """Speed benchmarks: each prints a table and, on its last line, the ratio to a baseline run in the same process.
 
-    python -m benchmarks.speed envs     # env step vs bare pybullet render (issues 2, 3)
-    python -m benchmarks.speed render   # road render: shadows, draw calls, texture sizes, tiles (issue 16)
-    python -m benchmarks.speed reward   # VOILA reward vs bare keypoint detection (issue 4)
+    python -m benchmarks.speed envs     # env step vs bare pybullet render
+    python -m benchmarks.speed render   # road render: shadows, draw calls, texture sizes, tiles
+    python -m benchmarks.speed reward   # VOILA reward vs bare keypoint detection
     python -m benchmarks.speed reset-search  # the reward's first-frame demo search vs its per-frame reference
-    python -m benchmarks.speed train    # VOILA training throughput vs plain SB3 SAC (issue 4)
-    python -m benchmarks.speed gaifo    # GAIfO throughput vs plain SB3 PPO (issue 5)
-    python -m benchmarks.speed harness  # suite wall time vs its cells' own time; --workers 2 vs 1 (issue 6)
-    python -m benchmarks.speed resample # one render per step: what the policy RAE would see (issue 16)
+    python -m benchmarks.speed train    # VOILA training throughput vs plain SB3 SAC
+    python -m benchmarks.speed gaifo    # GAIfO throughput vs plain SB3 PPO
+    python -m benchmarks.speed harness  # suite wall time vs its cells' own time; --workers 2 vs 1
+    python -m benchmarks.speed resample # one render per step: what the policy RAE would see
 
 Each name is a module ``benchmarks.speed.<name>`` (dashes as underscores) with ``main(argv: list[str]) -> int``.
 """

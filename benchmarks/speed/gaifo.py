@@ -2,7 +2,7 @@
 
 Two comparisons, each with identical PPO settings (GaifoConfig defaults, ``--n-envs`` x ``--n-steps``):
 
-- **same env** (the fair one, issue 16): plain PPO on the env's own progress reward against GAIfO, both on
+- **same env** (the fair one): plain PPO on the env's own progress reward against GAIfO, both on
   the *same* world, camera and frozen encoder (``make_policy_env``, as ``train_gaifo`` builds it), so
   simulation, rendering and encoding are in both; what is left is GAIfO's discriminator rounds,
   reward relabelling, GAE recomputation, checkpoints and logging.

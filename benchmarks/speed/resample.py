@@ -1,9 +1,9 @@
 """``python -m benchmarks.speed resample``: does the policy's RAE see the same thing when its frame is an
 area-resample of the reward camera's render instead of a render at its own resolution?
 
-One render per step (issue 16) would draw the camera once at the larger resolution (the reward's, 128 px)
-and shrink it with ``cv2.INTER_AREA`` for the policy (64 px). The RAE, though, was trained on frames
-rendered at 64 px directly. At the poses of an expert rollout on each world (same pose, same time, same
+One render per step (the env's ``render_resolution``) would draw the camera once at the larger resolution
+(the reward's, 128 px) and shrink it with ``cv2.INTER_AREA`` for the policy (64 px). The RAE, though, was
+trained on frames rendered at 64 px directly. At the poses of an expert rollout on each world (same pose, same time, same
 pybullet client) this compares the two kinds of policy frame:
 
 - mean abs pixel difference (0..255), beside the difference between two consecutive native frames (one

@@ -12,7 +12,7 @@ CPU RAE preset.
 
 Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x 256 nets, batch 256):
 
-- **same env** (the fair one, issue 16): plain SB3 SAC on the *same* world, camera and frozen encoder
+- **same env** (the fair one): plain SB3 SAC on the *same* world, camera and frozen encoder
   (``make_policy_env``) with a zero reward, so simulation, rendering of the policy camera and encoding
   are in both; what is left in the ratio is VOILA's reward (its own camera, keypoints, retrieval) and the
   trainer's plumbing (callbacks, logging, checkpoints). Both are timed over the whole run (the same
