@@ -47,8 +47,8 @@ PARENT_POLL_S = 1.0
 
 def _exit_with_parent(parent_pid: int) -> None:
     """Worker initializer: end this worker when its parent is gone (the driver killed, even by SIGKILL).
-    Without it a killed driver left its workers running their cells to the end, holding the cores (session
-    6). The cell it was running stays unpublished and its lock goes stale, so the next run redoes it."""
+    Without it a killed driver left its workers running their cells to the end, holding the cores.
+    The cell it was running stays unpublished and its lock goes stale, so the next run redoes it."""
 
     def watch() -> None:
         while os.getppid() == parent_pid:

@@ -68,8 +68,8 @@ def diagnose_height(world_id: str, height_m: float, config: ExperimentConfig, pr
 def run_diagnostics(root: Path, config: ExperimentConfig, heights: Sequence[float] = HEIGHT_SWEEP_M,
                     worlds: Sequence[str] = ROAD_TRAIN, progress: bool = True, say=print) -> pd.DataFrame:
     """Diagnose every (height, world) not yet saved under ``root/diagnostics/`` with the current worlds
-    (``worlds_code``, the envs package's hash: a saved one from other world code, e.g. the road before session
-    7's spawns, is diagnosed again); returns all as a frame."""
+    (``worlds_code``, the envs package's hash: a saved one from other world code, e.g. the road under its former
+    spawn law, is diagnosed again); returns all as a frame."""
     from envs.demos import code_version
 
     folder = Path(root) / "diagnostics"
