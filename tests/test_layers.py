@@ -1,4 +1,4 @@
-"""The packages import one way only: core <- envs <- algorithms <- benchmarks (issue 14).
+"""The packages import one way only: core <- envs <- algorithms <- benchmarks.
 
 Every import statement of every module is read (``ast``, imports inside functions included), so a
 lazy upward import is caught too. A world that imported a learner, or a learner that imported the

@@ -33,7 +33,7 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
 def test_workers_end_when_the_driver_is_killed():
-    """Session 6: killing a suite driver left its workers running their cells to the end."""
+    """Killing a suite driver ends its workers too, instead of leaving them running their cells to the end."""
     driver = subprocess.Popen([sys.executable, "-c", DRIVER], cwd=ROOT,
                               env={**os.environ, "PYTHONPATH": str(ROOT)})
     workers: set[int] = set()

@@ -218,7 +218,7 @@ def test_drop_log_rows_after_keeps_rows_up_to_the_checkpoint(tmp_path):
 
 
 def test_episode_log_names_env_and_imitation_returns(tmp_path):
-    """Issue 14: every learner logs ``returns/env_return`` (the world's reward, unseen by the learner) and
+    """Every learner logs ``returns/env_return`` (the world's reward, unseen by the learner) and
     ``returns/imitation_return`` (what it optimises). Here they differ: the stand-in's env reward is
     -|y| per step, the imitation reward a frame's green level."""
     import pandas as pd

@@ -75,7 +75,7 @@ def test_expert_trajectory_is_rig_independent_xy():
 
 
 def test_an_expert_that_does_not_finish_gives_no_reference_path(monkeypatch):
-    """A broken spawn law must stop the run, not leave a 3-point Hausdorff reference (session 7)."""
+    """A broken spawn law must stop the run, not leave a 3-point Hausdorff reference."""
     from envs.experts import Episode
 
     stuck = Episode(frames=np.zeros((3, 16, 16, 3), np.uint8), poses=np.zeros((3, 3)),
@@ -108,7 +108,7 @@ def test_cli_strip_writes_both_rigs(tmp_path):
     assert cv2.imread(str(out)).shape == (64, 64, 3)
 
 
-# -- verified cached demos and the shared demo check (issue 13, point 6) -----------------------------------
+# -- verified cached demos and the shared demo check -----------------------------------------------------
 def test_cached_demo_records_its_video_hash_and_rerecords_a_damaged_one(tmp_path, caplog):
     path = demos.cached_demo("voila/Road-02-v0", "car", resolution=16, seed=0, cache_dir=tmp_path)
     good = path.read_bytes()

@@ -1,4 +1,4 @@
-"""``render_resolution``: one camera render per step, every frame an area resample of it (issue 16)."""
+"""``render_resolution``: one camera render per step, every frame an area resample of it."""
 
 import gymnasium
 import numpy as np

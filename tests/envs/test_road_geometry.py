@@ -117,9 +117,10 @@ def _drive_world_model(env, seed: int, steer) -> str:
 
 def test_straight_driving_fails_from_every_spawn_and_the_expert_does_not():
     """The paper randomises spawns 'so the agent cannot trivially solve the task by learning to drive
-    straight'; session 6 measured the old spawns letting the zero action finish half the episodes. Every
-    track, 10 spawns each (seed 0 is the demonstrator's, whose path is the Hausdorff reference): holding the
-    controls never reaches the route end, the scripted expert always does."""
+    straight'; the former spawn law let the zero action finish half the episodes
+    (results/archive/mismatch-standard-old-spawns/). Every track, 10 spawns each (seed 0 is the
+    demonstrator's, whose path is the Hausdorff reference): holding the controls never reaches the route
+    end, the scripted expert always does."""
     straight, expert = [], []
     for index in range(1, 13):
         env = gymnasium.make(f"voila/Road-{index:02d}-v0", resolution=16)

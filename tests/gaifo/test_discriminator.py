@@ -193,7 +193,7 @@ def test_motion_features_are_the_first_latent_and_standardised_differences():
 
 
 def test_motion_features_let_a_penalised_discriminator_tell_pace_apart():
-    """A pace gap of 0.2 per step on positions spread by 1 (the crawling car of issue 12): with the gradient
+    """A pace gap of 0.2 per step on positions spread by 1 (a car crawling at a third of the expert's pace): with the gradient
     penalty, D on standardised latents barely separates it in 150 updates; on motion features it does."""
     torch.set_num_threads(1)
     expert, agent = _paced(0, 400, 0.3), _paced(1, 400, 0.1)

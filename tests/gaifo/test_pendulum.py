@@ -2,11 +2,11 @@
 
 Pendulum-v1 with the true state as the "latent" (identity features, no rendering, no encoder): 30
 episodes of a scripted swing-up expert (energy pumping, then a PD hold; mean return about -140) are the
-demonstration. This separates the algorithm from the road's representation: issue 12 measured that the
-unchanged loop reached the expert here (-156 / -168 vs expert -155, random -1247) in about 150k steps.
+demonstration. This separates the algorithm from the road's representation: the unchanged loop reached
+the expert here (-156 / -168 vs expert -155, random -1247) in about 150k steps.
 Margin, fixed before running: the trained policy's mean return over 10 evaluation episodes closes at least
-75% of the gap from the random policy to the expert. Measured with the issue-12 discriminator (three-frame
-windows, RunningNorm, absorbing states) and reward softplus: GAIfO -176, expert -155, random -1193
+75% of the gap from the random policy to the expert. Measured with a discriminator on three-frame windows
+with RunningNorm inputs and absorbing states, and reward softplus: GAIfO -176, expert -155, random -1193
 (passed, 17 min on a loaded machine); not yet rerun with today's default reward ``logit``.
 """
 

@@ -211,7 +211,7 @@ def test_resume_restores_ppo_and_discriminator_exactly(tmp_path):
 
 
 def test_resumed_run_ends_with_the_uninterrupted_run_weights(tmp_path):
-    """Issue 13 point 2 for GAIfO: a run killed right after its 128-step checkpoint (episodes of 20 steps
+    """GAIfO resumes exactly: a run killed right after its 128-step checkpoint (episodes of 20 steps
     straddle it) and resumed ends with the very PPO weights, discriminator and selection of a run that
     was never interrupted."""
     torch.set_num_threads(1)

@@ -88,7 +88,7 @@ def test_fixed_length_value_is_the_discounted_sum_over_the_remaining_steps():
     assert fixed_length_value(rewards, gamma) == pytest.approx(hand, rel=1e-12)
     assert fixed_length_value(rewards, 1.0) == pytest.approx(0.5, rel=1e-12)  # finite: gamma 1 is fine
     assert fixed_length_value(np.zeros(0), gamma) == 0.0
-    # the issue-12 numbers: logit -1.5 per absorbing step, crash at step 18 of 200 at gamma 0.99
+    # numbers seen on the road: logit -1.5 per absorbing step, crash at step 18 of 200 at gamma 0.99
     fixed = fixed_length_value(np.full(200 - 18, -1.5), 0.99)
     assert fixed == pytest.approx(-1.5 * 0.99 * (1 - 0.99**182) / 0.01, rel=1e-9)
     assert absorbing_value(np.full(3, -1.5), 0.99) < fixed < 0  # a finite tail costs less than DAC's

@@ -1,4 +1,4 @@
-"""VOILA's controls (issue 11): the shuffled demonstration and the survival reward, on known cases."""
+"""VOILA's controls: the shuffled demonstration and the survival reward, on known cases."""
 
 import numpy as np
 import pytest

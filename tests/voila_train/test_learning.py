@@ -1,4 +1,4 @@
-"""Slow learning test (issue 4): a short VOILA run on road track 1 with a matched demonstration ends
+"""Slow learning test: a short VOILA run on road track 1 with a matched demonstration ends
 clearly closer to the expert than a random policy.
 
 Metric: symmetric Hausdorff distance [m] (scipy directed_hausdorff both ways, max) between each
@@ -10,7 +10,7 @@ settings, so this tests what the harness ships. History, all with the margin unc
 1500 steps with a smaller test-only RAE failed (65.4 m vs random 80.8 m, ratio 0.81: training returns
 were still at their start); 4000 steps with that RAE failed narrowly (62.5 vs 80.8, 0.77); then the
 test was switched to the quick profile's settings (decided before running) and run once: 54.8 vs 80.8,
-ratio 0.68, passed (session 2, 693 s on an idle 2-core machine).
+ratio 0.68, passed (693 s on an idle 2-core machine).
 """
 
 import os
