@@ -1,4 +1,4 @@
-"""``python -m benchmarks.speed gaifo --json`` prints one JSON object a script can check (issue 16)."""
+"""``python -m benchmarks.speed gaifo --json`` prints one JSON object a script can check."""
 
 import json
 
@@ -21,18 +21,16 @@ def test_gaifo_json_has_the_ratio_and_both_steps_per_s(capsys):
 
 
 def test_gaifo_refuses_fewer_steps_than_one_rollout(capsys):
-    try:
+    with pytest.raises(SystemExit) as exit_:
         gaifo.main(["--env", "dummy", "--steps", "32", "--n-envs", "1", "--n-steps", "64"])
-    except SystemExit as exit_:
-        assert exit_.code == 2
+    assert exit_.value.code == 2
     assert "less than one rollout" in capsys.readouterr().err
 
 
 def test_gaifo_profile_needs_the_same_env_run(capsys):
-    try:
+    with pytest.raises(SystemExit) as exit_:
         gaifo.main(["--env", "dummy", "--steps", "256", "--n-envs", "1", "--n-steps", "256", "--profile", "paper"])
-    except SystemExit as exit_:
-        assert exit_.code == 2
+    assert exit_.value.code == 2
     assert "--profile sets the same-env run's encoder" in capsys.readouterr().err
 
 

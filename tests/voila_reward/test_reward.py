@@ -13,7 +13,19 @@ STRAIGHT = np.array([0.0, 0.5], np.float32)
 
 
 def test_is_a_reward_function(demo_frames):
-    assert isinstance(VoilaReward(demo_frames, sift_config()), RewardFunction)
+    """The interface holds on real frames, not only as a runtime Protocol: ``reset`` takes a frame and
+    returns nothing, ``step`` returns a RewardOutput with a float reward, a bool done and float terms."""
+    reward = VoilaReward(demo_frames, sift_config())
+    assert isinstance(reward, RewardFunction)
+    assert reward.reset(demo_frames[2]) is None
+    for t in (2, 3):
+        out = reward.step(demo_frames[t], STRAIGHT, demo_frames[t + 1], False)
+        assert isinstance(out, RewardOutput)
+        assert type(out.reward) is float and np.isfinite(out.reward)
+        assert type(out.done) is bool and not out.done
+        assert {"F", "V", "matches", "retrieval_index", "steer_penalty", "lost"} <= set(out.terms)
+        assert all(isinstance(v, float) and np.isfinite(v) for v in out.terms.values())
+        assert out.terms["retrieval_index"] == t + 1 and out.terms["lost"] == 0.0
 
 
 def test_defaults_are_the_papers_constants():
