@@ -16,7 +16,7 @@ from pathlib import Path
 import pandas as pd
 
 from benchmarks.encoder_quality import QUALITY_COLUMNS, quality_columns
-from benchmarks.store import Layout, move_cell_aside, read_json
+from benchmarks.store import Layout, StoreError, move_cell_aside, read_json
 from core.atomic import atomic_write_text
 
 ENCODER_COLUMNS = ("cell", "rae_seed", "rae_key", "rae_sha256", "rae_cpu", *QUALITY_COLUMNS)
@@ -67,6 +67,98 @@ def mix_message(mix: dict[str, list[str]], current_sha256: str | None = None) ->
     return (f"[encoders] finished cells were trained on {len(mix)} shared RAE(s) of one config: {used}{now} "
             "(its weights differ across CPU kinds); --rerun-other-encoder redoes the cells of the others on this "
             "machine's RAE (their folders move to runs/.superseded/)")
+
+
+# -- encoders carried with the results ------------------------------------------------------------------
+CARRIED = "encoders"
+"""Results-folder subfolder holding every RAE draw its cells used: ``encoders/<cache key>/`` with the cache
+entry's ``model.pt``, ``config.json``, ``meta.json`` and a ``manifest.json`` (the sha256 of ``model.pt``).
+The whole ``model.pt`` is carried, decoder included (7.2 MB per draw at ``standard``): its sha256 is the
+identity every cell recorded, and the reconstruction error stays measurable on any machine."""
+CARRIED_FILES = ("model.pt", "config.json", "meta.json")
+
+
+def carried_folder(layout: Layout, key: str) -> Path:
+    return layout.root / CARRIED / key
+
+
+def carried_sha256(layout: Layout, key: str) -> str | None:
+    """The sha256 of the carried draw ``key`` if it is whole (its model.pt matches its manifest), else None."""
+    from core.cache import file_sha256
+
+    folder = carried_folder(layout, key)
+    if not (folder / "manifest.json").is_file():
+        return None
+    try:
+        want = read_json(folder / "manifest.json")["model_sha256"]
+    except (StoreError, KeyError, TypeError):
+        return None
+    if not all((folder / name).is_file() for name in CARRIED_FILES) or file_sha256(folder / "model.pt") != want:
+        return None
+    return want
+
+
+def carry_encoder(layout: Layout, encoder_dir: Path) -> Path | None:
+    """Copy the cached draw at ``encoder_dir`` into the results folder (once; atomic by rename), unless the
+    folder's finished cells recorded other weights under its key (a folder resumed on another machine keeps
+    the draw its cells used). Returns the carried folder, or None when not carried."""
+    import shutil
+    import tempfile
+
+    from core.cache import file_sha256
+
+    key = Path(encoder_dir).name
+    dest = carried_folder(layout, key)
+    if dest.exists():
+        return dest
+    sha = file_sha256(Path(encoder_dir) / "model.pt")
+    encoders = cell_encoders(layout)
+    if (encoders.loc[encoders["rae_key"] == key, "rae_sha256"] != sha).any():
+        return None
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{key}-", dir=dest.parent))
+    for name in CARRIED_FILES:
+        shutil.copyfile(Path(encoder_dir) / name, tmp / name)
+    atomic_write_text(tmp / "manifest.json", f'{{"model_sha256": "{sha}"}}\n')
+    try:
+        tmp.rename(dest)
+    except OSError:  # another run carried it first
+        shutil.rmtree(tmp, ignore_errors=True)
+    return dest
+
+
+def install_carried(layout: Layout, key: str, cache_root: Path, say: Callable[[str], None] = print) -> bool:
+    """Put the folder's carried draw ``key`` into this machine's RAE cache (``cache_root/rae/<key>``) so it is
+    loaded instead of retrained; a local entry with other weights under that key is moved to
+    ``rae/.other/`` (kept). True when the cache now holds the carried draw."""
+    import shutil
+    import tempfile
+    import time
+
+    from core.cache import file_sha256
+
+    sha = carried_sha256(layout, key)
+    if sha is None:
+        return False
+    target = Path(cache_root) / "rae" / key
+    if (target / "model.pt").is_file() and file_sha256(target / "model.pt") == sha:
+        return True
+    if target.exists():
+        other = target.parent / ".other" / f"{key}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+        other.parent.mkdir(parents=True, exist_ok=True)
+        target.rename(other)
+        say(f"[encoders] this machine's RAE {key} has other weights than the ones {layout.root} carries; "
+            f"moved to {other} and using the carried draw")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{key}-", dir=target.parent))
+    for name in CARRIED_FILES:
+        shutil.copyfile(carried_folder(layout, key) / name, tmp / name)
+    try:
+        tmp.rename(target)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+    say(f"[encoders] RAE {key} ({sha[:8]}...) taken from {layout.root / CARRIED}, not retrained")
+    return True
 
 
 def encoder_notes(encoders: pd.DataFrame, current: dict[str, str] | None = None) -> list[str]:

@@ -241,17 +241,27 @@ draws an encoder per training seed (``encoder_per_seed``)."""
 
 
 def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
-                        say: Callable[[str], None], rae_seed: int | None = None) -> dict[str, Any]:
+                        say: Callable[[str], None], rae_seed: int | None = None,
+                        layout: Layout | None = None) -> dict[str, Any]:
     """Train (once, cached) or load one draw of the suite's shared RAE (seed ``rae_seed``, default
-    ``config.rae_seed``); the spec every encoder-using cell of that draw must load."""
-    from algorithms.common.rae import load_or_train_rae
+    ``config.rae_seed``); the spec every encoder-using cell of that draw must load.
+
+    With the results folder's ``layout``: a draw the folder carries (``encoders/<key>/``) is installed into
+    this machine's cache and used instead of retraining (weights differ across CPU kinds), and a draw the
+    folder does not carry yet is copied into it (:func:`benchmarks.encoders.carry_encoder`)."""
+    from algorithms.common.rae import load_or_train_rae, rae_cache_key
+    from benchmarks.encoders import carry_encoder, install_carried
     from benchmarks.store import file_sha256
     from core.cache import cache_root
 
     rae_seed = config.rae_seed if rae_seed is None else rae_seed
     rig = suite.provider.imitator_rig(suite.train_worlds[0])
+    if layout is not None:
+        install_carried(layout, rae_cache_key(list(suite.train_worlds), rig, config.rae, rae_seed), cache_root(), say)
     say(f"shared RAE (seed {rae_seed}) on {len(suite.train_worlds)} training world(s) (trained once, cached)")
     encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=rae_seed, progress=progress, say=say)
+    if layout is not None:
+        carry_encoder(layout, encoder.path)
     # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
     spec = {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
             "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
@@ -268,13 +278,14 @@ def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
 
 
 def encoder_specs(suite: Suite, config: ExperimentConfig, cells: list[Any], progress: bool,
-                  say: Callable[[str], None], known: EncoderSpecs | None = None) -> EncoderSpecs:
-    """The RAE draws ``cells`` need (those of encoder-using entries), trained or loaded once each; draws in
-    ``known`` are reused as they are."""
+                  say: Callable[[str], None], known: EncoderSpecs | None = None,
+                  layout: Layout | None = None) -> EncoderSpecs:
+    """The RAE draws ``cells`` need (those of encoder-using entries), trained or loaded once each (carried
+    with the results folder ``layout`` when given); draws in ``known`` are reused as they are."""
     specs = dict(known or {})
     for rae_seed in sorted({config.encoder_seed(c.seed) for c in cells if get_algorithm(c.algorithm).needs_encoder}):
         if rae_seed not in specs:
-            specs[rae_seed] = shared_encoder_spec(suite, config, progress, say, rae_seed)
+            specs[rae_seed] = shared_encoder_spec(suite, config, progress, say, rae_seed, layout)
     return specs
 
 
@@ -284,7 +295,7 @@ def redo_other_encoder_cells(suite: Suite, config: ExperimentConfig, layout: Lay
     theirs to ``runs/.superseded/`` (one line each) so they rerun. Returns this machine's encoder specs
     (empty when no entry of the suite uses an encoder)."""
     grid = suite.cells(config.seeds)
-    specs = encoder_specs(suite, config, grid, progress, say)
+    specs = encoder_specs(suite, config, grid, progress, say, layout=layout)
     want = {c.id: specs[config.encoder_seed(c.seed)]["sha256"] for c in grid
             if get_algorithm(c.algorithm).needs_encoder}
     encoders = cell_encoders(layout)
@@ -353,7 +364,7 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             if path not in demo_sha256:
                 demo_sha256[path] = checked_demo_sha256(path)
 
-    specs = encoder_specs(suite, config, cells, progress, say, known=encoder_spec)
+    specs = encoder_specs(suite, config, cells, progress, say, known=encoder_spec, layout=layout)
 
     threads = _torch_threads(config, workers)
     return [

@@ -392,6 +392,23 @@ def _rig_key(rig: Any) -> Any:
     return rig
 
 
+def rae_cache_key(world_ids: list[str], rig: Any, config: RAEConfig, seed: int,
+                  frames: np.ndarray | None = None) -> str:
+    """The cache folder name of the RAE these arguments train (:func:`load_or_train_rae`): a hash of the
+    config (device aside), seed, code version, worlds, rig and the envs source (or the given frames, already
+    at ``config.resolution_px``)."""
+    payload: dict[str, Any] = {
+        "config": config.to_dict() | {"device": None},  # the device does not change what is learned
+        "seed": seed,
+        "version": RAE_CODE_VERSION,
+        "worlds": list(world_ids),
+        "rig": _rig_key(rig),
+    }
+    if frames is not None:
+        return content_key(payload | {"data": "given"}, frames.tobytes())
+    return content_key(payload | {"envs": _envs_fingerprint()})
+
+
 def load_or_train_rae(
     world_ids: list[str],
     rig: Any,
@@ -413,18 +430,9 @@ def load_or_train_rae(
         then over their bytes).
     cache_dir: the cache root (default ``$VOILA_CACHE``); weights go to ``<root>/rae/<key>/``.
     """
-    payload: dict[str, Any] = {
-        "config": config.to_dict() | {"device": None},  # the device does not change what is learned
-        "seed": seed,
-        "version": RAE_CODE_VERSION,
-        "worlds": list(world_ids),
-        "rig": _rig_key(rig),
-    }
     if frames is not None:
         frames = resize_frames(_check_frames(frames, "load_or_train_rae(frames=...)"), config.resolution_px)
-        key = content_key(payload | {"data": "given"}, frames.tobytes())
-    else:
-        key = content_key(payload | {"envs": _envs_fingerprint()})
+    key = rae_cache_key(world_ids, rig, config, seed, frames)
     root = cache_root(cache_dir) / "rae"
     final = root / key
     if final.exists():

@@ -21,7 +21,7 @@ def standin(monkeypatch):
     harness_standin.install()
     machine = {"sha256": SHA_A}
 
-    def fake_spec(suite, config, progress, say, rae_seed=None):  # this machine's RAE draw (no weights trained)
+    def fake_spec(suite, config, progress, say, rae_seed=None, layout=None):  # this machine's draw (no weights)
         rae_seed = config.rae_seed if rae_seed is None else rae_seed
         key = "standin-key" if rae_seed == 0 else f"standin-key-{rae_seed}"
         return {"world_ids": list(suite.train_worlds), "rig": "low", "seed": rae_seed, "key": key,

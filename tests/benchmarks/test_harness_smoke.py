@@ -110,8 +110,8 @@ def test_smoke_cells_record_the_drivers_rae_and_demo_hashes(smoke_root):
 
 
 def test_killed_and_resumed_with_one_worker_gives_the_same_rows(smoke_root, tmp_path):
-    """Issue 13, points 2 and 3 on the real smoke grid (eval on Road-01 only, to keep it short): a run with
-    ``--workers 1``, SIGKILLed right after the VOILA cell's first checkpoint and rerun, gives byte-identical
+    """Resuming and the worker count change nothing, on the real smoke grid (eval on Road-01 only, to keep
+    it short): a run with ``--workers 1``, SIGKILLed right after the VOILA cell's first checkpoint and rerun, gives byte-identical
     summary rows to the uninterrupted ``--workers 2`` run of ``smoke_root``. Checkpoints every 20 steps
     here (50 there): where a run checkpoints must not change what it computes either."""
     import os
@@ -143,3 +143,35 @@ def test_killed_and_resumed_with_one_worker_gives_the_same_rows(smoke_root, tmp_
     full = full[full["world"] == "voila/Road-01-v0"].reset_index(drop=True)
     assert len(resumed) == len(get_suite("smoke").cells(seeds=1))  # one eval world, one episode per cell
     assert resumed.to_csv(index=False) == full.to_csv(index=False)
+
+
+def test_a_carried_encoder_resumes_on_a_fresh_cache_without_training_and_repeats_a_finished_policy(
+        smoke_root, tmp_path, monkeypatch, capsys):
+    """A clone of a results folder on a machine with an empty cache (another CPU kind would train other
+    weights) installs the encoder the folder carries instead of training one, and a finished policy
+    re-evaluated on it gives the same episodes, byte for byte."""
+    import shutil
+
+    from algorithms.common import rae
+
+    clone = tmp_path / "clone" / "smoke" / "smoke"
+    shutil.copytree(smoke_root, clone)
+    (carried,) = (clone / "encoders").iterdir()  # one draw: smoke has one seed
+    assert {"model.pt", "config.json", "meta.json", "manifest.json"} <= {p.name for p in carried.iterdir()}
+    cell = "oracle__none__seed0"
+    committed = (clone / "runs" / cell / "episodes.csv").read_bytes()
+    staging = clone / "runs" / ".partial" / cell  # the cell redone from its finished training run
+    staging.parent.mkdir(parents=True, exist_ok=True)
+    shutil.move(clone / "runs" / cell, staging)
+    monkeypatch.setenv("VOILA_CACHE", str(tmp_path / "fresh-cache"))
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("an RAE was trained although the results folder carries it")
+
+    monkeypatch.setattr(rae, "train_rae", no_training)
+    assert main(["--suite", "smoke", "--profile", "smoke", "--results-dir", str(tmp_path / "clone"), "--workers", "1",
+                 "--quiet", "--only", "oracle"]) == 0
+    out = capsys.readouterr().out
+    assert f"RAE {carried.name}" in out and "taken from" in out and "not retrained" in out
+    assert f"[ok]     {cell}" in out
+    assert (clone / "runs" / cell / "episodes.csv").read_bytes() == committed
