@@ -116,7 +116,9 @@ STANDARD_V1 = Profile("standard-v1", "the first rerun protocol: VOILA's road cur
 STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": STANDARD_FLATTENS_AT_STEPS}
 """VOILA's (SAC) budget per domain in ``standard``; GAIfO's is ten times."""
 STANDARD_BUDGET_RULE = ("the oracle curves are not run yet: both domains keep VOILA's road-curve budget (4000 SAC "
-                        "steps) until `python -m benchmarks.budget` with the oracle entries sizes them")
+                        "steps) until `python -m benchmarks.budget` with the oracle entries sizes them; at 4000 the "
+                        "SAC oracle does not reach the expert (2-65 m over 2 seeds, it parks on the true reward "
+                        "too; results/oracle-sac-probe/), so the SAC settings are examined before sizing on it")
 """Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
 STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episodes per world, an encoder draw per "
                    "seed, budgets per domain (road/hallway " + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values())
