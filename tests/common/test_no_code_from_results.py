@@ -121,10 +121,19 @@ def test_planted_voila_final_model_is_refused(tmp_path, marker):
     demo = cached_demo("voila/Hallway-v0", "robot", resolution=64, seed=0)
     config = VoilaConfig(policy_input="lidar", total_steps=10, net_arch=(16, 16), device="cpu")
     config.override("reward.resolution_px", 64)
+    # even a planted file the run's ledger vouches for (a forged written.json) is only read as tensors
+    from algorithms.common.ledger import WrittenFiles
+
+    WrittenFiles(tmp_path / "run").add([final])
     with pytest.raises(CheckpointError) as err:
         train_voila(config, ["voila/Hallway-v0"], [demo], None, tmp_path / "run", seed=0, progress=False)
     assert_refused(err, final)
     assert not marker.exists()
+    # without the forged record it is never read at all: set aside, and the run trains its own
+    (tmp_path / "run" / "written.json").unlink()
+    trained = train_voila(config, ["voila/Hallway-v0"], [demo], None, tmp_path / "run", seed=0, progress=False)
+    assert trained.meta["resumed_from"] is None and not marker.exists()
+    assert list((tmp_path / "run" / ".unverified").rglob("model.zip"))
 
 
 def test_planted_rae_weights_are_refused(tmp_path, marker):
