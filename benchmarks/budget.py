@@ -249,11 +249,17 @@ def _set_aside_final_model(train_dir: Path, trained_budget: int | None) -> None:
 
 
 def _resume_point(train_dir: Path) -> int:
-    """Steps of the newest checkpoint the trainer will resume from (0 = from scratch)."""
-    from algorithms.common.checkpoints import latest_checkpoint
+    """Steps of the newest checkpoint the trainer will resume from (0 = from scratch): the newest one its
+    run recorded writing (``written.json``; a set killed before it was recorded is not resumed from)."""
+    from algorithms.common.checkpoints import checkpoints_newest_first
+    from algorithms.common.ledger import WrittenFiles
 
-    ckpt = latest_checkpoint(train_dir / "checkpoints")
-    return 0 if ckpt is None else int(ckpt.steps)
+    ledger = WrittenFiles(train_dir)
+    for ckpt in checkpoints_newest_first(train_dir / "checkpoints"):
+        files = [p for p in (ckpt.model_path, ckpt.extra_path, ckpt.replay_buffer_path) if p is not None]
+        if not ledger.untrusted(files):
+            return int(ckpt.steps)
+    return 0
 
 
 def _check_resume(meta: dict[str, Any], expected_steps: int, cell: str) -> None:

@@ -127,8 +127,13 @@ def test_killed_and_resumed_with_one_worker_gives_the_same_rows(smoke_root, tmp_
     ckpts = root / "runs" / ".partial" / "voila__mismatched__seed0" / "train" / "checkpoints"
     proc = subprocess.Popen([sys.executable, "-m", "benchmarks.run", *args], cwd=Path(__file__).resolve().parents[2],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    ledger = ckpts.parent / "written.json"  # a checkpoint counts once the run has recorded writing it
+
+    def recorded() -> bool:
+        return bool(list(ckpts.glob("voila_*_steps.zip"))) and ledger.is_file() and "checkpoints/voila_" in ledger.read_text()
+
     deadline = time.time() + 240
-    while not list(ckpts.glob("voila_*_steps.zip")) and proc.poll() is None and time.time() < deadline:
+    while not recorded() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)
     _, err = proc.communicate()
