@@ -41,7 +41,6 @@ import os
 import socket
 import sys
 import time
-import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,6 +52,7 @@ from tqdm.auto import tqdm
 
 from benchmarks.algorithms import get_algorithm
 from benchmarks.config import ExperimentConfig
+from benchmarks.lifecycle import JobHooks, Stage, StageRecord, run_job
 from benchmarks.metrics import summarise
 from benchmarks.profiles import (
     GAIFO_STEPS_PER_VOILA_STEP,
@@ -64,16 +64,13 @@ from benchmarks.profiles import (
 )
 from benchmarks.store import (
     EPISODE_COLUMNS,
-    CellLock,
     Invocation,
     Layout,
     StoreError,
     check_results_dir,
-    commit_cell,
     git_commit,
     package_versions,
     read_json,
-    write_manifest,
 )
 from benchmarks.suites import HALLWAY_TRAIN, ROAD_TRAIN, Entry, Suite, UnknownSuiteError, get_suite
 from core.atomic import atomic_write_text, write_json
@@ -281,111 +278,91 @@ def _budgets_of(algorithm: str, budgets: Sequence[int]) -> tuple[int, ...]:
     return (REFERENCE_BUDGET,) if get_algorithm(algorithm).budget is None else tuple(budgets)
 
 
+class CurveRun(JobHooks):
+    """One (entry, seed) run of a domain as a job of one stage per budget: every stage continues the same
+    training run (``runs/.train/<cell>/``) from its newest recorded checkpoint, and says so in its meta."""
+
+    def __init__(self, task: CurveTask) -> None:
+        self.task, self.curve = task.cell, task
+        self.base = task.cell.context.config
+        self.budgets = _budgets_of(task.cell.context.algorithm, task.budgets)
+        self.progress: dict[str, Any] = {}
+        self.expected = 0
+
+    def stages(self) -> list[Stage]:
+        every = self.curve.checkpoint_every_steps
+        return [Stage(budget_cell_id(self.task.cell_id, b), stage_config(self.base, b, every) if b else self.base, b)
+                for b in self.budgets]
+
+    def _train_dir(self, layout: Layout) -> Path:
+        return layout.runs / ".train" / self.task.cell_id
+
+    def log_path(self, layout: Layout, staging: Path) -> Path:
+        return self._train_dir(layout) / "log.txt"
+
+    def train_dir(self, layout: Layout, staging: Path) -> Path:
+        return self._train_dir(layout)
+
+    def before_train(self, stage: Stage, train_dir: Path) -> None:
+        budget = int(stage.budget_steps or 0)
+        self.progress = _read_progress(train_dir)
+        trained = self.progress.get("budget_steps")
+        if trained is not None and trained > budget:
+            raise RuntimeError(f"budget {budget} was added after this run trained to {trained} steps; budgets "
+                               "can only extend a run: pass another --results-dir for smaller ones")
+        if trained is not None and trained < budget:
+            _set_aside_final_model(train_dir, trained)
+        self.expected = _resume_point(train_dir)
+        self.train_path = train_dir
+        logging.getLogger("benchmarks.budget").info("%s: training to budget %d (resuming from step %d)",
+                                                    self.task.cell_id, budget, self.expected)
+
+    def after_train(self, stage: Stage, trained: Any) -> dict[str, Any]:
+        budget = int(stage.budget_steps or 0)
+        meta = dict(getattr(trained, "meta", {}) or {})
+        if budget and self.progress.get("budget_steps") != budget:  # trained now, not a reload of this budget
+            _check_resume(meta, self.expected, stage.cell_id)
+        env_steps = int(meta.get("total_steps", 0)) if budget else 0
+        write_json(_progress_path(self.train_path), {"budget_steps": budget, "env_steps": env_steps})
+        return {"trained_meta": meta, "env_steps": env_steps, "resumed_from_step": self.expected,
+                "redone_steps": max(0, int(self.progress.get("env_steps", 0)) - self.expected) if budget else 0}
+
+    def extra_columns(self, record: StageRecord) -> dict[str, Any]:
+        return {"domain": self.curve.domain, "budget_steps": int(record.stage.budget_steps or 0),
+                "env_steps": record.notes["env_steps"]}
+
+    def metrics(self, record: StageRecord) -> dict[str, Any]:
+        table = record.evaluation.table
+        return {"hausdorff_m_mean": float(table["hausdorff_m"].mean()),
+                "hausdorff_m_by_world": {str(k): float(v) for k, v in table.groupby("world")["hausdorff_m"].mean().items()},
+                "collision_rate": float(table["collided"].mean()), "n_episodes": len(table)}
+
+    def meta(self, record: StageRecord) -> dict[str, Any]:
+        ctx, ct, notes, ev = self.task.context, self.task, record.notes, record.evaluation
+        return {
+            "cell": record.stage.cell_id, "run": ct.cell_id, "domain": self.curve.domain, "algorithm": ctx.algorithm,
+            "condition": ctx.condition, "seed": ctx.seed, "budget_steps": int(record.stage.budget_steps or 0),
+            "env_steps": notes["env_steps"], "resumed_from_step": notes["resumed_from_step"],
+            "redone_steps": notes["redone_steps"],
+            "train_worlds": list(ctx.train_worlds), "eval_worlds": list(ctx.eval_worlds),
+            "demo_sha256": ctx.demo_sha256, "rae": ctx.rae_used or None, "trained_meta": notes["trained_meta"],
+            "train_s": record.train_s, "eval_s": ev.wall_s, "train_cpu_s": record.train_cpu_s, "eval_cpu_s": ev.cpu_s,
+            "eval_steps": int(ev.table["length_steps"].sum()),
+            "train_dir": str(self.train_path), "host": socket.gethostname(), "pid": os.getpid(),
+            "torch_threads": ct.torch_threads, "finished": time.time(), "git": git_commit(),
+            "packages": package_versions()}
+
+
 def run_curve(task: CurveTask) -> CurveResult:
     """Train one (entry, seed) run up to each budget in turn, evaluating and committing each; never raises
     for the run's own errors (recorded under ``failures/``, like a harness cell)."""
-    from benchmarks.cells import _episodes_frame, _set_seeds, eval_seeds, quarantine_if_corrupt
-
-    ct, ctx = task.cell, task.cell.context
-    layout = Layout(Path(ct.results_root))
-    result = CurveResult(ct.cell_id, task.domain, "skipped")
-    budgets = _budgets_of(ctx.algorithm, task.budgets)
-    if all(layout.is_finished(budget_cell_id(ct.cell_id, b)) for b in budgets):
-        return result
-    lock = CellLock.acquire(layout.lock(ct.cell_id), stale_after_s=ct.stale_after_s)
-    if lock is None:
-        result.status = "busy"
-        return result
-    handler: logging.Handler | None = None
-    try:
-        train_dir = layout.runs / ".train" / ct.cell_id
-        train_dir.mkdir(parents=True, exist_ok=True)
-        handler = logging.FileHandler(train_dir / "log.txt")
-        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
-        logging.getLogger().addHandler(handler)
-        logging.getLogger().setLevel(logging.INFO)
-        log = logging.getLogger("benchmarks.budget")
-        base = ctx.config
-        for budget in budgets:
-            bid = budget_cell_id(ct.cell_id, budget)
-            quarantine_if_corrupt(layout, bid)
-            if layout.is_finished(bid):
-                continue
-            progress = _read_progress(train_dir)
-            trained = progress.get("budget_steps")
-            if trained is not None and trained > budget:
-                raise RuntimeError(f"budget {budget} was added after this run trained to {trained} steps; budgets "
-                                   "can only extend a run: pass another --results-dir for smaller ones")
-            if trained is not None and trained < budget:
-                _set_aside_final_model(train_dir, trained)
-            expected = _resume_point(train_dir)
-            ctx.config = stage_config(base, budget, task.checkpoint_every_steps) if budget else base
-            ctx.train_dir = train_dir
-            _set_seeds(ctx.seed, ct.torch_threads)
-            log.info("%s: training to budget %d (resuming from step %d)", ct.cell_id, budget, expected)
-            t0, c0 = time.perf_counter(), time.process_time()
-            policy = ct.entry.train(ctx)
-            train_s, train_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-            meta = dict(getattr(policy, "meta", {}) or {})
-            if budget and trained != budget:  # a stage trained now (not a reload of this budget's final model)
-                _check_resume(meta, expected, bid)
-            env_steps = int(meta.get("total_steps", 0)) if budget else 0
-            write_json(_progress_path(train_dir), {"budget_steps": budget, "env_steps": env_steps})
-
-            t0, c0 = time.perf_counter(), time.process_time()
-            frames, trajectories = [], {}
-            for wi, world in enumerate(ctx.eval_worlds):
-                seeds = eval_seeds(ctx.seed, world, ctx.config.eval.episodes_per_world, ctx.config.eval.spawns)
-                episodes = ct.entry.evaluate(policy, ctx, world, seeds)
-                frame = _episodes_frame(ctx, world, wi, seeds, episodes)
-                frames.append(frame)
-                trajectories.update({k: ep.xy for k, ep in zip(frame["trajectory_key"], episodes, strict=True)})
-            eval_s, eval_cpu_s = time.perf_counter() - t0, time.process_time() - c0
-            table = pd.concat(frames, ignore_index=True)
-            table["domain"], table["budget_steps"], table["env_steps"] = task.domain, budget, env_steps
-
-            staging = layout.partial / bid
-            staging.mkdir(parents=True, exist_ok=True)
-            write_json(staging / "config.json", ctx.config.to_dict())
-            atomic_write_text(staging / "episodes.csv", table.to_csv(index=False))
-            np.savez_compressed(staging / "trajectories.npz", **trajectories)
-            write_json(staging / "metrics.json", {
-                "hausdorff_m_mean": float(table["hausdorff_m"].mean()),
-                "hausdorff_m_by_world": {str(k): float(v) for k, v in table.groupby("world")["hausdorff_m"].mean().items()},
-                "collision_rate": float(table["collided"].mean()), "n_episodes": len(table)})
-            write_json(staging / "meta.json", {
-                "cell": bid, "run": ct.cell_id, "domain": task.domain, "algorithm": ctx.algorithm,
-                "condition": ctx.condition, "seed": ctx.seed, "budget_steps": budget, "env_steps": env_steps,
-                "resumed_from_step": expected,
-                "redone_steps": max(0, int(progress.get("env_steps", 0)) - expected) if budget else 0,
-                "train_worlds": list(ctx.train_worlds), "eval_worlds": list(ctx.eval_worlds),
-                "demo_sha256": ctx.demo_sha256, "rae": ctx.rae_used or None, "trained_meta": meta,
-                "train_s": train_s, "eval_s": eval_s, "train_cpu_s": train_cpu_s, "eval_cpu_s": eval_cpu_s,
-                "eval_steps": int(table["length_steps"].sum()),
-                "train_dir": str(train_dir), "host": socket.gethostname(), "pid": os.getpid(),
-                "torch_threads": ct.torch_threads, "finished": time.time(), "git": git_commit(),
-                "packages": package_versions()})
-            if not lock.held():
-                raise RuntimeError("lost the run's lock to another run (judged stale); result discarded")
-            write_manifest(staging)
-            commit_cell(staging, layout.cell(bid))
-            log.info("%s: budget %d committed (train %.1f s, eval %.1f s)", ct.cell_id, budget, train_s, eval_s)
-            result.done.append(budget)
-            result.train_s += train_s
-            result.eval_s += eval_s
-        result.status = "ok"
-        (layout.failures / f"{ct.cell_id}.txt").unlink(missing_ok=True)
-        return result
-    except Exception as err:  # a run's failure is data: record it, keep the other runs going
-        result.status = "failed"
-        result.error = f"{type(err).__name__}: {err}".splitlines()[0][:300]
-        atomic_write_text(layout.failures / f"{ct.cell_id}.txt", traceback.format_exc())
-        return result
-    finally:
-        if handler is not None:
-            logging.getLogger().removeHandler(handler)
-            handler.close()
-        lock.release()
+    outcome = run_job(CurveRun(task))
+    result = CurveResult(task.cell.cell_id, task.domain, outcome.status, error=outcome.error)
+    if outcome.status == "ok" or outcome.records:
+        result.done = [int(r.stage.budget_steps or 0) for r in outcome.records]
+        result.train_s = sum(r.train_s for r in outcome.records)
+        result.eval_s = sum(r.evaluation.wall_s for r in outcome.records)
+    return result
 
 
 def execute(tasks: Sequence[CurveTask], workers: int, on_result: Callable[[CurveResult], None]) -> list[CurveResult]:

@@ -32,11 +32,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from benchmarks.algorithms import UnknownAlgorithmError, get_algorithm
-from benchmarks.cells import CellContext, CellResult, CellTask, quarantine_if_corrupt, run_cell
+from benchmarks.cells import CellResult, CellTask, run_cell
 from benchmarks.config import ExperimentConfig
+from benchmarks.context import CellContext
 from benchmarks.encoders import cell_encoder, cell_encoders, encoder_notes, supersede_cell
 from benchmarks.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.figures import expert_key, redraw
+from benchmarks.lifecycle import quarantine_if_corrupt
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
 from benchmarks.store import (
     CellLock,

@@ -285,7 +285,7 @@ def test_recorded_demo_that_fails_the_check_stops_the_run_before_training(standi
 
 
 def test_cell_refuses_a_demo_that_changed_after_the_driver_checked_it(standin, tmp_path):
-    from benchmarks.cells import CellContext, SharedArtifactError
+    from benchmarks.context import CellContext, SharedArtifactError
     from benchmarks.profiles import resolve_config
     from core.cache import file_sha256
 

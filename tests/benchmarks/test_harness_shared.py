@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from algorithms.common.rae import RAEConfig, load_or_train_rae
-from benchmarks.cells import CellContext, SharedArtifactError
+from benchmarks.context import CellContext, SharedArtifactError
 from benchmarks.profiles import resolve_config
 from benchmarks.store import file_sha256
 

@@ -5,9 +5,9 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from benchmarks.cells import eval_seeds
 from benchmarks.figures import entry_bars, learning_curves, split_bars, track_bars, trajectory_overlay
 from benchmarks.profiles import PROFILES, resolve_config
+from benchmarks.spawns import eval_seeds
 from benchmarks.suites import ROAD_ALL, SUITES, get_suite
 from benchmarks.tables import hausdorff_table, write_tables
 from core.config import ConfigError

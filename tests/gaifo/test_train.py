@@ -267,7 +267,7 @@ def test_deterministic_selection_keeps_the_best_mean_action_policy_and_resumes_e
 
 def test_selection_spawns_are_not_the_harness_evaluation_spawns():
     from algorithms.gaifo.selection import selection_seeds
-    from benchmarks.cells import eval_seeds
+    from benchmarks.spawns import eval_seeds
 
     worlds = ["voila/Road-01-v0", "voila/Road-02-v0"]
     for seed in range(5):
