@@ -674,9 +674,9 @@ def suggestion_text(s: dict[str, Any]) -> str:
     ])
 
 
-def redraw(root: Path, seed: int = 0) -> list[Path]:
+def draw_curve_report(root: Path, seed: int = 0) -> list[Path]:
     """summary.csv, curves.csv, figures/budget_curves.png and suggestion.{json,md} from the committed cells."""
-    from benchmarks.figures import _save, budget_curves
+    from benchmarks.figures import save_figure, budget_curves
 
     root = Path(root)
     summary = collect_curves(root)
@@ -693,7 +693,7 @@ def redraw(root: Path, seed: int = 0) -> list[Path]:
     atomic_write_text(written[4], curves_markdown(table))
     write_json(written[2], s)
     atomic_write_text(written[3], suggestion_text(s) + "\n")
-    written.append(_save(budget_curves(table, flatten_steps=s["flatten_steps"]), root / "figures" / "budget_curves.png"))
+    written.append(save_figure(budget_curves(table, flatten_steps=s["flatten_steps"]), root / "figures" / "budget_curves.png"))
     return written
 
 
@@ -754,7 +754,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.redraw is not None:
         try:
-            written = redraw(args.redraw)
+            written = draw_curve_report(args.redraw)
         except StoreError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2
@@ -820,7 +820,7 @@ def main(argv: list[str] | None = None) -> int:
     bar.close()
     invocation.finish(**{s: sum(r.status == s for r in results) for s in ("ok", "skipped", "busy", "failed")})
     try:
-        redraw(root)
+        draw_curve_report(root)
         print((root / "suggestion.md").read_text(), end="")
     except StoreError as err:
         print(f"error: {err}", file=sys.stderr)

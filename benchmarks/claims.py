@@ -477,9 +477,9 @@ def main(argv: list[str] | None = None) -> int:
         stem = args.out.with_name(args.out.name + "_differences")
         atomic_write_text(stem.with_suffix(".csv"), table.to_csv(index=False))
         if len(table):
-            from benchmarks.figures import _save, difference_forest
+            from benchmarks.figures import save_figure, difference_forest
 
-            print(_save(difference_forest(table), stem.with_suffix(".png")))
+            print(save_figure(difference_forest(table), stem.with_suffix(".png")))
     return 0
 
 

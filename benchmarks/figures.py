@@ -1,6 +1,6 @@
 """Paper-style figures from computed numbers (matplotlib, Agg), and ``python -m benchmarks.figures DIR``.
 
-Each plot function takes numbers and returns a ``Figure`` (rliable's style); :func:`redraw` reads a results
+Each plot function takes numbers and returns a ``Figure`` (rliable's style); :func:`draw_suite_report` reads a results
 folder, rebuilds ``summary.csv`` and the tables, and saves every figure, without training anything.
 
 Error bars are 95% bootstrap intervals over seeds (:mod:`benchmarks.metrics`), not over episodes.
@@ -426,7 +426,8 @@ def load_learning_curves(layout: Layout) -> pd.DataFrame:
         columns=["algorithm", "condition", "seed", "step", "value", "metric"])
 
 
-def _save(fig: Figure, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` atomically (a reader never sees half a PNG), close it, return ``path``."""
     with atomic_path(path) as tmp:  # two runs may redraw at once
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
@@ -512,7 +513,7 @@ def _behaviour(summary: pd.DataFrame, root: Path, entries: Sequence[tuple[str, s
         figure = behaviour_bars(behaviour, entries)
     except ValueError:  # every metric NaN (worlds the registry does not know, no stored paths)
         return written
-    return [*written, _save(figure, Path(root) / "figures" / "behaviour_by_split.png")]
+    return [*written, save_figure(figure, Path(root) / "figures" / "behaviour_by_split.png")]
 
 
 def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
@@ -528,7 +529,7 @@ def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
     return write_endings(endings_table(summary, limits), root)
 
 
-def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
+def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
     """Rebuild summary.csv, tables and figures under ``root`` from its finished cells. Returns the files.
 
     A folder without cells but with a ``summary.csv`` (the committed ``results/``, whose ``runs/`` are not
@@ -554,13 +555,13 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
         figure_algorithms = record.get("figure_algorithms")
     present = list(dict.fromkeys(summary["algorithm"]))
     algorithms = [a for a in (figure_algorithms or present) if a in present] or present
-    written.append(_save(track_bars(table, algorithms), layout.figures / "hausdorff_per_world.png"))
+    written.append(save_figure(track_bars(table, algorithms), layout.figures / "hausdorff_per_world.png"))
     suite_entries = record.get("entries")
     entries = [tuple(e) for e in suite_entries] if suite_entries else None  # the suite's own order
     written += _behaviour(summary, layout.root, entries, seed)
-    written.append(_save(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
+    written.append(save_figure(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
     if table["world"].astype(str).isin(["all train", "all heldout"]).any():
-        written.append(_save(split_bars(table, entries), layout.figures / "hausdorff_by_split.png"))
+        written.append(save_figure(split_bars(table, entries), layout.figures / "hausdorff_by_split.png"))
 
     experts_npz = layout.root / "experts.npz"
     if experts_npz.is_file() and not from_summary:
@@ -578,11 +579,11 @@ def redraw(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int
                     label = f"{row.algorithm} ({row.condition})"
                     paths.setdefault(label, []).append(trajectories[cell][row.trajectory_key])
             fig = trajectory_overlay(experts[expert_key(world)], paths, title=short_world(world))
-            written.append(_save(fig, layout.figures / f"trajectories_{short_world(world)}.png"))
+            written.append(save_figure(fig, layout.figures / f"trajectories_{short_world(world)}.png"))
 
     curves = load_learning_curves(layout)
     if not curves.empty:
-        written.append(_save(learning_curves(curves), layout.figures / "learning_curves.png"))
+        written.append(save_figure(learning_curves(curves), layout.figures / "learning_curves.png"))
     return written
 
 
@@ -596,7 +597,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {args.dir} is not a results folder; pass RESULTS/<suite>/<profile>", file=sys.stderr)
         return 2
     try:
-        written = redraw(args.dir)
+        written = draw_suite_report(args.dir)
     except StoreError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -160,9 +160,9 @@ def differences_markdown(differences: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
+def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
     """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
-    from benchmarks.figures import _save, height_sweep
+    from benchmarks.figures import save_figure, height_sweep
     from benchmarks.tables import collect_summary, read_summary
 
     root = Path(root)
@@ -182,7 +182,7 @@ def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) 
     differences = height_differences(summary)
     atomic_write_text(root / "height_differences.csv", differences.to_csv(index=False))
     atomic_write_text(root / "height_differences.md", differences_markdown(differences))
-    figure = _save(height_sweep(scores, diagnostics_by_height(diagnostics)), root / "figures" / "height_sweep.png")
+    figure = save_figure(height_sweep(scores, diagnostics_by_height(diagnostics)), root / "figures" / "height_sweep.png")
     return [root / "diagnostics.csv", root / "height_sweep.csv", root / "height_differences.csv",
             root / "height_differences.md", figure]
 
@@ -190,11 +190,11 @@ def redraw(root: Path, diagnose: bool = True, progress: bool = True, say=print) 
 def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:
     """Reward diagnostics per height with ``profile``'s config, before any sweep run: diagnostics.csv and
     figures/reward_by_height.png under ``root``."""
-    from benchmarks.figures import _save, reward_by_height
+    from benchmarks.figures import save_figure, reward_by_height
     from benchmarks.profiles import resolve_config
 
     diagnostics = run_diagnostics(Path(root), resolve_config(profile), progress=progress, say=say)
-    figure = _save(reward_by_height(diagnostics_by_height(diagnostics)), Path(root) / "figures" / "reward_by_height.png")
+    figure = save_figure(reward_by_height(diagnostics_by_height(diagnostics)), Path(root) / "figures" / "reward_by_height.png")
     return [Path(root) / "diagnostics.csv", figure]
 
 
@@ -215,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         if before_run:
             written = diagnose_only(args.dir, args.profile, progress=not args.quiet)
         else:
-            written = redraw(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet)
+            written = draw_height_report(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet)
     except (StoreError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

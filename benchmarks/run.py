@@ -37,9 +37,10 @@ from benchmarks.config import ExperimentConfig
 from benchmarks.context import CellContext
 from benchmarks.encoders import cell_encoder, cell_encoders, encoder_notes, supersede_cell
 from benchmarks.executors import BACKENDS, BackendError, connect, default_workers, execute
-from benchmarks.figures import expert_key, redraw
+from benchmarks.figures import expert_key
 from benchmarks.lifecycle import quarantine_if_corrupt
 from benchmarks.profiles import PROFILES, UnknownProfileError, get_profile, parse_set, resolve_config
+from benchmarks.reports import check_report_steps, run_report_steps
 from benchmarks.store import (
     CellLock,
     Invocation,
@@ -104,6 +105,7 @@ def validate_suite(suite: Suite, config: ExperimentConfig) -> None:
     every torch device the config names is on this machine (raises with a one-line message otherwise)."""
     for entry in suite.entries:
         get_algorithm(entry.algorithm)
+    check_report_steps(suite.report_steps)
     twice = sorted({w for w in suite.eval_worlds if suite.eval_worlds.count(w) > 1})
     if twice:
         raise ValueError(f"--worlds names {', '.join(twice)} more than once; name each world once")
@@ -462,9 +464,7 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             say(f"{layout.root / 'experts.npz'} is missing or damaged: rewriting it")
             write_experts(suite, config, layout, progress, say)
         if layout.finished_cells():
-            report.outputs = redraw(layout.root, suite.figure_algorithms)
-            if suite.after_run is not None:
-                report.outputs += suite.after_run(layout.root, progress)
+            report.outputs = run_report_steps(layout.root, suite, progress)
             for note in encoder_notes(cell_encoders(layout)):
                 say(note)  # again at the end, where it is read
     except BaseException as err:  # the run's line says it ended, and how, whatever stopped it

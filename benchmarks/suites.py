@@ -29,9 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from benchmarks.worlds import CONDITIONS, EnvsProvider, WorldProvider
 
@@ -101,8 +99,9 @@ class Suite:
     figure_algorithms: tuple[str, ...] = ("voila", "gaifo")
     """Algorithms compared in the per-world bar chart (paper Fig. 4: VOILA vs GAIfO)."""
     provider: WorldProvider = field(default_factory=EnvsProvider, compare=False, repr=False)
-    after_run: Callable[[Path, bool], list[Path]] | None = field(default=None, compare=False, repr=False)
-    """Suite-specific outputs drawn after the summary and figures: (results folder, progress) -> paths written."""
+    report_steps: tuple[str, ...] = ("figures",)
+    """What the driver draws once the cells are in, in order: names of :data:`benchmarks.reports.REPORT_STEPS`
+    (the summary, tables and figures; the height sweep adds its reward diagnostics)."""
     domain: str = "road"
     """``road`` or ``hallway``: which of a profile's per-domain settings (budgets) the suite runs with."""
 
@@ -158,12 +157,6 @@ class HeightSweepProvider(EnvsProvider):
             get_rig(world_id, self.condition_rig(world_id, height_condition(height)))
 
 
-def _height_sweep_outputs(root: Path, progress: bool) -> list[Path]:
-    from benchmarks.heights import redraw  # the sweep's diagnostics import the VOILA reward: only when used
-
-    return redraw(root, diagnose=True, progress=progress)
-
-
 def _height_sweep() -> Suite:
     conditions = tuple(height_condition(h) for h in HEIGHT_SWEEP_M)
     learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
@@ -175,7 +168,7 @@ def _height_sweep() -> Suite:
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
                  learned + _controls(conditions) + ROAD_REFERENCES,
                  figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo"), provider=HeightSweepProvider(),
-                 after_run=_height_sweep_outputs)
+                 report_steps=("figures", "height-diagnostics"))
 
 
 SUITES: dict[str, Suite] = {

@@ -274,28 +274,43 @@ def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
     _check_complete(report.root, cells=3)
 
 
-def test_a_suites_after_run_outputs_follow_its_figures(standin, tmp_path):
-    """A suite's own outputs (the height sweep's diagnostics and figure) are drawn after the summary."""
+def test_a_suites_report_steps_run_in_order_after_its_cells(standin, tmp_path, monkeypatch):
+    """A suite's report steps (the height sweep's diagnostics and figure) run after the summary, in order."""
     import dataclasses
 
     from benchmarks.profiles import resolve_config
+    from benchmarks.reports import REPORT_STEPS
     from benchmarks.run import run_suite
     from benchmarks.suites import SUITES, get_suite
 
     seen = []
 
-    def after_run(root: Path, progress: bool) -> list[Path]:
-        seen.append((root, (root / "summary.csv").is_file(), progress))
+    def extra(root: Path, suite, progress: bool) -> list[Path]:
+        seen.append((root, (root / "summary.csv").is_file(), (root / "figures").is_dir(), progress))
         (root / "extra.txt").write_text("drawn")
         return [root / "extra.txt"]
 
-    suite = SUITES["standin"] = dataclasses.replace(get_suite("standin"), after_run=after_run)
+    monkeypatch.setitem(REPORT_STEPS, "extra", extra)
+    suite = SUITES["standin"] = dataclasses.replace(get_suite("standin"), report_steps=("figures", "extra"))
     report = run_suite(suite, "smoke", resolve_config("smoke"), tmp_path, workers=1, progress=False,
                        say=lambda _: None)
     root = tmp_path / "standin" / "smoke"
-    assert seen == [(root, True, False)]
-    assert root / "extra.txt" in report.outputs
-    assert get_suite("height-sweep").after_run is not None
+    assert seen == [(root, True, True, False)]
+    assert root / "extra.txt" in report.outputs and root / "summary.csv" in report.outputs
+    assert get_suite("height-sweep").report_steps == ("figures", "height-diagnostics")
+
+
+def test_an_unknown_report_step_is_refused_before_anything_is_written(standin, tmp_path):
+    import dataclasses
+
+    from benchmarks.profiles import resolve_config
+    from benchmarks.run import validate_suite
+    from benchmarks.suites import get_suite
+
+    suite = dataclasses.replace(get_suite("standin"), report_steps=("figures", "heatmap"))
+    with pytest.raises(KeyError, match="unknown report step 'heatmap'; valid steps: figures"):
+        validate_suite(suite, resolve_config("smoke"))
+    assert not any(tmp_path.iterdir())
 
 
 def test_every_run_on_a_folder_records_its_cost(standin, tmp_path):

@@ -220,7 +220,7 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
     assert figures.main([str(tmp_path)]) == 0
     assert (tmp_path / "figures" / "hausdorff_by_entry.png").is_file()
     # ... also with the suite's figure algorithms, which leave no matched / mismatched / none row
-    assert figures.redraw(tmp_path, SUITE.figure_algorithms)
+    assert figures.draw_suite_report(tmp_path, SUITE.figure_algorithms)
     assert (tmp_path / "figures" / "hausdorff_per_world.png").stat().st_size > 5000
 
 
