@@ -676,7 +676,7 @@ def suggestion_text(s: dict[str, Any]) -> str:
 
 def draw_curve_report(root: Path, seed: int = 0) -> list[Path]:
     """summary.csv, curves.csv, figures/budget_curves.png and suggestion.{json,md} from the committed cells."""
-    from benchmarks.figures import save_figure, budget_curves
+    from benchmarks.figures import budget_curves, save_figure
 
     root = Path(root)
     summary = collect_curves(root)

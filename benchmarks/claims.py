@@ -39,6 +39,7 @@ and verdicts (:func:`voila_differences`): ``OUT_differences.csv`` and the figure
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -152,25 +153,56 @@ def _power_text(d: Difference) -> str:
     return f"MDD(80%) {mdd}, seeds for 80% power {seeds}"
 
 
+_COMPARISONS: dict[tuple, tuple] | None = None
+"""While :func:`judge_claims` runs: (id(summary), a, b, seed) -> (summary, (text, n_seeds, Difference) or None). Every
+claim is judged twice (paired, unpaired) on the same numbers, so each comparison is bootstrapped once. The
+frame is kept in the value so that its id cannot be reused by another frame while the memo lives."""
+
+
+@contextlib.contextmanager
+def _comparisons_memo():
+    global _COMPARISONS
+    outer, _COMPARISONS = _COMPARISONS, {}
+    try:
+        yield
+    finally:
+        _COMPARISONS = outer
+
+
+def _compared(a: Group, b: Group, summary: pd.DataFrame, seed: int) -> tuple[str, int, Difference] | None:
+    key = (id(summary), a, b, seed)
+    if _COMPARISONS is not None and key in _COMPARISONS:
+        return _COMPARISONS[key][1]
+    sa, sb = a.scores(summary), b.scores(summary)
+    if sa.n_episodes == 0 or sb.n_episodes == 0:
+        found = None
+    else:
+        if not set(sa.worlds) & set(sb.worlds):  # e.g. one policy at home vs on a new floor: compare split means
+            sa, sb = sa.pooled(), sb.pooled()
+        d = compare(sa, sb, seed=seed)
+        p, p_low, p_high = probability_of_improvement(sa, sb, seed=seed)
+        intervals = (f"{_interval(d.paired_low, d.paired_high, signed=True)} paired, "
+                     f"{_interval(d.unpaired_low, d.unpaired_high, signed=True)} unpaired"
+                     if d.paired else f"{_interval(d.unpaired_low, d.unpaired_high, signed=True)} (unpaired: "
+                                      "the groups' seeds differ)")
+        text = (f"{_mean_text(a, sa, seed)}; {_mean_text(b, sb, seed)}; difference {d.diff:+.3f} m {intervals}; "
+                f"{_power_text(d)}; P(a better) {p:.2f} {_interval(p_low, p_high)}")
+        found = (text, min(sa.n_seeds, sb.n_seeds), d)
+    if _COMPARISONS is not None:
+        _COMPARISONS[key] = (summary, found)
+    return found
+
+
 def _difference(a: Group, b: Group, summary: pd.DataFrame, seed: int, paired: bool = True) -> Comparison | None:
     """The comparison of a and b, or None when either group has no episodes. ``paired``: decide on the
     paired interval when both groups have the same seeds (else, and with False, the unpaired one)."""
-    sa, sb = a.scores(summary), b.scores(summary)
-    if sa.n_episodes == 0 or sb.n_episodes == 0:
+    found = _compared(a, b, summary, seed)
+    if found is None:
         return None
-    if not set(sa.worlds) & set(sb.worlds):  # e.g. one policy at home vs on a new floor: compare split means
-        sa, sb = sa.pooled(), sb.pooled()
-    d = compare(sa, sb, seed=seed)
+    text, n_seeds, d = found
     use_paired = paired and d.paired
     low, high = (d.paired_low, d.paired_high) if use_paired else (d.unpaired_low, d.unpaired_high)
-    p, p_low, p_high = probability_of_improvement(sa, sb, seed=seed)
-    intervals = (f"{_interval(d.paired_low, d.paired_high, signed=True)} paired, "
-                 f"{_interval(d.unpaired_low, d.unpaired_high, signed=True)} unpaired"
-                 if d.paired else f"{_interval(d.unpaired_low, d.unpaired_high, signed=True)} (unpaired: "
-                                  "the groups' seeds differ)")
-    text = (f"{_mean_text(a, sa, seed)}; {_mean_text(b, sb, seed)}; difference {d.diff:+.3f} m {intervals}; "
-            f"{_power_text(d)}; P(a better) {p:.2f} {_interval(p_low, p_high)}")
-    return Comparison(text, low, high, min(sa.n_seeds, sb.n_seeds), d)
+    return Comparison(text, low, high, n_seeds, d)
 
 
 def _powered(verdict: str, result: Comparison) -> str:
@@ -416,8 +448,9 @@ def judge_claims(summary: pd.DataFrame, claims: Sequence[Judge],
                  seed: int = 0) -> pd.DataFrame:
     """One row per claim, :data:`CLAIM_COLUMNS` (pure: reads only ``summary``)."""
     rows = []
-    for judge in claims:
-        verdict, unpaired = judge(summary, seed), judge(summary, seed, paired=False)
+    with _comparisons_memo():
+        judged = [(judge(summary, seed), judge(summary, seed, paired=False)) for judge in claims]
+    for verdict, unpaired in judged:
         rows.append({"claim": verdict.claim, "paper": verdict.paper, "measured": verdict.measured,
                      "verdict": verdict.verdict, "unpaired_verdict": unpaired.verdict,
                      **_difference_columns(verdict.difference)})
@@ -477,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
         stem = args.out.with_name(args.out.name + "_differences")
         atomic_write_text(stem.with_suffix(".csv"), table.to_csv(index=False))
         if len(table):
-            from benchmarks.figures import save_figure, difference_forest
+            from benchmarks.figures import difference_forest, save_figure
 
             print(save_figure(difference_forest(table), stem.with_suffix(".png")))
     return 0

@@ -162,7 +162,7 @@ def differences_markdown(differences: pd.DataFrame) -> str:
 
 def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
     """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
-    from benchmarks.figures import save_figure, height_sweep
+    from benchmarks.figures import height_sweep, save_figure
     from benchmarks.tables import collect_summary, read_summary
 
     root = Path(root)
@@ -190,7 +190,7 @@ def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True,
 def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:
     """Reward diagnostics per height with ``profile``'s config, before any sweep run: diagnostics.csv and
     figures/reward_by_height.png under ``root``."""
-    from benchmarks.figures import save_figure, reward_by_height
+    from benchmarks.figures import reward_by_height, save_figure
     from benchmarks.profiles import resolve_config
 
     diagnostics = run_diagnostics(Path(root), resolve_config(profile), progress=progress, say=say)
