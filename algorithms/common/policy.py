@@ -54,6 +54,8 @@ class PolicyEnvs:
     policy_input: str = "latent"
     max_episode_steps: int | None = None
     reward_resolution_px: int | None = None
+    frame_window: int = 0
+    """Latent policies: frames behind the last this many latents in ``info["policy_frames"]`` (0 = none)."""
 
     def rig_of(self, world_id: str) -> Any:
         from envs.registry import get_world
@@ -64,7 +66,7 @@ class PolicyEnvs:
         """The policy env of ``world_id``: with ``reward_fn`` the training env, without it the eval env."""
         return make_policy_env(world_id, self.rig_of(world_id), encoder=self.encoder, policy_input=self.policy_input,
                                reward_fn=reward_fn, reward_resolution_px=self.reward_resolution_px,
-                               max_episode_steps=self.max_episode_steps)
+                               max_episode_steps=self.max_episode_steps, frame_window=self.frame_window)
 
 
 def sb3_policy_fn(model: Any, deterministic: bool = True) -> Callable[[Any], np.ndarray]:
@@ -85,6 +87,7 @@ def make_policy_env(
     reward_fn: RewardFunction | None = None,
     reward_resolution_px: int | None = None,
     max_episode_steps: int | None = None,
+    frame_window: int = 0,
     **env_kwargs: Any,
 ) -> gymnasium.Env:
     """The env a policy trains and is evaluated on.
@@ -92,7 +95,8 @@ def make_policy_env(
     encoder: a FrozenEncoder (required for ``policy_input="latent"``); its ``resolution_px`` sets the
         camera resolution. reward_fn: plugged in with ImitationRewardWrapper when given (training);
         evaluation leaves it out. reward_resolution_px: the reward's own camera resolution; when it
-        differs from the policy camera the env renders ``info["reward_frame"]`` at it.
+        differs from the policy camera the env renders ``info["reward_frame"]`` at it. frame_window: see
+        :class:`~algorithms.common.wrappers.LatentHistoryWrapper` (latent policies only).
     """
     import envs  # noqa: F401  (registers the gymnasium ids)
 
@@ -109,4 +113,6 @@ def make_policy_env(
     env = gymnasium.make(world_id, **kwargs)
     if reward_fn is not None:
         env = ImitationRewardWrapper(env, reward_fn)
-    return LatentHistoryWrapper(env, encoder) if policy_input == "latent" else LidarHistoryWrapper(env)
+    if policy_input == "latent":
+        return LatentHistoryWrapper(env, encoder, frame_window=frame_window)
+    return LidarHistoryWrapper(env)

@@ -117,15 +117,38 @@ class LatentHistoryWrapper(_HistoryWrapper):
 
     encoder: a frozen encoder with ``encode_one(frame uint8 [H, W, 3]) -> float32 [latent_dim]`` and
     ``latent_dim`` (``algorithms.common.rae.FrozenEncoder``). One frame is encoded per step.
+    frame_window: when > 0, ``info["policy_frames"]`` (reset and every step) holds the frames behind the
+    last ``frame_window`` latents, uint8 [frame_window, H, W, 3], oldest first (the first frame repeated
+    at reset): what GAIfO's discriminator augments. The observation itself is unchanged.
     """
 
-    def __init__(self, env: gymnasium.Env, encoder: Any):
+    def __init__(self, env: gymnasium.Env, encoder: Any, frame_window: int = 0):
         self.encoder = encoder
+        self.frame_window = int(frame_window)
+        self._frames: list[np.ndarray] = []
         # latents are unbounded in principle; SB3 only needs a Box
         super().__init__(env, encoder.latent_dim, -np.inf, np.inf)
 
     def _features(self, obs: Any) -> np.ndarray:
-        return self.encoder.encode_one(image_of(obs))
+        frame = image_of(obs)
+        if self.frame_window > 0:
+            self._frames = (self._frames + [np.asarray(frame)])[-self.frame_window:]
+        return self.encoder.encode_one(frame)
+
+    def _with_frames(self, info: dict) -> dict:
+        if self.frame_window <= 0:
+            return info
+        frames = [self._frames[0]] * (self.frame_window - len(self._frames)) + self._frames
+        return {**info, "policy_frames": np.stack(frames)}
+
+    def reset(self, **kwargs):
+        self._frames = []
+        obs, info = super().reset(**kwargs)
+        return obs, self._with_frames(info)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, reward, terminated, truncated, self._with_frames(info)
 
 
 class LidarHistoryWrapper(_HistoryWrapper):

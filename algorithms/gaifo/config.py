@@ -125,6 +125,16 @@ class GaifoConfig(Config):
     the reward's inputs), expert and agent alike; 0 = none. A D that separates a single demonstration's
     windows from every agent window (on the road: 100% / 93-98% accuracy from the second round) pays every
     agent step about the same; noise on a unit scale blurs that boundary (Sonderby et al. 2017)."""
+    disc_shift_px: int = added_later(0)
+    """Random shift [px] of the frames behind D's windows, expert and agent alike, before the frozen encoder:
+    a fresh draw in -s..s on both axes per window and D minibatch, edge padding (DrQ; PatchAIL pads by 4 px);
+    0 = D trains on the unaugmented latents (as before this option existed). The policy's inputs and the
+    rewards it is paid are never augmented (:mod:`algorithms.gaifo.augment`)."""
+    disc_brightness: float = added_later(0.0)
+    """Brightness jitter of D's frames: an offset drawn in +-this fraction of the 0..255 range per window
+    (0 = off)."""
+    disc_contrast: float = added_later(0.0)
+    """Contrast jitter of D's frames: a gain drawn in 1 +- this about each frame's mean per window (0 = off)."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
     gradient_penalty: float = 1.0
@@ -160,6 +170,9 @@ class GaifoConfig(Config):
         require(0.0 <= self.gae_lambda <= 1.0, f"gaifo.gae_lambda must be in [0, 1], got {self.gae_lambda}")
         require(0.0 <= self.disc_label_smoothing < 0.5,
                 f"gaifo.disc_label_smoothing must be in [0, 0.5), got {self.disc_label_smoothing}")
+        require(self.disc_shift_px >= 0, f"gaifo.disc_shift_px must be >= 0, got {self.disc_shift_px}")
+        require(0.0 <= self.disc_brightness < 1.0 and 0.0 <= self.disc_contrast < 1.0,
+                "gaifo.disc_brightness and gaifo.disc_contrast must be in [0, 1)")
         require(self.disc_input_noise_std >= 0,
                 f"gaifo.disc_input_noise_std must be >= 0, got {self.disc_input_noise_std}")
         require(self.gradient_penalty >= 0, f"gaifo.gradient_penalty must be >= 0, got {self.gradient_penalty}")

@@ -24,12 +24,14 @@ balanced expert/agent minibatches, optionally with smoothed targets (``disc_labe
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
 
+from algorithms.gaifo.augment import Augmenter, FrameWindows
 from algorithms.gaifo.config import REWARD_TRANSFORMS, GaifoConfig
 from algorithms.gaifo.transitions import Transitions, episode_windows
 
@@ -171,7 +173,20 @@ class DiscriminatorTrainer:
     from each PPO rollout.
     """
 
-    def __init__(self, latent_dim: int, expert: Transitions, config: GaifoConfig, seed: int):
+    def __init__(self, latent_dim: int, expert: Transitions, config: GaifoConfig, seed: int,
+                 expert_frames: FrameWindows | None = None, encoder: Any = None):
+        """expert_frames / encoder: the frames behind the expert windows and the frozen encoder; needed when
+        ``config`` augments D's inputs (``disc_shift_px``, ``disc_brightness``, ``disc_contrast``): each
+        minibatch is then encoded from freshly augmented frames, and :meth:`update` needs the agent's frames."""
+        self.augmenter = Augmenter.of(config)
+        if self.augmenter.active and (expert_frames is None or encoder is None):
+            raise ValueError("gaifo.disc_shift_px / disc_brightness / disc_contrast augment D's frames: pass the "
+                             "demonstration's frames (expert_frames) and the frozen encoder")
+        if expert_frames is not None and len(expert_frames) != len(expert):
+            raise ValueError(f"expert_frames has {len(expert_frames)} windows, expert {len(expert)}; build both "
+                             "from the same demonstrations")
+        self.expert_frames = expert_frames if self.augmenter.active else None
+        self.encoder = encoder
         if expert.latent_dim != latent_dim or expert.n_frames != config.disc_frames or len(expert) == 0:
             raise ValueError(f"expert transitions must be [N>0, {config.disc_frames}, {latent_dim}], got "
                              f"{expert.z.shape}; encode the demonstration with the policy's encoder")
@@ -225,22 +240,38 @@ class DiscriminatorTrainer:
         }
         return loss, stats
 
-    def update(self, agent: Transitions, n_updates: int | None = None) -> dict[str, float]:
+    @property
+    def augmenting(self) -> bool:
+        return self.expert_frames is not None
+
+    def update(self, agent: Transitions, n_updates: int | None = None,
+               agent_frames: FrameWindows | None = None) -> dict[str, float]:
         """Run ``n_updates`` (default ``config.disc_updates_per_round``) Adam steps on balanced minibatches.
 
-        agent: the rollout's windows. Each minibatch first updates the input statistics (expert and agent
-        alike), then the weights. Returns the mean of each statistic over the steps (BCE loss,
-        grad_penalty, acc_expert, acc_agent), measured on the minibatches before each step.
+        agent: the rollout's windows. agent_frames: the frames behind them (row for row), required when D's
+        inputs are augmented: then every minibatch's expert and agent windows are encoded from frames
+        augmented afresh (:mod:`algorithms.gaifo.augment`). Each minibatch first updates the input
+        statistics (expert and agent alike), then the weights. Returns the mean of each statistic over the
+        steps (BCE loss, grad_penalty, acc_expert, acc_agent), measured on the minibatches before each step.
         """
         n_updates = self.config.disc_updates_per_round if n_updates is None else n_updates
+        if self.augmenting and (agent_frames is None or len(agent_frames) != len(agent)):
+            raise ValueError("augmented D inputs: update() needs the agent windows' frames (agent_frames), one "
+                             f"window per agent window ({len(agent)}), got "
+                             f"{None if agent_frames is None else len(agent_frames)}")
         az_all, aa_all = _tensors(agent)
         batch = self.config.disc_batch_size
         totals: dict[str, float] = {}
         self.net.train()
         for _ in range(n_updates):
-            ei = torch.as_tensor(self.rng.integers(0, len(self.expert_z), size=batch))
-            ai = torch.as_tensor(self.rng.integers(0, len(az_all), size=batch))
-            ez, ea, az, aa = self.expert_z[ei], self.expert_abs[ei], az_all[ai], aa_all[ai]
+            ei_np = self.rng.integers(0, len(self.expert_z), size=batch)
+            ai_np = self.rng.integers(0, len(az_all), size=batch)
+            ei, ai = torch.as_tensor(ei_np), torch.as_tensor(ai_np)
+            if self.augmenting:
+                ez, ea = _tensors(self.augmenter.encode(self.encoder, self.expert_frames.rows(ei_np), self.rng))
+                az, aa = _tensors(self.augmenter.encode(self.encoder, agent_frames.rows(ai_np), self.rng))
+            else:
+                ez, ea, az, aa = self.expert_z[ei], self.expert_abs[ei], az_all[ai], aa_all[ai]
             self.net.update_norm(torch.cat([ez, az]), torch.cat([ea, aa]))
             loss, stats = self._loss(ez, ea, az, aa)
             self.optimizer.zero_grad(set_to_none=True)

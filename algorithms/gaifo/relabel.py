@@ -29,6 +29,7 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from algorithms.gaifo.augment import FrameWindows, tail_frame_windows
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.transitions import (
@@ -38,6 +39,7 @@ from algorithms.gaifo.transitions import (
     absorbing_value,
     fixed_length_tail,
     fixed_length_value,
+    window_offsets,
 )
 
 
@@ -82,6 +84,9 @@ class GaifoRoundCallback(BaseCallback):
         self._next_z = np.zeros((n_steps, n_envs, L), dtype=np.float32)
         self._windows = np.zeros((n_steps, n_envs, self.config.disc_frames, L), dtype=np.float32)
         self._tails: dict[tuple[int, int], Transitions] = {}  # (step, env) of a termination -> its tail
+        # augmented D inputs: the frames behind each window (info["policy_frames"]) and each tail's
+        self._window_frames: np.ndarray | None = None
+        self._tail_frames: dict[tuple[int, int], FrameWindows] = {}
         self._env_rewards = np.zeros((n_steps, n_envs), dtype=np.float32)
         self._dones = np.zeros((n_steps, n_envs), dtype=bool)
         self._step = 0
@@ -102,18 +107,22 @@ class GaifoRoundCallback(BaseCallback):
             z_next = np.asarray(infos[i]["terminal_observation"])[:L] if done else new_obs[i, :L]
             self._next_z[t, i] = z_next
             self._windows[t, i] = self._history.push(i, z_next)
+            frames = self._frames_of(infos[i], t, i)
             if done:
                 terminated = not infos[i].get("TimeLimit.truncated", False)
                 if terminated and self.config.absorbing and not self.ground_truth:
-                    frames, stride = self.config.disc_frames, self.config.disc_frame_stride
+                    n, stride = self.config.disc_frames, self.config.disc_frame_stride
                     if self.fixed_length:
                         if "episode" not in infos[i]:
                             raise ValueError("gaifo.absorbing_mode=fixed_length needs Monitor's episode "
                                              "length in info['episode']; wrap each env in Monitor")
                         remaining = self.time_limits[i] - int(infos[i]["episode"]["l"])
-                        self._tails[(t, i)] = fixed_length_tail(self._history.recent(i), remaining, frames, stride)
+                        self._tails[(t, i)] = fixed_length_tail(self._history.recent(i), remaining, n, stride)
                     else:
-                        self._tails[(t, i)] = absorbing_tail(self._history.recent(i), frames, stride)
+                        remaining = None
+                        self._tails[(t, i)] = absorbing_tail(self._history.recent(i), n, stride)
+                    if frames is not None:
+                        self._tail_frames[(t, i)] = tail_frame_windows(frames, remaining, n, stride)
                 self._history.start(i, new_obs[i, :L])  # the next episode's z_0
                 if "episode" in infos[i]:
                     self.round_env_returns.append(float(infos[i]["episode"]["r"]))
@@ -123,6 +132,29 @@ class GaifoRoundCallback(BaseCallback):
         self._dones[t] = dones
         self._step += 1
         return True
+
+    def _frames_of(self, info: dict, t: int, i: int) -> np.ndarray | None:
+        """The frames behind this step's window (augmented D only): stored at [t, i]; returns the episode's
+        last ``span`` frames (for a termination's tail), or None when D is not augmented."""
+        if self.disc is None or not self.disc.augmenting:
+            return None
+        if "policy_frames" not in info:
+            raise ValueError("augmented D inputs need the frames behind the policy's latents: build the envs "
+                             "with PolicyEnvs(frame_window=...) (info['policy_frames'])")
+        recent = np.asarray(info["policy_frames"])
+        offsets = window_offsets(self.config.disc_frames, self.config.disc_frame_stride)
+        if self._window_frames is None:
+            n_steps, n_envs = self.model.n_steps, self.model.n_envs
+            self._window_frames = np.zeros((n_steps, n_envs, len(offsets), *recent.shape[1:]), dtype=np.uint8)
+        self._window_frames[t, i] = recent[len(recent) - 1 - offsets]
+        return recent
+
+    def rollout_frames(self, tails: list[tuple[int, int]]) -> FrameWindows:
+        """The frames behind :meth:`rollout_transitions` (step-major), then those of each tail in ``tails``."""
+        n = self._step
+        wf = self._window_frames[:n]
+        steps = FrameWindows.of_windows(wf.reshape(-1, *wf.shape[2:]))
+        return FrameWindows.concat([steps, *[self._tail_frames[key] for key in tails]])
 
     def rollout_transitions(self) -> Transitions:
         """This rollout's windows, step-major: [n_steps * n_envs, n_frames, L] (no absorbing slots)."""
@@ -142,7 +174,8 @@ class GaifoRoundCallback(BaseCallback):
         tails = list(self._tails.items())
         agent = Transitions.concat([steps, *[tail for _, tail in tails]]) if tails else steps
 
-        self.round_stats = self.disc.update(agent)
+        agent_frames = self.rollout_frames([key for key, _ in tails]) if self.disc.augmenting else None
+        self.round_stats = self.disc.update(agent, agent_frames=agent_frames)
         self.round_stats["absorbing_windows"] = float(len(agent) - len(steps))
         disc_reward = self.disc.reward(steps).reshape(n_steps, -1)
         step_reward_mean = float(disc_reward.mean())  # before the absorbing tails are added

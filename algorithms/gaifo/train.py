@@ -47,6 +47,7 @@ from algorithms.common.checkpoints import latest_checkpoint, load_weights, read_
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.policy import PolicyEnvs, TrainedPolicy
 from algorithms.common.trainer import Trainer, add_run_arguments, configs_from_args
+from algorithms.gaifo.augment import Augmenter, FrameWindows, episode_frame_windows, tail_frame_windows
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.discriminator import DiscriminatorTrainer
 from algorithms.gaifo.relabel import GaifoRoundCallback
@@ -112,6 +113,38 @@ def expert_transitions(demo_latents: Sequence[np.ndarray], n_frames: int = 3, st
     return Transitions.concat(parts)
 
 
+def expert_frame_windows(demo_frames: Sequence[np.ndarray], n_frames: int = 3, stride: int = 1,
+                         terminated: Sequence[bool] | None = None) -> FrameWindows:
+    """The frames behind :func:`expert_transitions`' windows, row for row (same demos, same order)."""
+    terminated = [False] * len(demo_frames) if terminated is None else list(terminated)
+    parts = []
+    for frames, ended in zip(demo_frames, terminated, strict=True):
+        parts.append(episode_frame_windows(frames, n_frames, stride))
+        if ended:
+            parts.append(tail_frame_windows(np.asarray(frames)[-((n_frames - 1) * stride + 1):], None, n_frames,
+                                            stride))
+    return FrameWindows.concat(parts)
+
+
+def frame_window(config: GaifoConfig) -> int:
+    """Frames behind one D window: ``(disc_frames - 1) * disc_frame_stride + 1``."""
+    return (config.disc_frames - 1) * config.disc_frame_stride + 1
+
+
+def expert_data(demos: Sequence[Any], encoder: Any, config: GaifoConfig
+                ) -> tuple[Transitions | None, FrameWindows | None]:
+    """(expert windows, the frames behind them when D's inputs are augmented, else None) of loaded demos."""
+    if not demos:
+        return None, None
+    ended = [bool(d.meta.get("collided", False)) for d in demos]
+    expert = expert_transitions([encoder.encode(d.frames) for d in demos], config.disc_frames,
+                                config.disc_frame_stride, ended)
+    frames = None
+    if Augmenter.of(config).active:
+        frames = expert_frame_windows([d.frames for d in demos], config.disc_frames, config.disc_frame_stride, ended)
+    return expert, frames
+
+
 def _time_limits(config: GaifoConfig, venv: Any, given: Sequence[int] | None = None) -> list[int] | None:
     """Each env's time limit T [steps] for ``absorbing_mode="fixed_length"`` (else None): gymnasium's
     TimeLimit ``_max_episode_steps`` (``gaifo.max_episode_steps`` when set, since it becomes that limit)."""
@@ -138,10 +171,13 @@ class GaifoTrainer(Trainer):
                  latent_dim: int, out_dir: str | Path, seed: int, ppo_class: type[PPO] = PPO,
                  time_limits: Sequence[int] | None = None,
                  selection_env_fns: Sequence[Callable[[], gym.Env]] | None = None,
-                 selection_reset_seeds: Sequence[int] | None = None, **kwargs: Any):
+                 selection_reset_seeds: Sequence[int] | None = None, expert_frames: FrameWindows | None = None,
+                 encoder: Any = None, **kwargs: Any):
         """expert: the demonstration's windows; None only with ``reward_source="ground_truth"`` (no D).
         selection_env_fns / selection_reset_seeds: for ``best_by="deterministic_return"``, one eval-env
-        factory per training world and its reset seed (default: the training factories, seeded from ``seed``)."""
+        factory per training world and its reset seed (default: the training factories, seeded from ``seed``).
+        expert_frames / encoder: the frames behind ``expert`` and the frozen encoder, for augmented D inputs
+        (``gaifo.disc_shift_px`` ...; the envs must then give ``info["policy_frames"]``)."""
         if len(env_fns) != config.n_envs:
             raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
         if expert is None and config.reward_source != "ground_truth":
@@ -160,6 +196,7 @@ class GaifoTrainer(Trainer):
         self._selection_seeds = (list(selection_reset_seeds) if selection_reset_seeds is not None else
                                  selection_seeds(seed, [f"env{i}" for i in range(len(self._selection_env_fns))]))
         self.selector: DeterministicSelector | None = None
+        self.expert_frames, self.encoder = expert_frames, encoder
 
     def env_fns(self) -> list[Callable[[], gym.Env]]:
         return self._env_fns
@@ -176,7 +213,8 @@ class GaifoTrainer(Trainer):
         self.time_limits = _time_limits(self.config, venv, self.given_time_limits)
         # PPO on the world's own reward (ground truth) may come without a demonstration: then there is no D
         self.disc = (None if self.expert is None
-                     else DiscriminatorTrainer(self.latent_dim, self.expert, self.config, seed=self.seed))
+                     else DiscriminatorTrainer(self.latent_dim, self.expert, self.config, seed=self.seed,
+                                               expert_frames=self.expert_frames, encoder=self.encoder))
         if self.config.best_by == "deterministic_return":
             self.selector = DeterministicSelector(self._selection_env_fns, self._selection_seeds)
 
@@ -311,10 +349,9 @@ def train_gaifo(
     train_worlds = list(train_worlds)
     demos = [load_demo(p, resolution=encoder.resolution_px) for p in demo_paths]
     # PPO on the world's reward without a demonstration (the oracle) has no discriminator to feed
-    expert = None if not demos else expert_transitions(
-        [encoder.encode(d.frames) for d in demos], config.disc_frames, config.disc_frame_stride,
-        [bool(d.meta.get("collided", False)) for d in demos])
-    worlds = PolicyEnvs(rig=rig, encoder=encoder, max_episode_steps=config.max_episode_steps)
+    expert, expert_frames = expert_data(demos, encoder, config)
+    worlds = PolicyEnvs(rig=rig, encoder=encoder, max_episode_steps=config.max_episode_steps,
+                        frame_window=frame_window(config) if expert_frames is not None else 0)
 
     def make_switching_env() -> gym.Env:
         return WorldSwitchEnv([worlds.make(w) for w in train_worlds], train_worlds)
@@ -335,7 +372,8 @@ def train_gaifo(
                         selection_env_fns=[functools.partial(worlds.make, w) for w in train_worlds],
                         selection_reset_seeds=selection_seeds(seed, train_worlds),
                         progress=progress, worlds=worlds, train_worlds=train_worlds, demos=demo_paths,
-                        torch_threads=torch_threads, meta_extra={"demo_pipeline": pipeline}).train()
+                        torch_threads=torch_threads, meta_extra={"demo_pipeline": pipeline},
+                        expert_frames=expert_frames, encoder=encoder).train()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
