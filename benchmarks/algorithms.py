@@ -102,11 +102,26 @@ def _train_voila_shuffled(ctx: CellContext) -> Any:
                                 ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, progress=ctx.progress)
 
 
+BANK_CHECK_SKIPPED_PROFILES = ("smoke",)
+"""Profiles whose GAIfO cells skip the bank check (smoke learns nothing, and would build banks in a fresh cache)."""
+
+
+def _gaifo_reward_check(ctx: CellContext, encoder: Any) -> Any:
+    from benchmarks.gaifo_checks import bank_reward_check
+
+    if ctx.profile in BANK_CHECK_SKIPPED_PROFILES:
+        return None
+    return bank_reward_check(ctx.config, ctx.train_worlds, encoder)
+
+
 def _train_gaifo(ctx: CellContext) -> Any:
     from algorithms.gaifo.train import train_gaifo
 
-    return train_gaifo(copy.deepcopy(ctx.config.gaifo), list(ctx.train_worlds), ctx.demo_path_list(),
-                       ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, progress=ctx.progress)
+    encoder = ctx.load_encoder()
+    return train_gaifo(copy.deepcopy(ctx.config.gaifo), list(ctx.train_worlds), ctx.demo_path_list(), encoder,
+                       ctx.train_dir, seed=ctx.seed, progress=ctx.progress,
+                       reward_check=_gaifo_reward_check(ctx, encoder))
+
 
 
 def _train_oracle(ctx: CellContext) -> Any:

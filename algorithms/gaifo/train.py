@@ -55,6 +55,9 @@ from algorithms.gaifo.selection import DeterministicSelector, selection_seeds
 from algorithms.gaifo.transitions import Transitions, absorbing_tail, episode_windows
 from core.atomic import atomic_path, write_json
 
+RewardCheck = Callable[[DiscriminatorTrainer], dict[str, float]]
+"""The current discriminator -> named numbers about its reward (logged after each round)."""
+
 __all__ = ["GaifoTrainer", "expert_transitions", "latest_checkpoint", "main", "train_gaifo", "train_gaifo_on_envs"]
 
 
@@ -71,6 +74,7 @@ class _Bookkeeper(BaseCallback):
 
     def on_round(self, rounds: GaifoRoundCallback) -> None:
         config, state = self.trainer.config, self.trainer.state
+        self.trainer.check_reward(self.logger, int(self.model.num_timesteps))
         if config.best_by == "deterministic_return":
             returns = self.trainer.selector.score(self.model)[1]
             self.logger.record("gaifo/selection_return", float(np.mean(returns)))
@@ -172,12 +176,14 @@ class GaifoTrainer(Trainer):
                  time_limits: Sequence[int] | None = None,
                  selection_env_fns: Sequence[Callable[[], gym.Env]] | None = None,
                  selection_reset_seeds: Sequence[int] | None = None, expert_frames: FrameWindows | None = None,
-                 encoder: Any = None, **kwargs: Any):
+                 encoder: Any = None, reward_check: RewardCheck | None = None, **kwargs: Any):
         """expert: the demonstration's windows; None only with ``reward_source="ground_truth"`` (no D).
         selection_env_fns / selection_reset_seeds: for ``best_by="deterministic_return"``, one eval-env
         factory per training world and its reset seed (default: the training factories, seeded from ``seed``).
         expert_frames / encoder: the frames behind ``expert`` and the frozen encoder, for augmented D inputs
-        (``gaifo.disc_shift_px`` ...; the envs must then give ``info["policy_frames"]``)."""
+        (``gaifo.disc_shift_px`` ...; the envs must then give ``info["policy_frames"]``). reward_check:
+        called with the discriminator after every round; its numbers (e.g. Kendall's tau of D's returns on a
+        bank of rollouts against their true progress) are logged as ``gaifo/<name>`` and kept in meta."""
         if len(env_fns) != config.n_envs:
             raise ValueError(f"got {len(env_fns)} env factories for gaifo.n_envs={config.n_envs}; pass one per env")
         if expert is None and config.reward_source != "ground_truth":
@@ -196,7 +202,17 @@ class GaifoTrainer(Trainer):
         self._selection_seeds = (list(selection_reset_seeds) if selection_reset_seeds is not None else
                                  selection_seeds(seed, [f"env{i}" for i in range(len(self._selection_env_fns))]))
         self.selector: DeterministicSelector | None = None
-        self.expert_frames, self.encoder = expert_frames, encoder
+        self.expert_frames, self.encoder, self.reward_check = expert_frames, encoder, reward_check
+        self.state["reward_checks"] = []
+
+    def check_reward(self, logger: Any, step: int) -> None:
+        """Run ``reward_check`` on the current D (after a round): log its numbers, keep them in the state."""
+        if self.reward_check is None or self.disc is None:
+            return
+        numbers = {k: float(v) for k, v in self.reward_check(self.disc).items()}
+        for key, value in numbers.items():
+            logger.record(f"gaifo/{key}", value)
+        self.state["reward_checks"].append({"step": step, **numbers})
 
     def env_fns(self) -> list[Callable[[], gym.Env]]:
         return self._env_fns
@@ -272,8 +288,12 @@ class GaifoTrainer(Trainer):
                        "best_step": self.state["best_step"], "selected": selected}
 
     def meta(self) -> dict[str, Any]:
+        checks = self.state.get("reward_checks") or []
+        at_best = [c for c in checks if c["step"] == self.state["best_step"]]
         return {"expert_transitions": 0 if self.expert is None else int(len(self.expert)),
-                "latent_dim": self.latent_dim}
+                "latent_dim": self.latent_dim, "reward_checks": checks,
+                "reward_check_final": checks[-1] if checks else None,
+                "reward_check_selected": at_best[-1] if at_best else None}
 
 
 def train_gaifo_on_envs(
@@ -326,6 +346,7 @@ def train_gaifo(
     progress: bool = True,
     rig: Any = None,
     torch_threads: int | None = None,
+    reward_check: RewardCheck | None = None,
 ) -> TrainedPolicy:
     """Train GAIfO on ``train_worlds`` against the demonstration videos in ``demo_paths``.
 
@@ -336,7 +357,8 @@ def train_gaifo(
     WorldSwitchEnv drawing a world per episode (as VOILA trains). One discriminator sees the pooled
     transitions of all demonstrations. torch_threads: torch's thread count for the run (None: leave it).
     With ``reward_source="ground_truth"`` ``demo_paths`` may be empty (PPO on the world's reward, no D).
-    Returns the policy with the best on-policy return (see the module docstring).
+    reward_check: see :class:`GaifoTrainer`. Returns the policy with the best on-policy return (see the
+    module docstring).
     """
     from envs.demos import load_demo
     from envs.registry import get_world
@@ -373,7 +395,7 @@ def train_gaifo(
                         selection_reset_seeds=selection_seeds(seed, train_worlds),
                         progress=progress, worlds=worlds, train_worlds=train_worlds, demos=demo_paths,
                         torch_threads=torch_threads, meta_extra={"demo_pipeline": pipeline},
-                        expert_frames=expert_frames, encoder=encoder).train()
+                        expert_frames=expert_frames, encoder=encoder, reward_check=reward_check).train()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
