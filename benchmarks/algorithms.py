@@ -116,9 +116,10 @@ def _gaifo_reward_check(ctx: CellContext, encoder: Any) -> Any:
 
 def _train_gaifo(ctx: CellContext) -> Any:
     from algorithms.gaifo.train import train_gaifo
+    from benchmarks.gaifo_checks import gaifo_demo_paths
 
     encoder = ctx.load_encoder()
-    return train_gaifo(copy.deepcopy(ctx.config.gaifo), list(ctx.train_worlds), ctx.demo_path_list(), encoder,
+    return train_gaifo(copy.deepcopy(ctx.config.gaifo), list(ctx.train_worlds), gaifo_demo_paths(ctx), encoder,
                        ctx.train_dir, seed=ctx.seed, progress=ctx.progress,
                        reward_check=_gaifo_reward_check(ctx, encoder))
 

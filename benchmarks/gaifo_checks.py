@@ -10,6 +10,9 @@ the frame shift D's inputs are augmented by.
   Kendall's tau (:func:`benchmarks.rewards.kendall_tau`). A D that ranks the bank wrongly is visible
   before any policy is evaluated. Logged after every round as ``gaifo/bank_tau`` (mean over the tracks)
   and ``gaifo/bank_tau_<track>``; the cell's ``meta.json`` keeps them all (``reward_checks``).
+- :func:`gaifo_demo_paths`: the driver's demonstration of each training world plus ``gaifo.n_demos - 1``
+  expert runs from further spawns of it (demo seed + k, no run-up), same camera, lossless at the policy's
+  resolution.
 - ``python -m benchmarks.gaifo_checks --profile standard``: how far a 4 px shift moves the latent of each
   RAE draw, next to one control step of the expert's motion (:func:`algorithms.gaifo.augment.shift_vs_motion`).
 """
@@ -66,6 +69,26 @@ def bank_scores(disc: Any, banks: Sequence[tuple[str, Any, dict[str, np.ndarray]
         out[f"bank_expert_rank_{slug}"] = float(1 + np.sum(returns > returns[expert]))
     out["bank_tau"] = float(np.nanmean(taus)) if np.isfinite(taus).any() else float("nan")
     return out
+
+
+def gaifo_demo_paths(ctx: Any) -> list[Path]:
+    """The cell's demonstrations (one per training world, as the driver prepared them) followed by
+    ``gaifo.n_demos - 1`` more per world: expert runs from spawn seeds ``demo.seed + k`` without run-up,
+    filmed by the same camera (the driver's demo's sidecar names it), lossless at the policy's resolution."""
+    from envs.demos import cached_demo
+
+    paths = list(ctx.demo_path_list())
+    n_demos = int(ctx.config.gaifo.n_demos)
+    if n_demos <= 1:
+        return paths
+    extra = []
+    for world, path in zip(ctx.train_worlds, list(paths), strict=True):
+        sidecar = json.loads(Path(path).with_suffix(".poses.json").read_text())
+        rig = sidecar.get("rig_config") or sidecar["rig"]
+        for k in range(1, n_demos):
+            extra.append(cached_demo(world, rig, resolution=ctx.config.rae.resolution_px,
+                                     seed=ctx.config.demo.seed + k, lossless=True))
+    return paths + extra
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -135,6 +135,9 @@ class GaifoConfig(Config):
     (0 = off)."""
     disc_contrast: float = added_later(0.0)
     """Contrast jitter of D's frames: a gain drawn in 1 +- this about each frame's mean per window (0 = off)."""
+    n_demos: int = added_later(1)
+    """Expert videos per training world (1 = the paper's one demonstration): the harness adds expert runs
+    from further spawns of each training track (demo seed + k, no run-up), same camera and resolution."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
     gradient_penalty: float = 1.0
@@ -173,6 +176,7 @@ class GaifoConfig(Config):
         require(self.disc_shift_px >= 0, f"gaifo.disc_shift_px must be >= 0, got {self.disc_shift_px}")
         require(0.0 <= self.disc_brightness < 1.0 and 0.0 <= self.disc_contrast < 1.0,
                 "gaifo.disc_brightness and gaifo.disc_contrast must be in [0, 1)")
+        require(self.n_demos >= 1, f"gaifo.n_demos must be >= 1, got {self.n_demos}")
         require(self.disc_input_noise_std >= 0,
                 f"gaifo.disc_input_noise_std must be >= 0, got {self.disc_input_noise_std}")
         require(self.gradient_penalty >= 0, f"gaifo.gradient_penalty must be >= 0, got {self.gradient_penalty}")
