@@ -124,6 +124,15 @@ def _train_gaifo(ctx: CellContext) -> Any:
                        reward_check=_gaifo_reward_check(ctx, encoder))
 
 
+def _train_gaifo_sac(ctx: CellContext) -> Any:
+    from algorithms.gaifo.sac import GaifoSacConfig, train_gaifo_sac
+    from benchmarks.gaifo_checks import gaifo_demo_paths
+
+    encoder = ctx.load_encoder()
+    config = GaifoSacConfig(sac=copy.deepcopy(ctx.config.voila), disc=copy.deepcopy(ctx.config.gaifo))
+    return train_gaifo_sac(config, list(ctx.train_worlds), gaifo_demo_paths(ctx), encoder, ctx.train_dir,
+                           seed=ctx.seed, progress=ctx.progress, reward_check=_gaifo_reward_check(ctx, encoder))
+
 
 def _train_oracle(ctx: CellContext) -> Any:
     from algorithms.voila.oracle import train_oracle
@@ -214,6 +223,9 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
                        _train_voila_shuffled, _evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
                        _evaluate_learned, demo_at_policy_px=True, budget="gaifo"),
+        AlgorithmEntry("gaifo-sac", "GAIfO's discriminator on VOILA's SAC learner, budget and policy input "
+                       "(off-policy, rewards relabelled from the current D)", _train_gaifo_sac, _evaluate_learned,
+                       demo_at_policy_px=True),
         AlgorithmEntry("oracle", "reference: VOILA's SAC, latent and budget on the world's own task reward "
                        "(progress along the route) and done events, no demonstration", _train_oracle,
                        _evaluate_learned, needs_demo=False),

@@ -19,6 +19,9 @@ Every suite with VOILA (latent) also runs its controls under each of VOILA's con
 ``survival`` (constant alive bonus, VOILA's done events) and ``voila-shuffled`` (the demonstration's
 frames in a random order), trained, evaluated and drawn like VOILA.
 
+Every suite with GAIfO runs it twice: ``gaifo`` (the paper's: PPO at 10x VOILA's steps) and ``gaifo-sac``
+(the same discriminator on VOILA's SAC learner, budget and policy input).
+
 Every suite runs the oracles (``oracle``: VOILA's SAC, ``oracle-ppo``: GAIfO's PPO, each on the world's own
 progress reward with no demonstration): what each learner reaches at the budget when its reward is right.
 Road suites also run the no-training ``expert`` (from randomised spawns: the floor a perfect imitator
@@ -113,6 +116,9 @@ class Suite:
         return dataclasses.replace(self, eval_worlds=tuple(worlds))
 
 
+GAIFOS = ("gaifo", "gaifo-sac")
+"""The GAIfO entries: the paper's (PPO, 10x VOILA's steps) and its discriminator on VOILA's SAC learner."""
+
 CONTROLS = ("survival", "voila-shuffled")
 """VOILA's controls (benchmarks.algorithms), run under every condition VOILA runs under."""
 
@@ -132,9 +138,9 @@ expert and the oracles."""
 
 
 def _road(name: str, description: str, conditions: tuple[str, ...]) -> Suite:
-    learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
+    learned = tuple(Entry(a, c) for a in ("voila", *GAIFOS) for c in conditions)
     return Suite(name, description, ROAD_TRAIN, ROAD_ALL, learned + _controls(conditions) + ROAD_REFERENCES,
-                 figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo"))
+                 figure_algorithms=("voila", *GAIFOS, *CONTROLS, "oracle", "oracle-ppo"))
 
 
 class HeightSweepProvider(EnvsProvider):
@@ -159,7 +165,7 @@ class HeightSweepProvider(EnvsProvider):
 
 def _height_sweep() -> Suite:
     conditions = tuple(height_condition(h) for h in HEIGHT_SWEEP_M)
-    learned = tuple(Entry(a, c) for a in ("voila", "gaifo") for c in conditions)
+    learned = tuple(Entry(a, c) for a in ("voila", *GAIFOS) for c in conditions)
     # both controls at every height (as in every suite): the survival bonus (VOILA's mean F
     # along the expert path) and the 10-match rule both change with the demonstration's height
     return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, both "
@@ -167,7 +173,7 @@ def _height_sweep() -> Suite:
                  "(python -m benchmarks.heights redraws them)",
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
                  learned + _controls(conditions) + ROAD_REFERENCES,
-                 figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo"), provider=HeightSweepProvider(),
+                 figure_algorithms=("voila", *GAIFOS, *CONTROLS, "oracle", "oracle-ppo"), provider=HeightSweepProvider(),
                  report_steps=("figures", "height-diagnostics"))
 
 
@@ -185,9 +191,9 @@ SUITES: dict[str, Suite] = {
               domain="hallway"),
         Suite("smoke", "one train and one held-out track, every stage once (CI)",
               ROAD_TRAIN[:1], ("voila/Road-01-v0", "voila/Road-03-v0"),
-              (Entry("voila", "mismatched"), Entry("gaifo", "mismatched"), *_controls(("mismatched",)),
+              (Entry("voila", "mismatched"), *(Entry(a, "mismatched") for a in GAIFOS), *_controls(("mismatched",)),
                Entry("expert", "none"), Entry("random", "none"), *ORACLES),
-              figure_algorithms=("voila", "gaifo", *CONTROLS, "oracle", "oracle-ppo")),
+              figure_algorithms=("voila", *GAIFOS, *CONTROLS, "oracle", "oracle-ppo")),
         _height_sweep(),
     )
 }

@@ -138,6 +138,9 @@ class GaifoConfig(Config):
     n_demos: int = added_later(1)
     """Expert videos per training world (1 = the paper's one demonstration): the harness adds expert runs
     from further spawns of each training track (demo seed + k, no run-up), same camera and resolution."""
+    sac_disc_every_steps: int = added_later(250)
+    """``gaifo-sac`` only: env steps between discriminator rounds (each ``disc_updates_per_round`` steps on
+    replay-buffer windows against expert windows); the first round runs at SAC's ``learning_starts``."""
     disc_batch_size: int = 256
     """Discriminator minibatch size per class (expert and agent each)."""
     gradient_penalty: float = 1.0
@@ -177,6 +180,8 @@ class GaifoConfig(Config):
         require(0.0 <= self.disc_brightness < 1.0 and 0.0 <= self.disc_contrast < 1.0,
                 "gaifo.disc_brightness and gaifo.disc_contrast must be in [0, 1)")
         require(self.n_demos >= 1, f"gaifo.n_demos must be >= 1, got {self.n_demos}")
+        require(self.sac_disc_every_steps >= 1,
+                f"gaifo.sac_disc_every_steps must be >= 1, got {self.sac_disc_every_steps}")
         require(self.disc_input_noise_std >= 0,
                 f"gaifo.disc_input_noise_std must be >= 0, got {self.disc_input_noise_std}")
         require(self.gradient_penalty >= 0, f"gaifo.gradient_penalty must be >= 0, got {self.gradient_penalty}")

@@ -40,7 +40,8 @@ def test_suites_declare_the_papers_grids():
     mismatch = get_suite("mismatch")
     assert mismatch.eval_worlds == ROAD_ALL and mismatch.train_worlds == ROAD_ALL[:2]
     ids = [c.id for c in mismatch.cells(seeds=2)]
-    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 26
+    assert "voila__mismatched__seed1" in ids and "gaifo__matched__seed0" in ids and len(ids) == 30
+    assert "gaifo-sac__matched__seed1" in ids and "gaifo-sac__mismatched__seed0" in ids
     # the oracles last: a folder made before them keeps its entries' order and adds theirs after
     assert ids[-4:] == ["oracle__none__seed0", "oracle__none__seed1", "oracle-ppo__none__seed0",
                         "oracle-ppo__none__seed1"]

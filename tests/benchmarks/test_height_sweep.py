@@ -35,7 +35,7 @@ def test_the_suite_lists_its_cells_from_the_height_table():
         assert [e.condition for e in SUITE.entries if e.algorithm == control] == conditions
     assert [e.algorithm for e in SUITE.entries if e.condition == "none"] == ["expert", "random", "straight",
                                                                               "oracle", "oracle-ppo"]
-    assert len(SUITE.cells(3)) == 3 * (4 * len(HEIGHT_SWEEP_M) + 5)
+    assert len(SUITE.cells(3)) == 3 * (5 * len(HEIGHT_SWEEP_M) + 5)
     assert SUITE.train_worlds == ("voila/Road-01-v0", "voila/Road-02-v0")
     assert SUITE.eval_worlds == tuple(f"voila/Road-{i:02d}-v0" for i in range(3, 13))  # held-out only
     assert {SUITE.provider.split(w) for w in SUITE.eval_worlds} == {"heldout"}
@@ -210,7 +210,8 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
 
     assert main(["--suite", "height-sweep", "--list", "--profile", "standard", "--seeds", "3"]) == 0
     out = capsys.readouterr().out
-    assert "grid of height-sweep on standard: 75 cells" in out and "gaifo__height-4.4m__seed2" in out
+    assert "grid of height-sweep on standard: 90 cells" in out and "gaifo__height-4.4m__seed2" in out
+    assert "gaifo-sac__height-4.4m__seed2" in out
     # the harness's own redraw copes with the sweep's conditions (a published folder: summary.csv only)
     summary = _summary()
     for column, value in (("suite", "height-sweep"), ("profile", "smoke"), ("episode", 0), ("collided", False),

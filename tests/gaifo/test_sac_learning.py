@@ -1,0 +1,49 @@
+"""Slow learning test: gaifo-sac (GAIfO's discriminator on VOILA's SAC learner) ends clearly closer to the
+expert than a random policy on the stand-in latent line world (tests/gaifo/gaifo_standin.py).
+
+The stand-in exercises the whole off-policy loop (D rounds on replay-buffer windows, rewards relabelled from
+the current D at every sample, fixed-length absorbing tails, SB3 SAC, the shared evaluation loop) with the
+latent given exactly. Margin, as the PPO test's: every seed's mean Hausdorff distance to the expert path is
+below half the random policy's on the same spawns. Measured at 4000 SAC steps: seed 0 0.42 m vs random
+2.64 m (about a minute per seed).
+"""
+
+import numpy as np
+import pytest
+import torch
+from gaifo_standin import LatentLineEnv, expert_latents, expert_xy
+
+from algorithms.common.evaluation import evaluate_policy_on_world
+from algorithms.common.policy import sb3_policy_fn
+from algorithms.gaifo.config import GaifoConfig
+from algorithms.gaifo.sac import GaifoSacConfig, GaifoSacTrainer
+from algorithms.gaifo.train import expert_transitions
+from algorithms.voila.config import VoilaConfig
+from core.trajectory import hausdorff_m
+
+EPISODE_STEPS = 30
+
+
+def _mean_hausdorff(policy_fn) -> float:
+    trajs = evaluate_policy_on_world(policy_fn, "standin-line", None, n_episodes=5, seed=100,
+                                     make_env=lambda _: LatentLineEnv(EPISODE_STEPS))
+    reference = expert_xy(EPISODE_STEPS + 1)
+    return float(np.mean([hausdorff_m(t.xy, reference) for t in trajs]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gaifo_sac_imitates_better_than_random(tmp_path, seed):
+    torch.set_num_threads(1)
+    cfg = GaifoSacConfig(sac=VoilaConfig(total_steps=4000, learning_starts=200, batch_size=128, net_arch=(64, 64)),
+                         disc=GaifoConfig(disc_net_arch=(64, 64), sac_disc_every_steps=100))
+    expert = expert_transitions([expert_latents(EPISODE_STEPS + 1)])
+    trainer = GaifoSacTrainer(cfg, [], expert, None, tmp_path, seed, env_fns=[lambda: LatentLineEnv(EPISODE_STEPS)],
+                              time_limit=EPISODE_STEPS, progress=False)
+    model, meta = trainer.run()
+    assert meta["disc_rounds"] == (4000 - 200) // 100 + 1
+    sac_m = _mean_hausdorff(sb3_policy_fn(model))
+    rng = np.random.default_rng(seed)
+    random_m = _mean_hausdorff(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32))
+    print(f"seed {seed}: gaifo-sac {sac_m:.3f} m, random {random_m:.3f} m")
+    assert sac_m < 0.5 * random_m, (sac_m, random_m)
