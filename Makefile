@@ -8,7 +8,7 @@ STAMP   = $(VENV)/.installed
 SUITE  ?= mismatch
 PROFILE ?= smoke
 
-.PHONY: setup run test lint slow speed strips clean
+.PHONY: setup run test test-long lint slow speed strips clean
 
 setup: $(STAMP)
 
@@ -23,8 +23,13 @@ $(STAMP): pyproject.toml constraints.txt
 run: setup
 	$(PY) -m benchmarks.run --suite $(SUITE) --profile $(PROFILE)
 
+# the fast set, on both cores (pytest-xdist; a file's tests stay in one worker, so module fixtures are built
+# once); the long integration tests (whole runs, every world) follow in `make test-long`, and .ci/run runs both
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not slow and not long"
+
+test-long: setup
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "long and not slow"
 
 lint: setup
 	$(VENV)/bin/ruff check .

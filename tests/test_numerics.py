@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from core.numerics import PINNED_KERNELS, pin_cpu_kernels
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,6 +35,7 @@ def test_pin_sets_what_is_missing_and_keeps_what_the_user_set():
     assert pin_cpu_kernels(other, machine="aarch64") == {} and other == {}  # the names mean nothing there
 
 
+@pytest.mark.long  # one fresh interpreter per package
 def test_each_package_caps_the_kernels_even_when_torch_was_imported_first():
     for package in ("core", "envs", "algorithms", "benchmarks"):
         result = _probe(package)

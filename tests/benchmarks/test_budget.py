@@ -200,6 +200,7 @@ def curve_root(tmp_path_factory):
         yield results
 
 
+@pytest.mark.long  # trains a curve
 def test_tiny_curve_run_end_to_end(curve_root):
     root = curve_root / "budget-curves" / "smoke"
     runs = root / "road" / "runs"
@@ -232,6 +233,7 @@ def test_tiny_curve_run_end_to_end(curve_root):
     assert plan["budgets_steps"] == [12, 24] and plan["checkpoint_every_steps"] == 3
 
 
+@pytest.mark.long  # trains a curve
 def test_rerun_skips_and_a_larger_budget_extends_the_same_run(curve_root, capsys):
     root = curve_root / "budget-curves" / "smoke"
     runs = root / "road" / "runs"

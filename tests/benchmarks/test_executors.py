@@ -32,6 +32,7 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc")
+@pytest.mark.long  # spawns and kills a driver
 def test_workers_end_when_the_driver_is_killed():
     """Killing a suite driver ends its workers too, instead of leaving them running their cells to the end."""
     driver = subprocess.Popen([sys.executable, "-c", DRIVER], cwd=ROOT,

@@ -28,10 +28,25 @@ def _cli(results: Path, *extra: str) -> list[str]:
             *extra]
 
 
+@pytest.fixture(scope="module")
+def finished_template(tmp_path_factory):
+    """One finished stand-in run (3 cells x 2 worlds x 1 episode) per module; each test damages a copy."""
+    results = tmp_path_factory.mktemp("finished-standin")
+    harness_standin.install()
+    try:
+        assert main(_cli(results)) == 0
+    finally:
+        harness_standin.uninstall()
+    return results
+
+
 @pytest.fixture
-def finished(standin, tmp_path, capsys):
-    """A finished stand-in run (3 cells x 2 worlds x 1 episode) and its summary text."""
-    assert main(_cli(tmp_path)) == 0
+def finished(standin, finished_template, tmp_path, capsys):
+    """A copy of the finished stand-in run in this test's folder, and its summary text (a results folder
+    moves like a committed one: its cells verify by their manifests, wherever the folder is)."""
+    import shutil
+
+    shutil.copytree(finished_template / "standin", tmp_path / "standin")
     capsys.readouterr()
     root = tmp_path / "standin" / "smoke"
     return root, (root / "summary.csv").read_text()

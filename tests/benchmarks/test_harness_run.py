@@ -189,6 +189,7 @@ def test_results_dir_that_is_a_file_or_unwritable(standin, tmp_path, capsys):
     assert "not writable" in err and err.count("\n") == 1
 
 
+@pytest.mark.long  # whole runs in subprocesses
 def test_sigkill_mid_cell_resumes_every_cell_exactly_once(tmp_path):
     root = tmp_path / "standin" / "smoke"
     proc = _spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=1.5)
@@ -218,6 +219,7 @@ def test_sigkill_mid_cell_resumes_every_cell_exactly_once(tmp_path):
         assert (root / "runs" / name / "meta.json").stat().st_mtime_ns == stamp
 
 
+@pytest.mark.long  # whole runs in subprocesses
 def test_two_concurrent_runs_share_the_grid_without_corruption(tmp_path):
     procs = [_spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=0.5) for _ in range(2)]
     outputs = [p.communicate(timeout=180) for p in procs]
@@ -248,6 +250,7 @@ def test_ray_address_auto_without_a_cluster_is_one_line_and_writes_nothing(stand
 
 
 @pytest.mark.ray
+@pytest.mark.long  # whole runs in subprocesses
 def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
     """Cells run in Ray workers and get the driver's cache root through runtime_env, even when the workers
     were started (like a cluster's, from another shell) with another VOILA_CACHE."""

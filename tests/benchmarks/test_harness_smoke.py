@@ -12,6 +12,8 @@ from benchmarks.suites import get_suite
 
 DESIGN_COLUMNS = ["suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode", "hausdorff_m"]
 
+pytestmark = pytest.mark.long  # the real smoke grid, trained and resumed
+
 
 @pytest.fixture(scope="module")
 def smoke_root(tmp_path_factory):

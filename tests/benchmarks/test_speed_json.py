@@ -34,6 +34,7 @@ def test_gaifo_profile_needs_the_same_env_run(capsys):
     assert "--profile sets the same-env run's encoder" in capsys.readouterr().err
 
 
+@pytest.mark.long  # trains a profile cell
 def test_train_profile_takes_the_profiles_encoder_and_reward_and_estimates_its_cell(capsys):
     """``speed train --profile smoke``: the smoke profile's 16-d latent and reward, and a cell estimate that is
     the profile's SAC steps times the measured learning-phase step."""

@@ -19,6 +19,7 @@ def tiny_config(**changes):
     return RAEConfig(**base)
 
 
+@pytest.mark.long  # trains an RAE
 def test_reconstruction_loss_drops(frames32):
     config = tiny_config(train_steps=120)
     torch.manual_seed(0)
@@ -101,6 +102,7 @@ def test_bad_frames_are_named(tmp_path):
                           frames=np.zeros((4, 32, 32), np.float32))
 
 
+@pytest.mark.long  # trains an RAE
 def test_training_ignores_the_callers_thread_count():
     """The RAE trains on its own fixed thread count, so a 2-core and an 8-core machine train the same weights.
 

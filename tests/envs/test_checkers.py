@@ -25,29 +25,31 @@ def test_env_checkers(world_id):
         env.close()
 
 
-def _rollout(world_id, seed, n=6):
-    env = gymnasium.make(world_id, resolution=16)
-    try:
-        obs, info = env.reset(seed=seed)
-        frames, poses = [obs], [info["pose"]]
-        for k in range(n):
-            obs, _, terminated, truncated, info = env.step(np.array([0.6 * np.sin(k), 0.3], np.float32))
-            frames.append(obs)
-            poses.append(info["pose"])
-            if terminated or truncated:
-                break
-        return np.stack(frames), np.stack(poses)
-    finally:
-        env.close()
+def _rollout(env, seed, n=6):
+    obs, info = env.reset(seed=seed)
+    frames, poses = [obs], [info["pose"]]
+    for k in range(n):
+        obs, _, terminated, truncated, info = env.step(np.array([0.6 * np.sin(k), 0.3], np.float32))
+        frames.append(obs)
+        poses.append(info["pose"])
+        if terminated or truncated:
+            break
+    return np.stack(frames), np.stack(poses)
 
 
 @pytest.mark.parametrize("world_id", WORLD_IDS)
 def test_reset_step_determinism(world_id):
-    frames_a, poses_a = _rollout(world_id, seed=3)
-    frames_b, poses_b = _rollout(world_id, seed=3)
+    """One env, as a learner uses it: a reset with a seed replays the episode whatever came before it
+    (a fresh process against committed digests is the golden worlds test)."""
+    env = gymnasium.make(world_id, resolution=16)
+    try:
+        frames_a, poses_a = _rollout(env, seed=3)
+        _, poses_c = _rollout(env, seed=4)
+        frames_b, poses_b = _rollout(env, seed=3)
+    finally:
+        env.close()
     np.testing.assert_array_equal(frames_a, frames_b)
     np.testing.assert_array_equal(poses_a, poses_b)
-    _, poses_c = _rollout(world_id, seed=4)
     assert not np.allclose(poses_a[0], poses_c[0]), "a different seed must give a different spawn"
 
 

@@ -115,6 +115,7 @@ def _drive_world_model(env, seed: int, steer) -> str:
     return "time limit"
 
 
+@pytest.mark.long  # drives every spawn of two tracks
 def test_straight_driving_fails_from_every_spawn_and_the_expert_does_not():
     """The paper randomises spawns 'so the agent cannot trivially solve the task by learning to drive
     straight'; the former spawn law let the zero action finish half the episodes

@@ -24,6 +24,7 @@ GOLDEN = load_golden(GOLDEN_PATH)
 
 
 @pytest.mark.parametrize("world_id", world_ids())
+@pytest.mark.long  # builds and rolls every world
 def test_a_world_is_the_one_its_version_declares(world_id):
     assert world_id in GOLDEN, f"{world_id} has no committed fingerprint: run python -m benchmarks.world_versions --write"
     problems = differences(GOLDEN[world_id], fingerprint(world_id))

@@ -9,6 +9,8 @@ from algorithms.voila.retrieval import reference_match_counts
 
 from .synthetic import sliding_frames, textured_strip
 
+pytestmark = pytest.mark.long  # builds five worlds' rewards and searches every spawn both ways
+
 
 @pytest.fixture(scope="module")
 def xfeat():

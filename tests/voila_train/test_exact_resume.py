@@ -36,6 +36,7 @@ def _episodes(run_dir):
     return (run_dir / "logs" / "episodes.csv").read_text().splitlines()
 
 
+@pytest.mark.long  # two SAC trainings
 def test_resume_after_first_checkpoint_is_byte_identical(tiny_road_encoder, demos, tmp_path):
     full = train_voila(_config(), WORLDS, demos, tiny_road_encoder, tmp_path / "full", seed=0, progress=False)
     ckpts = sorted((tmp_path / "full" / "checkpoints").glob("*_steps.zip"), key=lambda p: int(p.name.split("_")[1]))
