@@ -124,9 +124,10 @@ def test_standard_v1_profile_is_the_smaller_of_flattening_and_wall_time_bound_an
     config = resolve_config(get_profile("standard-v1"))
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
     # the 2-hour bound at the measured step costs (StepCosts' defaults) on the mismatch suite as it was then
-    # (before the oracles were entries of it)
+    # (before the oracles and gaifo-sac were entries of it)
     suite = get_suite("mismatch")
-    then = dataclasses.replace(suite, entries=tuple(e for e in suite.entries if not e.algorithm.startswith("oracle")))
+    then = dataclasses.replace(suite, entries=tuple(e for e in suite.entries
+                                                    if not e.algorithm.startswith("oracle") and e.algorithm != "gaifo-sac"))
     bound = budget.largest_budget_within(2.0, then, config, 2, budget.StepCosts())
     assert bound == 6000  # the curves' suggestion.json; a changed suite or cost model changes it
     assert config.voila.total_steps == min(STANDARD_FLATTENS_AT_STEPS, bound)
