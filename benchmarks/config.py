@@ -97,6 +97,12 @@ class ExperimentConfig(Config):
     encoder_probe_frames: int = added_later(0)
     """Frames per world on which each encoder draw is measured before any cell reads it (reconstruction
     error and pose probes, :mod:`benchmarks.encoder_quality`; recorded in ``encoders.csv``); 0 = not measured."""
+    encoder_gate_min_r2: float = added_later(0.0)
+    """The pose-probe gate: a draw whose held-out lateral-offset probe (:data:`benchmarks.encoder_quality.GATE_PROBE`)
+    is below this R^2 is redrawn with the next seed, up to ``encoder_gate_tries`` draws, every draw tried
+    recorded (``encoders.csv``, cell meta). 0 = no gate. Needs ``encoder_probe_frames``."""
+    encoder_gate_tries: int = added_later(3)
+    """Draws the gate may try per RAE seed (the first included)."""
     torch_threads: int = 1
     """Torch threads per cell. Never derived from ``--workers``: float sums depend on the thread count, so
     results would depend on the worker count; a different value is a different config hash (folder)."""
@@ -105,6 +111,11 @@ class ExperimentConfig(Config):
         require(self.seeds >= 1, f"seeds must be >= 1, got {self.seeds}")
         require(self.encoder_probe_frames >= 0,
                 f"encoder_probe_frames must be >= 0 (0 = not measured), got {self.encoder_probe_frames}")
+        require(0.0 <= self.encoder_gate_min_r2 < 1.0,
+                f"encoder_gate_min_r2 must be in [0, 1) (an R^2; 0 = no gate), got {self.encoder_gate_min_r2}")
+        require(self.encoder_gate_tries >= 1, f"encoder_gate_tries must be >= 1, got {self.encoder_gate_tries}")
+        require(not self.encoder_gate_min_r2 or self.encoder_probe_frames > 0,
+                "encoder_gate_min_r2 needs the probes: set encoder_probe_frames > 0 (e.g. 300) as well")
         require(self.torch_threads >= 1, f"torch_threads must be >= 1 (threads per cell), got {self.torch_threads}")
 
     def encoder_seed(self, seed: int) -> int:

@@ -44,6 +44,12 @@ class ProbeRecipe:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    @classmethod
+    def for_frames(cls, frames_per_world: int) -> ProbeRecipe:
+        """``frames_per_world`` frames in episodes short enough for at least four per world, so that both
+        halves of the held-out split have episodes (a few probe frames, as in ``smoke``, still give an R^2)."""
+        return cls(frames_per_world=frames_per_world, max_episode_steps=min(60, max(5, frames_per_world // 4)))
+
 
 @dataclasses.dataclass(frozen=True)
 class ProbeFrames:
@@ -233,3 +239,51 @@ def cached_quality(encoder: Any, train_worlds: Sequence[str], heldout_worlds: Se
     record = {**measure_encoder(encoder, train_worlds, heldout_worlds, rig, seed, recipe), "measured_with": want}
     write_json(path, record)
     return record
+
+
+# -- the pose-probe gate ------------------------------------------------------------------------------
+GATE_PROBE = ("heldout", "stacked", "lateral_m")
+"""What the gate reads: R^2 of the lateral offset from the policy's stacked input on held-out frames (the
+probe that told draws apart, ``results/encoder-quality/``); the training worlds' probe if none are held out."""
+GATE_SEED_STRIDE = 1000
+"""A redraw of RAE seed s uses s + k * this (k = 1, 2, ...): clear of the per-seed draws s + 0..seeds-1."""
+
+
+def gate_score(record: dict[str, Any] | None) -> float:
+    """The gated probe's R^2 in a quality record (NaN when it was not measured)."""
+    record = record or {}
+    where, kind, target = GATE_PROBE
+    part = record.get(where) or record.get("train") or {}
+    return float((part.get("probe_r2") or {}).get(kind, {}).get(target, math.nan))
+
+
+def gate_seeds(rae_seed: int, tries: int) -> list[int]:
+    """The RAE seeds a gated draw may try, in order: ``rae_seed`` first."""
+    return [rae_seed + k * GATE_SEED_STRIDE for k in range(tries)]
+
+
+def gated_draw(draw: Any, rae_seed: int, min_r2: float, tries: int, say: Any = print) -> dict[str, Any]:
+    """The first draw whose gated probe reaches ``min_r2``, trying :func:`gate_seeds` in order.
+
+    ``draw(seed)`` trains or loads one draw and returns its spec (with ``quality``, ``key``, ``sha256``);
+    the returned spec carries ``gate``: the threshold, every draw tried (seed, key, sha256, R^2) and whether
+    one passed. When none passes, the draw with the highest R^2 is used and the run says so: the gate makes
+    a bad draw visible and rarer, it never stops a suite."""
+    tried, specs = [], []
+    seeds = gate_seeds(rae_seed, tries)
+    for k, seed in enumerate(seeds):
+        spec = draw(seed)
+        score = gate_score(spec.get("quality"))
+        tried.append({"seed": seed, "key": spec["key"], "sha256": spec["sha256"], "r2": score})
+        specs.append(spec)
+        if score >= min_r2:
+            break
+        step = (f"redrawing with seed {seeds[k + 1]}" if k + 1 < len(seeds) else
+                "no tries left: using the best draw tried")
+        say(f"RAE draw {seed}: held-out lateral R^2 {score:.2f} < {min_r2:.2f} (encoder_gate_min_r2); {step}")
+    scores = np.nan_to_num([t["r2"] for t in tried], nan=-np.inf)
+    best = int(np.argmax(scores))
+    chosen = dict(specs[best])
+    chosen["gate"] = {"min_r2": min_r2, "probe": "/".join(GATE_PROBE), "tried": tried,
+                      "passed": bool(tried[best]["r2"] >= min_r2)}
+    return chosen

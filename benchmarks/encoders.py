@@ -209,7 +209,7 @@ def measure_draws(suite_name: str, profile: str, seeds: Sequence[int], frames_pe
         say(f"RAE draw {seed} of {suite.name}/{profile}: train or load, then measure")
         encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=seed, progress=progress, say=say)
         quality = cached_quality(encoder, suite.train_worlds, heldout, rig, seed,
-                                 ProbeRecipe(frames_per_world=frames_per_world))
+                                 ProbeRecipe.for_frames(frames_per_world))
         rows.append({"rae_seed": seed, "rae_key": encoder.path.name,
                      "rae_sha256": file_sha256(encoder.path / "model.pt"), **quality_columns(quality)})
     return pd.DataFrame(rows)

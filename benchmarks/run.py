@@ -250,22 +250,44 @@ def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
     """Train (once, cached) or load one draw of the suite's shared RAE (seed ``rae_seed``, default
     ``config.rae_seed``); the spec every encoder-using cell of that draw must load.
 
+    With the pose-probe gate on (``encoder_gate_min_r2``), a draw whose probe falls short is redrawn with
+    the next gate seed (:func:`benchmarks.encoder_quality.gated_draw`) and the spec says what was tried.
     With the results folder's ``layout``: a draw the folder carries (``encoders/<key>/``) is installed into
-    this machine's cache and used instead of retraining (weights differ across CPU kinds), and a draw the
-    folder does not carry yet is copied into it (:func:`benchmarks.encoders.carry_encoder`)."""
+    this machine's cache and used instead of retraining (weights differ across CPU kinds), and the draw the
+    cells use is copied into it if it is not there yet (:func:`benchmarks.encoders.carry_encoder`)."""
+    from benchmarks.encoder_quality import gated_draw
+    from benchmarks.encoders import carry_encoder
+
+    rae_seed = config.rae_seed if rae_seed is None else rae_seed
+
+    def draw(seed: int) -> dict[str, Any]:
+        return _encoder_draw(suite, config, progress, say, seed, layout)
+
+    if config.encoder_gate_min_r2 > 0:
+        spec = gated_draw(draw, rae_seed, config.encoder_gate_min_r2, config.encoder_gate_tries, say)
+    else:
+        spec = draw(rae_seed)
+    if layout is not None:
+        from core.cache import cache_root
+
+        carry_encoder(layout, cache_root() / "rae" / spec["key"])
+    return spec
+
+
+def _encoder_draw(suite: Suite, config: ExperimentConfig, progress: bool, say: Callable[[str], None],
+                  rae_seed: int, layout: Layout | None) -> dict[str, Any]:
+    """One draw (seed ``rae_seed``): installed from the folder's carried copy if it has one, else trained
+    or loaded from the cache; measured when ``encoder_probe_frames`` asks for it."""
     from algorithms.common.rae import load_or_train_rae, rae_cache_key
-    from benchmarks.encoders import carry_encoder, install_carried
+    from benchmarks.encoders import install_carried
     from benchmarks.store import file_sha256
     from core.cache import cache_root
 
-    rae_seed = config.rae_seed if rae_seed is None else rae_seed
     rig = suite.provider.imitator_rig(suite.train_worlds[0])
     if layout is not None:
         install_carried(layout, rae_cache_key(list(suite.train_worlds), rig, config.rae, rae_seed), cache_root(), say)
     say(f"shared RAE (seed {rae_seed}) on {len(suite.train_worlds)} training world(s) (trained once, cached)")
     encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=rae_seed, progress=progress, say=say)
-    if layout is not None:
-        carry_encoder(layout, encoder.path)
     # the cells load exactly this one (key = folder name, sha256 of the weights) or fail
     spec = {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
             "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
@@ -276,7 +298,7 @@ def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
         say(f"measuring RAE draw {rae_seed}: reconstruction and pose probes on {len(suite.train_worlds)} training "
             f"and {len(heldout)} held-out world(s)")
         quality = cached_quality(encoder, suite.train_worlds, heldout, rig, rae_seed,
-                                 ProbeRecipe(frames_per_world=config.encoder_probe_frames))
+                                 ProbeRecipe.for_frames(config.encoder_probe_frames))
         spec["quality"] = {k: v for k, v in quality.items() if k in ("train", "heldout", "recipe", "ridge_alphas")}
     return spec
 
