@@ -34,7 +34,6 @@ class CellTask:
     context: CellContext
     results_root: str
     torch_threads: int = 1
-    stale_after_s: float = 600.0
 
 
 @dataclass

@@ -174,7 +174,7 @@ class JobHooks:
     """What one kind of job says to :func:`run_job`; the defaults are a suite cell's."""
 
     task: Any
-    """The job's :class:`~benchmarks.cells.CellTask` (entry, context, results root, threads, stale time)."""
+    """The job's :class:`~benchmarks.cells.CellTask` (entry, context, results root, torch threads)."""
 
     def job_id(self) -> str:
         """The lock and failure-record name of the job."""
@@ -240,7 +240,7 @@ def run_job(hooks: JobHooks) -> JobOutcome:
     stages = list(hooks.stages())
     if all(layout.is_finished(s.cell_id) for s in stages):
         return outcome
-    lock = CellLock.acquire(layout.lock(job_id), stale_after_s=task.stale_after_s)
+    lock = CellLock.acquire(layout.lock(job_id))
     if lock is None:
         outcome.status, outcome.error = "busy", layout.lock(job_id).name
         return outcome

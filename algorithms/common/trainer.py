@@ -116,14 +116,13 @@ class Trainer:
     """SB3's ``learn(log_interval=...)``: episodes (off-policy) or rollouts (on-policy) per progress.csv row."""
 
     def __init__(self, config: Any, out_dir: str | os.PathLike, seed: int, *, progress: bool = True,
-                 resume: bool = True, worlds: PolicyEnvs | None = None, train_worlds: Sequence[str] = (),
+                 worlds: PolicyEnvs | None = None, train_worlds: Sequence[str] = (),
                  demos: Sequence[Any] = (), torch_threads: int | None = None, algorithm: str | None = None,
                  meta_extra: dict[str, Any] | None = None):
         self.config = config
         self.out_dir = Path(out_dir)
         self.seed = int(seed)
         self.progress = progress
-        self.resume = resume
         self.worlds = worlds
         self.train_worlds = list(train_worlds)
         self.demos = list(demos)
@@ -225,8 +224,6 @@ class Trainer:
 
     def _resume(self, model: Any) -> tuple[Path | None, bool]:
         """Load a finished run's final model or the newest checkpoint into ``model``: (what, was it final)."""
-        if not self.resume:
-            return None, False
         final = self.final_dir / "model.zip"
         finals = [*self.policy_files(self.final_dir / "model"), *self.resume_files()]
         if final.is_file() and not self._untrusted(finals, "final model") \

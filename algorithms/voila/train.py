@@ -107,7 +107,6 @@ def train_voila(
     seed: int,
     progress: bool = True,
     rig: Any = None,
-    resume: bool = True,
     reward_factory: RewardFactory = voila_reward_for,
     **trainer_kwargs: Any,
 ) -> TrainedPolicy:
@@ -120,7 +119,7 @@ def train_voila(
     trainer_kwargs: :class:`~algorithms.common.trainer.Trainer` options (``algorithm``, ``meta_extra``, ...).
     """
     return VoilaTrainer(config, train_worlds, demo_paths, encoder, out_dir, seed, rig=rig,
-                        reward_factory=reward_factory, progress=progress, resume=resume, **trainer_kwargs).train()
+                        reward_factory=reward_factory, progress=progress, **trainer_kwargs).train()
 
 
 # ------------------------------------------------------------------------------------------------ CLI
