@@ -1,5 +1,5 @@
 """Redrawing a results folder never unpickles: payloads planted in the arrays the figures read
-(``experts.npz``, a cell's ``trajectories.npz``) do not run (stand-in suite; payload from tests/common)."""
+(``experts.npz``, a cell's ``trajectories.npz``) do not run (stand-in suite; payload from tests/algorithms/common)."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from test_harness_run import _cli
 
 from benchmarks import figures
 from benchmarks.run import main
-from tests.common.payloads import Payload, live
+from tests.algorithms.common.payloads import Payload, live
 
 
 @pytest.fixture

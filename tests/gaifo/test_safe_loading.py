@@ -1,5 +1,5 @@
 """GAIfO's read-back files are plain data: a payload planted in ``best/model.zip`` never runs (the helpers
-and the payload are those of tests/common/test_no_code_from_results.py)."""
+and the payload are those of tests/algorithms/common/test_no_code_from_results.py)."""
 
 import pytest
 import torch
@@ -9,7 +9,7 @@ from stable_baselines3 import PPO
 from algorithms.common.checkpoints import CheckpointError, read_plain
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
-from tests.common.payloads import assert_refused, live, plant_zip
+from tests.algorithms.common.payloads import assert_refused, live, plant_zip
 
 
 @pytest.fixture
