@@ -29,8 +29,8 @@ def test_smoke_suite_outputs(smoke_root):
     assert list(summary.columns[: len(DESIGN_COLUMNS)]) == DESIGN_COLUMNS
     cells = suite.cells(seeds=1)
     assert len(summary) == len(cells) * len(suite.eval_worlds) * 1  # smoke: 1 seed, 1 episode per world
-    assert set(summary["algorithm"]) == {"voila", "gaifo", "survival", "voila-shuffled", "expert", "random",
-                                         "oracle", "oracle-ppo"}
+    assert set(summary["algorithm"]) == {"voila", "gaifo", "gaifo-sac", "survival", "voila-shuffled", "expert",
+                                         "random", "oracle", "oracle-ppo"}
     # the paired protocol: every entry met the same episode on each world, and the oracles saw no video
     assert summary.groupby("world")["eval_seed"].nunique().tolist() == [1, 1]
     for oracle in ("oracle__none__seed0", "oracle-ppo__none__seed0"):
@@ -93,8 +93,9 @@ def test_smoke_cells_record_the_drivers_rae_and_demo_hashes(smoke_root):
 
     metas = {c.id: json.loads((smoke_root / "runs" / c.id / "meta.json").read_text())
              for c in get_suite("smoke").cells(seeds=1)}
-    learned = {k: m for k, m in metas.items() if m["algorithm"] in ("voila", "gaifo", "survival", "voila-shuffled")}
-    assert {m["algorithm"] for m in learned.values()} == {"voila", "gaifo", "survival", "voila-shuffled"}
+    learners = {"voila", "gaifo", "gaifo-sac", "survival", "voila-shuffled"}
+    learned = {k: m for k, m in metas.items() if m["algorithm"] in learners}
+    assert {m["algorithm"] for m in learned.values()} == learners
     used = {(m["rae"]["key"], m["rae"]["sha256"]) for m in learned.values()}
     assert len(used) == 1
     (key, sha), = used
