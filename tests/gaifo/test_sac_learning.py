@@ -4,8 +4,8 @@ expert than a random policy on the stand-in latent line world (tests/gaifo/gaifo
 The stand-in exercises the whole off-policy loop (D rounds on replay-buffer windows, rewards relabelled from
 the current D at every sample, fixed-length absorbing tails, SB3 SAC, the shared evaluation loop) with the
 latent given exactly. Margin, as the PPO test's: every seed's mean Hausdorff distance to the expert path is
-below half the random policy's on the same spawns. Measured at 4000 SAC steps: seed 0 0.42 m vs random
-2.64 m (about a minute per seed).
+below half the random policy's on the same spawns. Measured at 4000 SAC steps: seed 0 0.42 m, seed 1 0.38 m vs random
+2.64 / 2.85 m (about a minute per seed).
 """
 
 import numpy as np
