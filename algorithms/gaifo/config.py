@@ -42,7 +42,7 @@ achieved maximum on-policy returns during training"):
   baseline, so it cannot make VOILA look better than it is.
 - ``disc_return``: the discriminator-reward return PPO optimises. Not comparable across rounds: as D
   sharpens, the same behaviour earns less, so it tends to pick early policies (on the stand-in world of
-  tests/gaifo it chose step ~12k policies with Hausdorff 0.1-1.5 m while the final ones were 0.06-0.11 m).
+  tests/algorithms/gaifo it chose step ~12k policies with Hausdorff 0.1-1.5 m while the final ones were 0.06-0.11 m).
 - ``deterministic_return`` (the default): the same task reward, earned by the *mean* action
   (what the harness evaluates), one episode per training world from fixed spawns after each round
   (:mod:`algorithms.gaifo.selection`). On the road the stochastic on-policy progress kept rising while the

@@ -1,6 +1,6 @@
 """Slow learning test: GAIfO ends clearly closer to the expert than a random policy.
 
-World: the stand-in latent line world (tests/gaifo/gaifo_standin.py), not road track 1. Why: on this
+World: the stand-in latent line world (tests/algorithms/gaifo/gaifo_standin.py), not road track 1. Why: on this
 2-core CPU the road track needs an RAE plus ~1e5 rendered PPO steps (64 px render + encode ~150 steps/s
 => many minutes per seed), too slow for a test over several seeds; the stand-in exercises the whole GAIfO
 loop (discriminator rounds, relabelling, PPO, best-return selection, shared evaluation loop) with the

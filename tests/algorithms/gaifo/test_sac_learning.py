@@ -1,5 +1,5 @@
 """Slow learning test: gaifo-sac (GAIfO's discriminator on VOILA's SAC learner) ends clearly closer to the
-expert than a random policy on the stand-in latent line world (tests/gaifo/gaifo_standin.py).
+expert than a random policy on the stand-in latent line world (tests/algorithms/gaifo/gaifo_standin.py).
 
 The stand-in exercises the whole off-policy loop (D rounds on replay-buffer windows, rewards relabelled from
 the current D at every sample, fixed-length absorbing tails, SB3 SAC, the shared evaluation loop) with the
