@@ -56,3 +56,14 @@ def expert_latents(n: int = 31) -> np.ndarray:
 def expert_xy(n: int = 31) -> np.ndarray:
     """The expert's path float64 [n, 2] (the Hausdorff reference)."""
     return expert_latents(n)[:, :2].astype(np.float64)
+
+
+def mean_hausdorff_m(policy_fn, episode_steps: int) -> float:
+    """Mean Hausdorff distance [m] to the expert's path of 5 seeded episodes of ``policy_fn`` on the line world."""
+    from algorithms.common.evaluation import evaluate_policy_on_world
+    from core.trajectory import hausdorff_m
+
+    trajs = evaluate_policy_on_world(policy_fn, "standin-line", None, n_episodes=5, seed=100,
+                                     make_env=lambda _: LatentLineEnv(episode_steps))
+    reference = expert_xy(episode_steps + 1)
+    return float(np.mean([hausdorff_m(t.xy, reference) for t in trajs]))

@@ -11,23 +11,14 @@ random policy's on the same spawns (measured: GAIfO 0.20/0.25/0.57 m vs random 2
 import numpy as np
 import pytest
 import torch
-from gaifo_standin import LATENT, LatentLineEnv, expert_latents, expert_xy
+from gaifo_standin import LATENT, LatentLineEnv, expert_latents, mean_hausdorff_m
 
-from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.policy import sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
-from core.trajectory import hausdorff_m
 
 EPISODE_STEPS = 30
 
-
-
-def _mean_hausdorff(policy_fn) -> float:
-    trajs = evaluate_policy_on_world(policy_fn, "standin-line", None, n_episodes=5, seed=100,
-                                     make_env=lambda _: LatentLineEnv(EPISODE_STEPS))
-    reference = expert_xy(EPISODE_STEPS + 1)
-    return float(np.mean([hausdorff_m(t.xy, reference) for t in trajs]))
 
 
 @pytest.mark.slow
@@ -40,8 +31,8 @@ def test_gaifo_imitates_better_than_random(tmp_path, seed):
     model, meta = train_gaifo_on_envs(cfg, [lambda: LatentLineEnv(EPISODE_STEPS)] * 4, expert,
                                       LATENT, tmp_path, seed=seed, progress=False)
     assert meta["selected"] == "best"
-    gaifo_m = _mean_hausdorff(sb3_policy_fn(model))
+    gaifo_m = mean_hausdorff_m(sb3_policy_fn(model), EPISODE_STEPS)
     rng = np.random.default_rng(seed)
-    random_m = _mean_hausdorff(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32))
+    random_m = mean_hausdorff_m(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32), EPISODE_STEPS)
     print(f"seed {seed}: GAIfO {gaifo_m:.3f} m, random {random_m:.3f} m, best step {meta['best_step']}")
     assert gaifo_m < 0.5 * random_m, (gaifo_m, random_m)

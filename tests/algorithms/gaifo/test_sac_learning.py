@@ -11,24 +11,15 @@ below half the random policy's on the same spawns. Measured at 4000 SAC steps: s
 import numpy as np
 import pytest
 import torch
-from gaifo_standin import LatentLineEnv, expert_latents, expert_xy
+from gaifo_standin import LatentLineEnv, expert_latents, mean_hausdorff_m
 
-from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.policy import sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.sac import GaifoSacConfig, GaifoSacTrainer
 from algorithms.gaifo.train import expert_transitions
 from algorithms.voila.config import VoilaConfig
-from core.trajectory import hausdorff_m
 
 EPISODE_STEPS = 30
-
-
-def _mean_hausdorff(policy_fn) -> float:
-    trajs = evaluate_policy_on_world(policy_fn, "standin-line", None, n_episodes=5, seed=100,
-                                     make_env=lambda _: LatentLineEnv(EPISODE_STEPS))
-    reference = expert_xy(EPISODE_STEPS + 1)
-    return float(np.mean([hausdorff_m(t.xy, reference) for t in trajs]))
 
 
 @pytest.mark.slow
@@ -42,8 +33,8 @@ def test_gaifo_sac_imitates_better_than_random(tmp_path, seed):
                               time_limit=EPISODE_STEPS, progress=False)
     model, meta = trainer.run()
     assert meta["disc_rounds"] == (4000 - 200) // 100 + 1
-    sac_m = _mean_hausdorff(sb3_policy_fn(model))
+    sac_m = mean_hausdorff_m(sb3_policy_fn(model), EPISODE_STEPS)
     rng = np.random.default_rng(seed)
-    random_m = _mean_hausdorff(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32))
+    random_m = mean_hausdorff_m(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32), EPISODE_STEPS)
     print(f"seed {seed}: gaifo-sac {sac_m:.3f} m, random {random_m:.3f} m")
     assert sac_m < 0.5 * random_m, (sac_m, random_m)
