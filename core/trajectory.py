@@ -1,6 +1,6 @@
 """The trajectory metric every score goes through: the symmetric Hausdorff distance between planar paths.
 
-In the bottom layer so the harness (``benchmarks.metrics``), the trainers' own CLIs and the tests all
+In the bottom layer so the harness (``benchmarks.analysis.metrics``), the trainers' own CLIs and the tests all
 score a path the same way (scipy's ``directed_hausdorff`` both ways; no hand-written distance).
 """
 

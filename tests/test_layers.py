@@ -31,7 +31,7 @@ def imported_top_level_packages(path: Path) -> set[str]:
 
 def test_the_checker_sees_a_lazy_upward_import(tmp_path):
     module = tmp_path / "m.py"
-    module.write_text("def f():\n    from benchmarks.store import Layout\n    import algorithms.voila\n")
+    module.write_text("def f():\n    from benchmarks.experiment.store import Layout\n    import algorithms.voila\n")
     assert imported_top_level_packages(module) == {"benchmarks", "algorithms"}
 
 
@@ -93,21 +93,82 @@ def test_the_circle_check_sees_a_lazy_circle(tmp_path, monkeypatch):
     import graphlib
 
     graph = module_graph()
-    graph["benchmarks.suites"] = graph["benchmarks.suites"] | {"benchmarks.figures"}  # figures imports suites
+    graph["benchmarks.experiment.suites"] = graph["benchmarks.experiment.suites"] | {"benchmarks.analysis.figures"}
     with pytest.raises(graphlib.CycleError):
         tuple(graphlib.TopologicalSorter(graph).static_order())
 
 
-ANALYSIS = ("benchmarks.metrics", "benchmarks.differences", "benchmarks.claims", "benchmarks.tables",
-            "benchmarks.figures", "benchmarks.behaviour")
-"""Pure post-processing: frames and figures from a results folder."""
-RUNNER = ("benchmarks.run", "benchmarks.lifecycle", "benchmarks.cells", "benchmarks.executors",
-          "benchmarks.budget")
-"""What trains and commits cells."""
+BENCHMARK_LAYERS = ("experiment", "analysis", "diagnostics", "runner", "speed", "run")
+"""The harness's folders, lowest first; a module may import its own folder and the ones before it.
+experiment: what an experiment is and where it lives (config, suites, store); analysis: what a results
+folder found (pure functions of stored results); diagnostics: measurements before RL; runner: what trains
+and commits cells; speed: benchmarks of all of it; run: the command line."""
 
 
-def test_analysis_never_imports_the_runner():
+def benchmark_layer(module: str) -> int | None:
+    """Index in :data:`BENCHMARK_LAYERS` of a ``benchmarks.<layer>...`` module (None for the package root)."""
+    parts = module.split(".")
+    if parts[0] != "benchmarks" or len(parts) < 2:
+        return None
+    return BENCHMARK_LAYERS.index(parts[1])
+
+
+def test_every_harness_module_is_in_a_layer_folder():
+    stray = [m for m in module_graph() if m.startswith("benchmarks.") and m.split(".")[1] not in BENCHMARK_LAYERS]
+    assert not stray, f"modules outside {BENCHMARK_LAYERS}: {stray}"
+
+
+def upward_imports(graph: dict[str, set[str]]) -> list[str]:
+    """``"a imports b"`` for every harness module that imports a module of a later folder."""
+    offenders = []
+    for module, targets in sorted(graph.items()):
+        here = benchmark_layer(module)
+        if here is not None:
+            offenders += [f"{module} imports {t}" for t in sorted(targets)
+                          if (there := benchmark_layer(t)) is not None and there > here]
+    return offenders
+
+
+def test_harness_folders_import_downwards_only():
     graph = module_graph()
-    assert set(ANALYSIS) <= set(graph)
-    offenders = [f"{m} imports {t}" for m in ANALYSIS for t in sorted(graph[m]) if t in RUNNER]
-    assert not offenders, "\n".join(offenders)
+    assert {m.split(".")[1] for m in graph if m.startswith("benchmarks.")} == set(BENCHMARK_LAYERS)
+    offenders = upward_imports(graph)
+    assert not offenders, "upward imports between harness folders:\n" + "\n".join(offenders)
+
+
+def test_the_folder_check_sees_analysis_importing_the_runner():
+    graph = module_graph()
+    graph["benchmarks.analysis.tables"] = graph["benchmarks.analysis.tables"] | {"benchmarks.runner.lifecycle"}
+    assert upward_imports(graph) == ["benchmarks.analysis.tables imports benchmarks.runner.lifecycle"]
+
+
+def private_name_uses(path: Path) -> list[str]:
+    """``from x import _name`` and ``x._name`` in the module at ``path``, for project modules ``x``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    found, modules = [], set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in MODULE_PACKAGES:
+            found += [f"from {node.module} import {a.name}" for a in node.names
+                      if a.name.startswith("_") and not a.name.startswith("__")]
+            modules.update(a.asname or a.name for a in node.names)
+        elif isinstance(node, ast.Import):
+            modules.update((a.asname or a.name).split(".")[0] for a in node.names
+                           if a.name.split(".")[0] in MODULE_PACKAGES)
+    found += [f"{node.value.id}.{node.attr}" for node in ast.walk(tree)
+              if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in modules
+              and node.attr.startswith("_") and not node.attr.startswith("__")]
+    return found
+
+
+def test_the_private_name_check_sees_both_forms(tmp_path):
+    module = tmp_path / "m.py"
+    module.write_text("from benchmarks.runner import cells\nfrom core.cache import _root\n"
+                      "def f():\n    return cells._episodes_frame, _root\n")
+    assert private_name_uses(module) == ["from core.cache import _root", "cells._episodes_frame"]
+
+
+def test_no_module_imports_another_modules_private_name():
+    """A private name is one module's own: sharing it means it should be public (or the code moved)."""
+    offenders = [f"{path.relative_to(ROOT)}: {use}" for package in MODULE_PACKAGES
+                 for path in sorted((ROOT / package).rglob("*.py")) for use in private_name_uses(path)]
+    assert not offenders, "private names used across modules:\n" + "\n".join(offenders)

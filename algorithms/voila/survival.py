@@ -6,7 +6,7 @@ decide ``lost``). The bonus is VOILA's mean F along the expert path seen from th
 diagnose replay, :func:`calibrate_alive_bonus`), so both rewards pay about the same while alive. A VOILA
 result that does not beat this is explained by survival, not by the demonstration.
 
-The whole algorithm is this file plus its registry entry (``benchmarks.algorithms``): a
+The whole algorithm is this file plus its registry entry (``benchmarks.runner.entries``): a
 :class:`SurvivalReward` and :class:`SurvivalTrainer`, a :class:`~algorithms.voila.train.VoilaTrainer`
 whose reward factory builds it. SAC, envs, checkpoints, logs, meta and evaluation stay VOILA's.
 """

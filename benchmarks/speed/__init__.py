@@ -27,6 +27,6 @@ def timing_rae_config(profile: str | None = None):
 
     if profile is None:
         return RAEConfig.cpu(**TIMING_RAE_TRAINING)
-    from benchmarks.profiles import resolve_config
+    from benchmarks.experiment.profiles import resolve_config
 
     return dataclasses.replace(resolve_config(profile).rae, **TIMING_RAE_TRAINING)

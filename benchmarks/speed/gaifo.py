@@ -166,7 +166,7 @@ def main(argv: list[str]) -> int:
         parser.error("--profile sets the same-env run's encoder; use it with --env same or both")
     profile_steps = None
     if args.profile:
-        from benchmarks.profiles import resolve_config
+        from benchmarks.experiment.profiles import resolve_config
 
         profile_steps = resolve_config(args.profile).gaifo.total_steps
     for name, steps in (("--steps", args.steps), ("--same-env-steps", args.same_env_steps)):

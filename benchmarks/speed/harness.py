@@ -15,9 +15,9 @@ from pathlib import Path
 
 
 def _timed_run(suite_name: str, profile: str, overrides: dict, workers: int, results: Path) -> dict:
-    from benchmarks.profiles import resolve_config
-    from benchmarks.run import run_suite
-    from benchmarks.suites import get_suite
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.experiment.suites import get_suite
+    from benchmarks.runner.driver import run_suite
 
     config = resolve_config(profile, overrides)
     report = run_suite(get_suite(suite_name), profile, config, results, workers=workers, progress=False,
@@ -38,7 +38,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts to compare")
     args = parser.parse_args(argv)
-    from benchmarks.profiles import parse_set
+    from benchmarks.experiment.profiles import parse_set
 
     # one torch thread per cell in every run unless told otherwise: otherwise --workers 1 runs 2-thread
     # cells and the comparison measures thread oversubscription on a busy machine, not parallel cells

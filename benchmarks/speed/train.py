@@ -151,7 +151,7 @@ def main(argv: list[str]) -> int:
                       checkpoint_every_steps=10 * timed_steps)
     rae_config = timing_rae_config(args.profile)
     if args.profile:
-        from benchmarks.profiles import resolve_config
+        from benchmarks.experiment.profiles import resolve_config
 
         profile_voila = resolve_config(args.profile).voila
         profile_steps = profile_voila.total_steps

@@ -21,7 +21,7 @@ for _index in range(1, N_TRACKS + 1):
                              max_episode_steps=200))
 
 
-# -- the camera-height sweep (benchmarks.suites "height-sweep") ----------------------------------------
+# -- the camera-height sweep (benchmarks.experiment.suites "height-sweep") ----------------------------------------
 def sweep_rig(height_m: float) -> Rig:
     """The demonstrator camera at ``height_m`` [m], pitched as the truck rig is relative to the car's.
 

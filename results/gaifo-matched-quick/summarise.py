@@ -1,4 +1,4 @@
-"""Per-condition numbers of one or more harness results folders (issue 12, session gaifo3).
+"""Per-condition numbers of one or more harness results folders (the GAIfO matched-camera study of this folder).
 
     python results/gaifo-matched-quick/summarise.py OUT_DIR _runs/A/mismatch/quick [_runs/B/mismatch/quick ...]
 
@@ -48,7 +48,7 @@ def _cell_episodes(cell: Path) -> pd.DataFrame:
     episodes["progress_m"] = final_x - np.array([t.start_x_m for t in tracks])
     route_m = np.array([t.route_end_x_m - t.start_x_m for t in tracks])
     episodes["parked"] = (episodes["length_steps"] >= TIME_LIMIT_STEPS) & (episodes["progress_m"] < PARKED_PROGRESS_M)
-    episodes["ended"] = [_ending(row, r) for (_, row), r in zip(episodes.iterrows(), route_m)]
+    episodes["ended"] = [_ending(row, r) for (_, row), r in zip(episodes.iterrows(), route_m, strict=True)]
     return episodes
 
 

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.algorithms import ALGORITHMS, AlgorithmEntry, EvalEpisode
-from benchmarks.suites import SUITES, Entry, Suite
+from benchmarks.experiment.suites import SUITES, Entry, Suite
+from benchmarks.runner.entries import ALGORITHMS, AlgorithmEntry, EvalEpisode
 
 HERE = Path(__file__).resolve().parent
 WORLDS = {"standin/Line-A-v0": "train", "standin/Line-B-v0": "heldout"}
@@ -120,6 +120,11 @@ def suite(name: str = "standin", entries=None) -> Suite:
                  figure_algorithms=("line", "line-ref"), provider=StandInProvider())
 
 
+def cli_args(results: Path, *extra: str, suite: str = "standin") -> list[str]:
+    """``python -m benchmarks.run`` arguments for a stand-in suite at the smoke profile under ``results``."""
+    return ["--suite", suite, "--profile", "smoke", "--results-dir", str(results), "--quiet", *extra]
+
+
 def install() -> None:
     for entry in (LINE, LINE_REF, LINE_ENCODED, BROKEN):
         ALGORITHMS[entry.name] = entry
@@ -140,9 +145,10 @@ def uninstall() -> None:
 if __name__ == "__main__":  # python harness_standin.py ARGS...: the CLI with the stand-ins installed
     import sys
 
-    import harness_standin  # the importable module, not __main__: workers unpickle entries by module name
-
-    from benchmarks.run import main
+    from benchmarks.runner.driver import main
+    from tests.benchmarks import (
+        harness_standin,  # the importable module, not __main__: workers unpickle entries by module name
+    )
 
     harness_standin.install()
     sys.exit(main(sys.argv[1:]))

@@ -1,4 +1,4 @@
-"""benchmarks.behaviour: progress, completion, parking, cross-track error and nDTW on hand-made paths."""
+"""benchmarks.analysis.behaviour: progress, completion, parking, cross-track error and nDTW on hand-made paths."""
 
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks import behaviour
-from benchmarks.behaviour import (
+from benchmarks.analysis import behaviour
+from benchmarks.analysis.behaviour import (
     cross_track_m,
     distance_to_polyline_m,
     dtw_m,
@@ -16,9 +16,9 @@ from benchmarks.behaviour import (
     parked,
     unwrapped_arc_m,
 )
-from benchmarks.metrics import hausdorff_m
-from benchmarks.store import Layout
-from benchmarks.tables import behaviour_table, with_behaviour
+from benchmarks.analysis.metrics import hausdorff_m
+from benchmarks.analysis.tables import behaviour_table, with_behaviour
+from benchmarks.experiment.store import Layout
 
 ROAD = "voila/Road-01-v0"
 HALL = "voila/Hallway-v0"

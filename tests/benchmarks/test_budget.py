@@ -1,4 +1,4 @@
-"""benchmarks.budget: budget parsing, the flattening rule, the wall-time model, the figure, and one tiny
+"""benchmarks.runner.budget: budget parsing, the flattening rule, the wall-time model, the figure, and one tiny
 end-to-end curve run (smoke profile: real worlds, RAE, VOILA and the random reference) with resume."""
 
 import json
@@ -8,10 +8,11 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from benchmarks import budget
-from benchmarks.figures import budget_curves
-from benchmarks.profiles import get_profile, resolve_config
-from benchmarks.suites import Entry, Suite, get_suite
+from benchmarks.analysis import curves
+from benchmarks.analysis.figures import budget_curves
+from benchmarks.experiment.profiles import get_profile, resolve_config
+from benchmarks.experiment.suites import Entry, Suite, get_suite
+from benchmarks.runner import budget, sizing
 
 
 def test_parse_steps_and_select_curves():
@@ -52,29 +53,29 @@ def test_curves_cover_the_issue_and_gaifo_gets_ten_times():
     ([60.0, 40.0, 45.0, 30.0, 44.0], 16000),  # 40 at 4000 is beaten by 30 later: not flat until 16000
 ])
 def test_flattening_budget_hand_computed(means, expected):
-    assert budget.flattening_budget([2000, 4000, 8000, 16000, 32000], means) == expected
+    assert curves.flattening_budget([2000, 4000, 8000, 16000, 32000], means) == expected
 
 
 def test_flattening_budget_relative_tolerance_and_bad_input():
     # at 100 m the 5% tolerance (5 m) is wider than 1 m: a 4 m gain later is "flat"
-    assert budget.flattening_budget([1, 2, 3], [100.0, 96.0, 96.0]) == 1
-    assert budget.flattening_budget([1, 2, 3], [100.0, 94.0, 94.0]) == 2
-    assert budget.flattening_budget([1], [5.0]) is None
+    assert curves.flattening_budget([1, 2, 3], [100.0, 96.0, 96.0]) == 1
+    assert curves.flattening_budget([1, 2, 3], [100.0, 94.0, 94.0]) == 2
+    assert curves.flattening_budget([1], [5.0]) is None
     with pytest.raises(ValueError, match="equal 1-d"):
-        budget.flattening_budget([1, 2], [1.0])
+        curves.flattening_budget([1, 2], [1.0])
 
 
 def test_suite_wall_time_hand_computed():
     suite = Suite("t", "", ("w",), ("w", "v"), (Entry("voila", "matched"), Entry("gaifo", "matched"),
                                                  Entry("random", "none")))
     config = resolve_config("smoke", {"eval.episodes_per_world": 2}, seeds=2)
-    costs = budget.StepCosts(sac_s=0.1, ppo_s=0.01, eval_s=0.5, episode_steps=10.0, prepare_s=100.0)
+    costs = sizing.StepCosts(sac_s=0.1, ppo_s=0.01, eval_s=0.5, episode_steps=10.0, prepare_s=100.0)
     # eval per cell: 2 worlds x 2 episodes x 10 steps x 0.5 s = 20 s; voila 1000 x 0.1 + 20 = 120 s,
     # gaifo 10000 x 0.01 + 20 = 120 s, random 20 s; 2 seeds each = 2 x 260 s over 2 workers -> 260 s + 100 s
-    assert budget.suite_wall_s(suite, config, 1000, workers=2, costs=costs) == pytest.approx(360.0)
-    assert budget.suite_wall_s(suite, config, 1000, workers=1, costs=costs) == pytest.approx(620.0)
+    assert sizing.suite_wall_s(suite, config, 1000, workers=2, costs=costs) == pytest.approx(360.0)
+    assert sizing.suite_wall_s(suite, config, 1000, workers=1, costs=costs) == pytest.approx(620.0)
     # largest multiple of 500 within 0.1 h = 360 s: 1000 fits exactly, 1500 does not
-    assert budget.largest_budget_within(0.1, suite, config, 2, costs) == 1000
+    assert sizing.largest_budget_within(0.1, suite, config, 2, costs) == 1000
 
 
 def _table(voila_means, domain="road"):
@@ -89,20 +90,20 @@ def _table(voila_means, domain="road"):
 
 
 def test_suggestion_takes_the_smaller_bound_and_says_which():
-    cheap = budget.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1e-5, prepare_s=0.0)
-    flat = budget.suggestion(_table([60.0, 30.0, 29.8]), cheap)
+    cheap = sizing.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1e-5, prepare_s=0.0)
+    flat = sizing.suggestion(_table([60.0, 30.0, 29.8]), cheap)
     assert flat["flatten_steps"] == 4000 and flat["standard_voila_steps"] == 4000
     assert flat["bound_applied"] == "where VOILA flattens" and flat["bound_steps"] > 4000
-    dear = budget.suggestion(_table([60.0, 30.0, 29.8]), budget.StepCosts(sac_s=1.0))
+    dear = sizing.suggestion(_table([60.0, 30.0, 29.8]), sizing.StepCosts(sac_s=1.0))
     assert dear["standard_voila_steps"] == dear["bound_steps"] < 4000
     assert dear["bound_applied"] == "the wall-time bound"
-    rising = budget.suggestion(_table([60.0, 40.0, 20.0]), cheap)
+    rising = sizing.suggestion(_table([60.0, 40.0, 20.0]), cheap)
     assert rising["flatten_by_condition"] == {"matched": None, "mismatched": None}
     assert "has not flattened" in rising["flatten_note"] and rising["flatten_steps"] is None
     assert rising["standard_voila_steps"] == 8000 and "try larger budgets" in rising["bound_applied"]
-    dear_rising = budget.suggestion(_table([60.0, 40.0, 20.0]), budget.StepCosts(sac_s=1.0))
+    dear_rising = sizing.suggestion(_table([60.0, 40.0, 20.0]), sizing.StepCosts(sac_s=1.0))
     assert dear_rising["standard_voila_steps"] == dear_rising["bound_steps"] < 8000
-    assert "suggested standard budget: 8000 SAC" in budget.suggestion_text(rising)
+    assert "suggested standard budget: 8000 SAC" in sizing.suggestion_text(rising)
 
 
 def test_budget_curves_figure_from_a_synthetic_table():
@@ -119,7 +120,7 @@ def test_budget_curves_figure_from_a_synthetic_table():
 def test_standard_v1_profile_is_the_smaller_of_flattening_and_wall_time_bound_and_keeps_the_gaifo_ratio():
     import dataclasses
 
-    from benchmarks.profiles import STANDARD_FLATTENS_AT_STEPS
+    from benchmarks.experiment.profiles import STANDARD_FLATTENS_AT_STEPS
 
     config = resolve_config(get_profile("standard-v1"))
     assert config.seeds == 5 and config.gaifo.total_steps == 10 * config.voila.total_steps
@@ -128,7 +129,7 @@ def test_standard_v1_profile_is_the_smaller_of_flattening_and_wall_time_bound_an
     suite = get_suite("mismatch")
     then = dataclasses.replace(suite, entries=tuple(e for e in suite.entries
                                                     if not e.algorithm.startswith("oracle") and e.algorithm != "gaifo-sac"))
-    bound = budget.largest_budget_within(2.0, then, config, 2, budget.StepCosts())
+    bound = sizing.largest_budget_within(2.0, then, config, 2, sizing.StepCosts())
     assert bound == 6000  # the curves' suggestion.json; a changed suite or cost model changes it
     assert config.voila.total_steps == min(STANDARD_FLATTENS_AT_STEPS, bound)
     # everything but the budget is quick's: profiles scale budgets, never the method
@@ -140,7 +141,7 @@ def test_standard_v1_profile_is_the_smaller_of_flattening_and_wall_time_bound_an
 
 
 def test_standard_profile_is_the_paired_protocol_with_a_budget_per_domain():
-    from benchmarks.profiles import STANDARD_VOILA_STEPS
+    from benchmarks.experiment.profiles import STANDARD_VOILA_STEPS
 
     for domain, steps in STANDARD_VOILA_STEPS.items():
         config = resolve_config("standard", domain=domain)
@@ -152,12 +153,12 @@ def test_standard_profile_is_the_paired_protocol_with_a_budget_per_domain():
 
 def test_oracle_budget_is_where_the_oracle_reaches_90_percent_of_its_best_gain_over_random():
     # gains over random (80 m): 20, 50, 58, 60 m -> 90% of the best (54 m) first reached at 8000
-    assert budget.oracle_budget([2000, 4000, 8000, 16000], [60.0, 30.0, 22.0, 20.0], 80.0) == 8000
-    assert budget.oracle_budget([2000, 4000], [60.0, 20.0], 80.0, share=0.3) == 2000
-    assert budget.oracle_budget([2000, 4000], [81.0, 85.0], 80.0) is None  # never beats random
-    assert budget.oracle_budget([2000, 4000], [np.nan, 20.0], 80.0) is None
+    assert curves.oracle_budget([2000, 4000, 8000, 16000], [60.0, 30.0, 22.0, 20.0], 80.0) == 8000
+    assert curves.oracle_budget([2000, 4000], [60.0, 20.0], 80.0, share=0.3) == 2000
+    assert curves.oracle_budget([2000, 4000], [81.0, 85.0], 80.0) is None  # never beats random
+    assert curves.oracle_budget([2000, 4000], [np.nan, 20.0], 80.0) is None
     with pytest.raises(ValueError, match="equal"):
-        budget.oracle_budget([2000], [1.0, 2.0], 80.0)
+        curves.oracle_budget([2000], [1.0, 2.0], 80.0)
 
 
 def test_oracle_suggestion_per_domain_takes_the_smaller_of_the_oracle_budget_and_the_bound():
@@ -166,13 +167,13 @@ def test_oracle_suggestion_per_domain_takes_the_smaller_of_the_oracle_budget_and
                             "mean_m": m, "ci_low_m": m, "ci_high_m": m, "n_seeds": 2, "env_steps": b}
                            for b, m in ((2000, 50.0), (4000, 12.0), (8000, 10.0))])
     table = pd.concat([table, oracle], ignore_index=True)
-    cheap = budget.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1e-5, prepare_s=0.0)
-    road = budget.suggestion(table, cheap)["by_oracle"]["road"]
+    cheap = sizing.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1e-5, prepare_s=0.0)
+    road = sizing.suggestion(table, cheap)["by_oracle"]["road"]
     assert road["oracle_90_steps"] == 4000 and road["standard_voila_steps"] == 4000
-    assert "90%" in road["rule"] and "hallway" not in budget.suggestion(table, cheap)["by_oracle"]
-    dear = budget.suggestion(table, budget.StepCosts(sac_s=1.0))["by_oracle"]["road"]
+    assert "90%" in road["rule"] and "hallway" not in sizing.suggestion(table, cheap)["by_oracle"]
+    dear = sizing.suggestion(table, sizing.StepCosts(sac_s=1.0))["by_oracle"]["road"]
     assert dear["standard_voila_steps"] == dear["bound_steps"] < 4000 and "wall-time bound" in dear["rule"]
-    assert "road: oracle 2000: 50.0 m" in budget.suggestion_text(budget.suggestion(table, cheap))
+    assert "road: oracle 2000: 50.0 m" in sizing.suggestion_text(sizing.suggestion(table, cheap))
 
 
 def test_cli_bad_input_is_one_line(tmp_path, capsys):
@@ -274,7 +275,7 @@ def test_measured_costs_prefer_cpu_seconds_and_fall_back_to_wall():
     summary = pd.DataFrame({"domain": ["road"] * 2, "budget_steps": [2000, 2000], "length_steps": [100, 140]})
     wall_only = [meta("voila", 2000, 1000, wall=150.0), meta("gaifo", 20000, 10000, wall=220.0),
                  meta("random", 0, 0, wall=0.0)]
-    costs = budget.measured_costs(summary, wall_only)
+    costs = sizing.measured_costs(summary, wall_only)
     assert costs.sac_s == pytest.approx(0.15) and costs.ppo_s == pytest.approx(0.022)
     assert costs.eval_s == pytest.approx(20.0 / 200) and costs.episode_steps == pytest.approx(120)
     assert "wall seconds of 2" in costs.source
@@ -282,17 +283,17 @@ def test_measured_costs_prefer_cpu_seconds_and_fall_back_to_wall():
     with_cpu = [meta("voila", 2000, 1000, wall=150.0, cpu=62.0, eval_cpu=5.0),
                 meta("gaifo", 20000, 10000, wall=220.0, cpu=90.0, eval_cpu=5.0),
                 meta("survival", 1000, 0, wall=999.0)]
-    costs = budget.measured_costs(summary, with_cpu)
+    costs = sizing.measured_costs(summary, with_cpu)
     assert costs.sac_s == pytest.approx(0.062) and costs.ppo_s == pytest.approx(0.009)
     assert costs.eval_s == pytest.approx(10.0 / 200) and "CPU seconds of 2" in costs.source
-    assert budget.measured_costs(summary.iloc[:0], []).sac_s == budget.StepCosts().sac_s
+    assert sizing.measured_costs(summary.iloc[:0], []).sac_s == sizing.StepCosts().sac_s
 
 
 def test_curves_markdown_has_a_row_per_entry_and_a_column_per_budget():
     table = _table([60.0, 30.0, 29.8])
     table.loc[len(table)] = {"domain": "road", "algorithm": "gaifo", "condition": "matched", "budget_steps": 2000,
                              "mean_m": 40.0, "ci_low_m": np.nan, "ci_high_m": np.nan, "n_seeds": 1, "env_steps": 20000}
-    lines = budget.curves_markdown(table).splitlines()
+    lines = curves.curves_markdown(table).splitlines()
     assert lines[0] == "| domain | entry | 2000 steps | 4000 steps | 8000 steps |"
     rows = {line.split(" | ")[1]: line for line in lines[2:]}
     assert set(rows) == {"gaifo (matched)", "random (none)", "voila (matched)", "voila (mismatched)"}

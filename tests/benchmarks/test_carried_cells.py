@@ -1,11 +1,11 @@
-"""``.gitignore`` and :func:`benchmarks.store.is_local_only` agree on what git carries of a finished cell."""
+"""``.gitignore`` and :func:`benchmarks.experiment.store.is_local_only` agree on what git carries of a finished cell."""
 
 import shutil
 import subprocess
 
 import pytest
 
-from benchmarks.store import REPO_ROOT, is_local_only
+from benchmarks.experiment.store import REPO_ROOT, is_local_only
 
 CELL_FILES = (
     "config.json", "meta.json", "metrics.json", "episodes.csv", "trajectories.npz", "log.txt", "manifest.json",

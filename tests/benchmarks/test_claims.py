@@ -1,11 +1,11 @@
-"""benchmarks.claims: verdicts from synthetic summaries whose answer is known by construction."""
+"""benchmarks.analysis.claims: verdicts from synthetic summaries whose answer is known by construction."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks import claims
-from benchmarks.claims import (
+from benchmarks.analysis import claims
+from benchmarks.analysis.claims import (
     Group,
     better,
     collision_free,

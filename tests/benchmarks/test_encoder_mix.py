@@ -4,13 +4,13 @@ the cells of the other encoder, keeping their old folders under ``runs/.supersed
 
 from pathlib import Path
 
-import harness_standin
 import pandas as pd
 import pytest
 
-from benchmarks import run
-from benchmarks.encoders import encoder_mix, mix_message
-from benchmarks.store import Layout
+from benchmarks.experiment.encoders import encoder_mix, mix_message
+from benchmarks.experiment.store import Layout
+from benchmarks.runner import driver as run
+from tests.benchmarks import harness_standin
 
 SHA_A, SHA_B = "a" * 64, "b" * 64
 LEARNER, REFERENCE = "line-enc__none__seed0", "line-ref__none__seed0"

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.encoder_quality import (
+from benchmarks.experiment.encoder_quality import (
     POSE_TARGETS,
     QUALITY_COLUMNS,
     ProbeFrames,
@@ -69,7 +69,7 @@ def _spec(seed: int, r2: float) -> dict:
 
 
 def test_the_gate_redraws_until_a_draw_holds_the_lateral_offset_and_records_every_try():
-    from benchmarks.encoder_quality import gated_draw
+    from benchmarks.experiment.encoder_quality import gated_draw
 
     r2_by_seed = {0: 0.15, 1000: 0.39, 2000: 0.68, 3000: 0.9}
     drawn, said = [], []
@@ -88,7 +88,7 @@ def test_the_gate_redraws_until_a_draw_holds_the_lateral_offset_and_records_ever
 
 
 def test_a_gate_no_draw_passes_uses_the_best_draw_and_says_so():
-    from benchmarks.encoder_quality import gated_draw
+    from benchmarks.experiment.encoder_quality import gated_draw
 
     said = []
     spec = gated_draw(lambda s: _spec(s, {5: 0.2, 1005: float("nan"), 2005: 0.3}[s]), 5, 0.5, 3, said.append)
@@ -102,7 +102,7 @@ def test_a_few_probe_frames_still_split_into_episodes_for_both_halves():
 
 
 def test_the_gate_needs_the_probes_and_a_threshold_below_one():
-    from benchmarks.config import ExperimentConfig
+    from benchmarks.experiment.config import ExperimentConfig
     from core.config import ConfigError
 
     assert ExperimentConfig().content_hash() == ExperimentConfig(encoder_gate_tries=3).content_hash()  # old hashes
@@ -121,10 +121,10 @@ def test_the_gate_needs_the_probes_and_a_threshold_below_one():
 
 @pytest.mark.long  # trains two small road encoders and probes both
 def test_the_driver_gates_real_draws_and_carries_only_the_one_its_cells_use(tmp_path):
-    from benchmarks.profiles import resolve_config
-    from benchmarks.run import shared_encoder_spec
-    from benchmarks.store import Layout
-    from benchmarks.suites import get_suite
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.experiment.store import Layout
+    from benchmarks.experiment.suites import get_suite
+    from benchmarks.runner.driver import shared_encoder_spec
 
     config = resolve_config("smoke", {"encoder_gate_min_r2": "0.999", "encoder_gate_tries": "2"})
     layout = Layout(tmp_path / "smoke" / "smoke")

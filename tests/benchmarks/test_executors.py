@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DRIVER = ("import time\n"
-          "from benchmarks.executors import run_in_processes\n"
+          "from benchmarks.runner.executors import run_in_processes\n"
           "run_in_processes(time.sleep, [300, 300], 2, lambda r: None, lambda t, e: None)\n")
 
 

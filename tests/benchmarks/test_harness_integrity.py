@@ -4,14 +4,14 @@ JSON files and bad demos are one-line errors; --demo WORLD=PATH enters the exper
 import json
 from pathlib import Path
 
-import harness_standin
 import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks import figures
-from benchmarks.run import main
-from benchmarks.store import MANIFEST, Layout, verify_cell
+from benchmarks.analysis import figures
+from benchmarks.experiment.store import MANIFEST, Layout, verify_cell
+from benchmarks.runner.driver import main
+from tests.benchmarks import harness_standin
 
 CELL = "line__matched__seed0"
 
@@ -24,8 +24,7 @@ def standin():
 
 
 def _cli(results: Path, *extra: str) -> list[str]:
-    return ["--suite", "standin", "--profile", "smoke", "--results-dir", str(results), "--quiet", "--workers", "1",
-            *extra]
+    return harness_standin.cli_args(results, "--workers", "1", *extra)
 
 
 @pytest.fixture(scope="module")
@@ -124,7 +123,7 @@ def test_a_damaged_summary_is_rebuilt_from_the_cells_or_refused(finished, capsys
     cells (one line); without (a published folder), refused in one line, and nothing is overwritten."""
     import shutil
 
-    from benchmarks.claims import main as claims_main
+    from benchmarks.analysis.claims import main as claims_main
 
     root, summary_before = finished
     spoiled = SUMMARY_DAMAGE[damage](summary_before)
@@ -300,8 +299,8 @@ def test_recorded_demo_that_fails_the_check_stops_the_run_before_training(standi
 
 
 def test_cell_refuses_a_demo_that_changed_after_the_driver_checked_it(standin, tmp_path):
-    from benchmarks.context import CellContext, SharedArtifactError
-    from benchmarks.profiles import resolve_config
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.runner.context import CellContext, SharedArtifactError
     from core.cache import file_sha256
 
     video = harness_standin.write_noise_video(tmp_path / "d.mp4", seed=1)

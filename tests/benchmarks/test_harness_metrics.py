@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.metrics import (
+from benchmarks.analysis.metrics import (
     SeedScores,
     bootstrap_ci,
     compare,
@@ -279,7 +279,7 @@ def test_seeds_for_power_is_the_first_seed_count_that_reaches_it():
 def test_the_paired_verdict_interval_is_never_narrower_than_the_paired_t_interval():
     from scipy.stats import t as student_t
 
-    from benchmarks.metrics import SeedScores, compare, paired_t_interval
+    from benchmarks.analysis.metrics import SeedScores, compare, paired_t_interval
 
     # five seeds, per-seed differences -4, -2, -3, -1, -5 m (mean -3, sd 1.58): t interval by hand
     b = np.array([[50.0, 40.0, 45.0, 42.0, 48.0]])

@@ -8,11 +8,11 @@ import sys
 import time
 from pathlib import Path
 
-import harness_standin
 import pandas as pd
 import pytest
 
-from benchmarks.run import main
+from benchmarks.runner.driver import main
+from tests.benchmarks import harness_standin
 
 STANDIN = Path(harness_standin.__file__)
 ROOT = Path(__file__).resolve().parents[2]
@@ -25,13 +25,9 @@ def standin():
     harness_standin.uninstall()
 
 
-def _cli(results: Path, *extra: str, suite: str = "standin") -> list[str]:
-    return ["--suite", suite, "--profile", "smoke", "--results-dir", str(results), "--quiet", *extra]
-
-
 def _spawn(results: Path, *extra: str, sleep_s: float = 0.0) -> subprocess.Popen:
-    env = {**os.environ, "STANDIN_SLEEP_S": str(sleep_s), "PYTHONPATH": os.pathsep.join([str(STANDIN.parent), str(ROOT)])}  # this checkout, not the install
-    return subprocess.Popen([sys.executable, str(STANDIN), *_cli(results, *extra)], cwd=ROOT, env=env,
+    env = {**os.environ, "STANDIN_SLEEP_S": str(sleep_s), "PYTHONPATH": str(ROOT)}  # this checkout (and its tests package), not the install
+    return subprocess.Popen([sys.executable, str(STANDIN), *harness_standin.cli_args(results, *extra)], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
 
 
@@ -68,7 +64,7 @@ def test_list_shows_grid_and_writes_nothing(tmp_path, capsys):
 
 
 def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_path, capsys):
-    assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
     root = tmp_path / "standin" / "smoke"
     summary = _check_complete(root, cells=6, episodes=3)
     for column in ("suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode", "hausdorff_m"):
@@ -89,12 +85,12 @@ def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_pa
     capsys.readouterr()
 
     stamp = (cell / "meta.json").stat().st_mtime_ns
-    assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
     assert capsys.readouterr().out.count("[skip]") == 6
     assert (cell / "meta.json").stat().st_mtime_ns == stamp
 
     # another config in the same folder is refused rather than mixed in
-    assert main(_cli(tmp_path, "--set", "eval.episodes_per_world=2")) == 2
+    assert main(harness_standin.cli_args(tmp_path, "--set", "eval.episodes_per_world=2")) == 2
     assert "different config hash" in capsys.readouterr().err
 
     # so are other world versions (a world that shows or does something else), and a record from before
@@ -107,19 +103,19 @@ def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_pa
                            ({**without_versions, "worlds_code": "0123456789ab"}, "before results recorded their "
                             "worlds' versions (its envs source 0123456789ab")):
         (root / "experiment.json").write_text(json.dumps(stale))
-        assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 2
+        assert main(harness_standin.cli_args(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 2
         err = capsys.readouterr().err
         assert message in err and "\n" not in err.strip(), err
         assert json.loads((root / "experiment.json").read_text()) == stale
         assert (cell / "meta.json").stat().st_mtime_ns == stamp
     # a folder from before versions, made on the envs source every world was v0 on, resumes
     (root / "experiment.json").write_text(json.dumps({**without_versions, "worlds_code": "486593092bcb"}))
-    assert main(_cli(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
     assert capsys.readouterr().out.count("[skip]") == 6
 
 
 def test_failing_cell_is_recorded_others_kept(standin, tmp_path, capsys):
-    assert main(_cli(tmp_path, "--workers", "1", suite="standin-fail")) == 1
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1", suite="standin-fail")) == 1
     err = capsys.readouterr().err
     assert "broken__none__seed0" in err and "stand-in failure on purpose" in err
     root = tmp_path / "standin-fail" / "smoke"
@@ -162,14 +158,14 @@ def test_a_world_of_another_domain_is_refused_before_anything_is_written(tmp_pat
 
 
 def test_a_run_stopped_by_an_error_still_records_its_end(standin, tmp_path, monkeypatch):
-    from benchmarks import run
-    from benchmarks.store import StoreError
+    from benchmarks.experiment.store import StoreError
+    from benchmarks.runner import driver as run
 
     def broken(*args, **kwargs):
         raise StoreError("stand-in damage in the shared artefacts")
 
     monkeypatch.setattr(run, "prepare_tasks", broken)
-    assert main(_cli(tmp_path)) == 2
+    assert main(harness_standin.cli_args(tmp_path)) == 2
     (record,) = [json.loads(line) for line in (tmp_path / "standin" / "smoke" / "invocations.jsonl").open()]
     assert record["ended"] is not None and "stand-in damage" in record["error"]
 
@@ -177,14 +173,14 @@ def test_a_run_stopped_by_an_error_still_records_its_end(standin, tmp_path, monk
 def test_results_dir_that_is_a_file_or_unwritable(standin, tmp_path, capsys):
     afile = tmp_path / "file"
     afile.write_text("keep me")
-    assert main(_cli(afile)) == 2
+    assert main(harness_standin.cli_args(afile)) == 2
     assert "is a file" in capsys.readouterr().err
     assert afile.read_text() == "keep me"
     unwritable = Path("/proc/1") if os.geteuid() == 0 else tmp_path / "ro"
     if os.geteuid() != 0:
         unwritable.mkdir()
         unwritable.chmod(0o500)
-    assert main(_cli(unwritable / "results")) == 2
+    assert main(harness_standin.cli_args(unwritable / "results")) == 2
     err = capsys.readouterr().err
     assert "not writable" in err and err.count("\n") == 1
 
@@ -242,7 +238,7 @@ def test_ray_address_auto_without_a_cluster_is_one_line_and_writes_nothing(stand
     if services.find_gcs_addresses():
         pytest.skip("a Ray instance is running on this machine; address auto would join it")
     results = tmp_path / "results"
-    assert main(_cli(results, "--backend", "ray", "--address", "auto")) == 2
+    assert main(harness_standin.cli_args(results, "--backend", "ray", "--address", "auto")) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: cannot start Ray at --address auto") and "ray start --head" in err
     assert "\n" not in err
@@ -255,11 +251,11 @@ def test_ray_backend_on_a_local_ray_instance(standin, tmp_path, monkeypatch):
     """Cells run in Ray workers and get the driver's cache root through runtime_env, even when the workers
     were started (like a cluster's, from another shell) with another VOILA_CACHE."""
     ray = pytest.importorskip("ray")
-    from benchmarks.profiles import resolve_config
-    from benchmarks.run import run_suite
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.runner.driver import run_suite
 
     # Ray workers are fresh processes started by the local raylet: they find the stand-ins on PYTHONPATH
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(STANDIN.parent), os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     monkeypatch.setenv("VOILA_CACHE", str(tmp_path / "not-the-drivers-cache"))
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)  # the raylet keeps this environment
     try:
@@ -281,10 +277,10 @@ def test_a_suites_report_steps_run_in_order_after_its_cells(standin, tmp_path, m
     """A suite's report steps (the height sweep's diagnostics and figure) run after the summary, in order."""
     import dataclasses
 
-    from benchmarks.profiles import resolve_config
-    from benchmarks.reports import REPORT_STEPS
-    from benchmarks.run import run_suite
-    from benchmarks.suites import SUITES, get_suite
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.experiment.suites import SUITES, get_suite
+    from benchmarks.runner.driver import run_suite
+    from benchmarks.runner.reports import REPORT_STEPS
 
     seen = []
 
@@ -306,9 +302,9 @@ def test_a_suites_report_steps_run_in_order_after_its_cells(standin, tmp_path, m
 def test_an_unknown_report_step_is_refused_before_anything_is_written(standin, tmp_path):
     import dataclasses
 
-    from benchmarks.profiles import resolve_config
-    from benchmarks.run import validate_suite
-    from benchmarks.suites import get_suite
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.experiment.suites import get_suite
+    from benchmarks.runner.driver import validate_suite
 
     suite = dataclasses.replace(get_suite("standin"), report_steps=("figures", "heatmap"))
     with pytest.raises(KeyError, match="unknown report step 'heatmap'; valid steps: figures"):
@@ -319,10 +315,10 @@ def test_an_unknown_report_step_is_refused_before_anything_is_written(standin, t
 def test_every_run_on_a_folder_records_its_cost(standin, tmp_path):
     """invocations.jsonl: one line per run (a resumed suite says what it cost in total); a killed run keeps
     its start line."""
-    from benchmarks.store import Invocation, invocation_totals
+    from benchmarks.experiment.store import Invocation, invocation_totals
 
-    assert main(_cli(tmp_path, "--workers", "1")) == 0
-    assert main(_cli(tmp_path, "--workers", "1")) == 0  # everything skipped
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 0
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 0  # everything skipped
     root = tmp_path / "standin" / "smoke"
     lines = [json.loads(line) for line in (root / "invocations.jsonl").read_text().splitlines()]
     assert [(r["ok"], r["skipped"], r["failed"]) for r in lines] == [(3, 0, 0), (0, 3, 0)]

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from algorithms.common.rae import RAEConfig, load_or_train_rae
-from benchmarks.context import CellContext, SharedArtifactError
-from benchmarks.profiles import resolve_config
-from benchmarks.store import file_sha256
+from benchmarks.experiment.profiles import resolve_config
+from benchmarks.experiment.store import file_sha256
+from benchmarks.runner.context import CellContext, SharedArtifactError
 
 TINY = dict(resolution_px=16, latent_dim=4, n_frames=8, batch_size=4, train_steps=2)
 

@@ -6,9 +6,9 @@ import shutil
 import pandas as pd
 import pytest
 
-from benchmarks import figures
-from benchmarks.run import main
-from benchmarks.suites import get_suite
+from benchmarks.analysis import figures
+from benchmarks.experiment.suites import get_suite
+from benchmarks.runner.driver import main
 
 DESIGN_COLUMNS = ["suite", "profile", "algorithm", "condition", "world", "split", "seed", "episode", "hausdorff_m"]
 
@@ -89,7 +89,7 @@ def test_smoke_cells_record_the_drivers_rae_and_demo_hashes(smoke_root):
     import json
     from pathlib import Path
 
-    from benchmarks.store import file_sha256, verify_cell
+    from benchmarks.experiment.store import file_sha256, verify_cell
 
     metas = {c.id: json.loads((smoke_root / "runs" / c.id / "meta.json").read_text())
              for c in get_suite("smoke").cells(seeds=1)}
@@ -128,7 +128,7 @@ def test_killed_and_resumed_with_one_worker_gives_the_same_rows(smoke_root, tmp_
             "--worlds", "voila/Road-01-v0", "--set", "voila.checkpoint_every_steps=20"]
     root = tmp_path / "smoke" / "smoke"
     ckpts = root / "runs" / ".partial" / "voila__mismatched__seed0" / "train" / "checkpoints"
-    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.run", *args], cwd=Path(__file__).resolve().parents[2],
+    proc = subprocess.Popen([sys.executable, "-m", "benchmarks.runner.driver", *args], cwd=Path(__file__).resolve().parents[2],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     ledger = ckpts.parent / "written.json"  # a checkpoint counts once the run has recorded writing it
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.store import CellLock, StoreError, check_results_dir, commit_cell, lock_is_stale
+from benchmarks.experiment.store import CellLock, StoreError, check_results_dir, commit_cell, lock_is_stale
 
 
 def _dead_pid() -> int:

@@ -5,11 +5,17 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from benchmarks.figures import entry_bars, learning_curves, split_bars, track_bars, trajectory_overlay
-from benchmarks.profiles import PROFILES, resolve_config
-from benchmarks.spawns import eval_seeds
-from benchmarks.suites import ROAD_ALL, SUITES, get_suite
-from benchmarks.tables import hausdorff_table, write_tables
+from benchmarks.analysis.figures import (
+    entry_bars,
+    learning_curves,
+    split_bars,
+    track_bars,
+    trajectory_overlay,
+)
+from benchmarks.analysis.tables import hausdorff_table, write_tables
+from benchmarks.experiment.profiles import PROFILES, resolve_config
+from benchmarks.experiment.spawns import eval_seeds
+from benchmarks.experiment.suites import ROAD_ALL, SUITES, get_suite
 from core.config import ConfigError
 
 
@@ -21,7 +27,7 @@ def test_every_profile_resolves_with_gaifo_at_ten_times_voila(name):
 
 @pytest.mark.parametrize("name", ["quick", "paper"])
 def test_profiles_that_make_claims_run_enough_seeds(name):
-    from benchmarks.claims import MIN_SEEDS
+    from benchmarks.analysis.claims import MIN_SEEDS
 
     assert resolve_config(name).seeds >= MIN_SEEDS == 5
 
@@ -158,14 +164,14 @@ def test_figure_functions_return_figures():
 
 def test_split_figure_names_every_registry_split_in_its_order():
     # a split the registry gains must get a label here too, or split_bars silently drops its bars
-    from benchmarks.figures import SPLIT_NAMES
+    from benchmarks.analysis.figures import SPLIT_NAMES
     from envs.registry import SPLITS
 
     assert tuple(SPLIT_NAMES) == SPLITS
 
 
 def test_endings_table_counts_collisions_time_limits_and_early_ends_per_split():
-    from benchmarks.tables import endings_table, time_limits
+    from benchmarks.analysis.tables import endings_table, time_limits
 
     summary = pd.DataFrame({
         "algorithm": "voila", "condition": "matched",

@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 from matplotlib.figure import Figure
 
-from benchmarks import heights
-from benchmarks.figures import height_sweep
-from benchmarks.suites import (
+from benchmarks.analysis.figures import height_sweep
+from benchmarks.diagnostics import heights
+from benchmarks.experiment.suites import (
     HEIGHT_SWEEP_M,
     Entry,
     HeightSweepProvider,
@@ -18,7 +18,7 @@ from benchmarks.suites import (
     get_suite,
     height_condition,
 )
-from benchmarks.worlds import demo_rig
+from benchmarks.experiment.worlds import demo_rig
 from envs.registry import get_rig
 from envs.road import ROAD_RIGS, sweep_rig
 
@@ -205,8 +205,8 @@ def test_sweep_rig_text_round_trips_through_diagnose():
 
 
 def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
-    from benchmarks import figures
-    from benchmarks.run import main
+    from benchmarks.analysis import figures
+    from benchmarks.runner.driver import main
 
     assert main(["--suite", "height-sweep", "--list", "--profile", "standard", "--seeds", "3"]) == 0
     out = capsys.readouterr().out
@@ -228,7 +228,7 @@ def test_list_and_redraw_of_a_height_sweep_folder(tmp_path, capsys):
 def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_figure(tmp_path, capsys):
     """``--profile`` on a folder with no run: diagnose (here: every height already saved, so nothing is
     computed) and draw figures/reward_by_height.png; without ``--profile`` a missing folder is one line."""
-    from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, height_condition
+    from benchmarks.experiment.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, height_condition
     from core.atomic import write_json
     from envs.demos import code_version
 
@@ -252,7 +252,7 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
 
 def test_saved_diagnostics_from_other_world_code_are_diagnosed_again(tmp_path, monkeypatch):
     """A diagnostics file made on other worlds (the road before its spawns changed) is not reused."""
-    from benchmarks.profiles import resolve_config
+    from benchmarks.experiment.profiles import resolve_config
     from core.atomic import write_json
     from envs.demos import code_version
 

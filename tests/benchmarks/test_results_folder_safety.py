@@ -3,24 +3,22 @@
 
 import numpy as np
 import pytest
-from test_harness_run import _cli
 
-from benchmarks import figures
-from benchmarks.run import main
+from benchmarks.analysis import figures
+from benchmarks.runner.driver import main
 from tests.algorithms.common.payloads import Payload, live
+from tests.benchmarks import harness_standin
 
 
 @pytest.fixture
 def standin():
-    import harness_standin
-
     harness_standin.install()
     yield
     harness_standin.uninstall()
 
 
 def test_planted_arrays_in_a_results_folder_do_not_run(standin, tmp_path):
-    assert main(_cli(tmp_path, "--workers", "1")) == 0
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 0
     root = tmp_path / "standin" / "smoke"
     marker = tmp_path / "PWNED"
     cell = next(p for p in (root / "runs").iterdir() if (p / "trajectories.npz").is_file())

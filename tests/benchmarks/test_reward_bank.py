@@ -1,4 +1,4 @@
-"""The rollout bank and its scoring (benchmarks.reward_bank, benchmarks.rewards): known orders give known taus,
+"""The rollout bank and its scoring (benchmarks.diagnostics.reward_bank, benchmarks.diagnostics.rewards): known orders give known taus,
 a recipe rebuilds its bank exactly, and a reward that pays every step pays parking (and the report says so)."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmarks.reward_bank import Bank, BankRollout, build_bank, load_bank, recipe_for, save_bank
-from benchmarks.rewards import (
+from benchmarks.diagnostics.reward_bank import Bank, BankRollout, build_bank, load_bank, recipe_for, save_bank
+from benchmarks.diagnostics.rewards import (
     RewardRun,
     discriminator_run,
     markdown_report,
@@ -116,7 +116,7 @@ def test_the_discriminator_scores_a_crash_with_its_absorbing_tail():
 
 
 def test_the_command_refuses_an_unknown_world_in_one_line(capsys):
-    from benchmarks.rewards import main
+    from benchmarks.diagnostics.rewards import main
 
     assert main(["--worlds", "voila/Road-99-v0", "--out", "unused"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -126,7 +126,7 @@ def test_the_command_refuses_an_unknown_world_in_one_line(capsys):
 def test_a_later_run_of_a_world_replaces_only_the_cameras_it_scored(tmp_path):
     import pandas as pd
 
-    from benchmarks.rewards import merge_rows
+    from benchmarks.diagnostics.rewards import merge_rows
 
     path = tmp_path / "rows.csv"
     pd.DataFrame({"camera": ["matched", "h1.2m"], "value": [1, 2]}).to_csv(path, index=False)

@@ -38,7 +38,7 @@ def test_gaifo_profile_needs_the_same_env_run(capsys):
 def test_train_profile_takes_the_profiles_encoder_and_reward_and_estimates_its_cell(capsys):
     """``speed train --profile smoke``: the smoke profile's 16-d latent and reward, and a cell estimate that is
     the profile's SAC steps times the measured learning-phase step."""
-    from benchmarks.profiles import resolve_config
+    from benchmarks.experiment.profiles import resolve_config
     from benchmarks.speed import train
 
     code = train.main(["--profile", "smoke", "--steps", "10", "--learning-starts", "10", "--json"])

@@ -42,7 +42,7 @@ def test_write_json_and_text(tmp_path):
 
 @pytest.mark.parametrize("key, value", [("rae.torch_threads", "0"), ("gaifo.device", "tpu"), ("gaifo.gamma", "2")])
 def test_a_bad_override_names_its_key_once(key, value):
-    from benchmarks.config import ExperimentConfig
+    from benchmarks.experiment.config import ExperimentConfig
 
     with pytest.raises(ConfigError) as err:
         ExperimentConfig().override(key, value)
@@ -52,7 +52,7 @@ def test_a_bad_override_names_its_key_once(key, value):
 def test_an_option_added_later_keeps_old_hashes_while_at_its_default():
     import dataclasses
 
-    from benchmarks.config import ExperimentConfig
+    from benchmarks.experiment.config import ExperimentConfig
     from core.config import Config, added_later
 
     @dataclasses.dataclass

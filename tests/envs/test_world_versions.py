@@ -3,13 +3,13 @@ rollout, the rollout's poses and progress, the expert's path) equals the committ
 
 A failure here means a change altered what a world shows or does: bump the world's id (``-vN``) so results
 folders made on the old world refuse to resume, then rewrite the fingerprints with
-``python -m benchmarks.world_versions --write tests/envs/golden_worlds.npz``."""
+``python -m benchmarks.experiment.world_versions --write tests/envs/golden_worlds.npz``."""
 
 import numpy as np
 import pytest
 
 import envs  # noqa: F401
-from benchmarks.world_versions import (
+from benchmarks.experiment.world_versions import (
     GOLDEN_PATH,
     differences,
     fingerprint,
@@ -26,7 +26,7 @@ GOLDEN = load_golden(GOLDEN_PATH)
 @pytest.mark.parametrize("world_id", world_ids())
 @pytest.mark.long  # builds and rolls every world
 def test_a_world_is_the_one_its_version_declares(world_id):
-    assert world_id in GOLDEN, f"{world_id} has no committed fingerprint: run python -m benchmarks.world_versions --write"
+    assert world_id in GOLDEN, f"{world_id} has no committed fingerprint: run python -m benchmarks.experiment.world_versions --write"
     problems = differences(GOLDEN[world_id], fingerprint(world_id))
     assert not problems, f"{world_id} changed ({'; '.join(problems)}): bump its -vN and rewrite the fingerprints"
 

@@ -20,9 +20,8 @@ from algorithms.common.checkpoints import (
     read_plain,
 )
 from algorithms.common.wrappers import ImitationRewardWrapper, LatentHistoryWrapper
-
-from .conftest import RecordingReward, StandInCameraEnv
-from .test_wrappers import FakeEncoder
+from tests.algorithms.common.conftest import RecordingReward, StandInCameraEnv
+from tests.algorithms.common.test_wrappers import FakeEncoder
 
 
 def make_env():

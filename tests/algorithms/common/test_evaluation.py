@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 
 from algorithms.common.evaluation import Trajectory, evaluate_policy_on_world
-
-from .conftest import STANDIN_ID
+from tests.algorithms.common.conftest import STANDIN_ID
 
 
 def straight(obs):

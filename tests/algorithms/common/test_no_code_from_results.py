@@ -25,9 +25,15 @@ from algorithms.common.checkpoints import (
     load_checkpoint,
     load_weights,
 )
-
-from .payloads import Payload, assert_refused, live, plant_zip, rewrite_zip, torch_bytes
-from .test_checkpoints import make_env, tiny_sac
+from tests.algorithms.common.payloads import (
+    Payload,
+    assert_refused,
+    live,
+    plant_zip,
+    rewrite_zip,
+    torch_bytes,
+)
+from tests.algorithms.common.test_checkpoints import make_env, tiny_sac
 
 
 @pytest.fixture

@@ -8,8 +8,7 @@ import torch
 
 from algorithms.common.rae import FrozenEncoder, RAEConfig, load_or_train_rae, reconstruction_loss, train_rae
 from core.config import ConfigError
-
-from .conftest import synthetic_frames
+from tests.algorithms.common.conftest import synthetic_frames
 
 
 def tiny_config(**changes):

@@ -5,8 +5,7 @@ import pytest
 
 from algorithms.common.multiworld import WorldSwitchEnv
 from algorithms.common.wrappers import ImitationRewardWrapper, LatentHistoryWrapper, LidarHistoryWrapper
-
-from .conftest import RecordingReward, StandInCameraEnv
+from tests.algorithms.common.conftest import RecordingReward, StandInCameraEnv
 
 
 class FakeEncoder:

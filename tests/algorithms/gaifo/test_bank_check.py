@@ -22,7 +22,7 @@ class ProgressDisc:
 
 
 def _hand_bank(progress_per_step: list[float], steps: int = 10):
-    from benchmarks.reward_bank import Bank, BankRecipe, BankRollout
+    from benchmarks.diagnostics.reward_bank import Bank, BankRecipe, BankRollout
 
     rollouts, latents = [], {}
     for k, speed in enumerate(progress_per_step):
@@ -38,7 +38,7 @@ def _hand_bank(progress_per_step: list[float], steps: int = 10):
 
 
 def test_bank_tau_of_a_discriminator_with_a_known_ranking():
-    from benchmarks.gaifo_checks import bank_scores
+    from benchmarks.diagnostics.gaifo_checks import bank_scores
 
     bank, latents = _hand_bank([1.0, 0.5, 0.0, 0.8, -0.3])
     banks = [("voila/Road-01-v0", bank, latents)]

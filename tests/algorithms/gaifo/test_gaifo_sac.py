@@ -90,7 +90,7 @@ def test_gaifo_sac_refuses_windows_one_transition_cannot_hold():
 
 
 def test_new_gaifo_fields_leave_the_config_hash_as_it_was():
-    from benchmarks.profiles import resolve_config
+    from benchmarks.experiment.profiles import resolve_config
 
     config = resolve_config("standard")
     hashed = config.hash_dict()["gaifo"]

@@ -11,11 +11,11 @@ random policy's on the same spawns (measured: GAIfO 0.20/0.25/0.57 m vs random 2
 import numpy as np
 import pytest
 import torch
-from gaifo_standin import LATENT, LatentLineEnv, expert_latents, mean_hausdorff_m
 
 from algorithms.common.policy import sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
+from tests.algorithms.gaifo.gaifo_standin import LATENT, LatentLineEnv, expert_latents, mean_hausdorff_m
 
 EPISODE_STEPS = 30
 

@@ -2,7 +2,7 @@
 
 The quick profile exactly as the benchmark runs it (40k PPO steps, small-conv RAE at 64 px, lossless
 policy-resolution demonstrations, 3 evaluation episodes per world), one seed, through the harness
-(``benchmarks.run``) so the test measures what ``results/`` reports. Margin, fixed before running:
+(``benchmarks.runner.driver``) so the test measures what ``results/`` reports. Margin, fixed before running:
 GAIfO's mean Hausdorff distance over tracks 1-2 is at most half of the random reference's on the same
 spawns (random: about 80.7 m), and GAIfO does not win by standing still: at most a third of its
 evaluation episodes run to the time limit without a collision and with under 20 m of progress. About 10 min on 2 idle cores.
@@ -16,9 +16,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.profiles import resolve_config
-from benchmarks.run import only_entries, run_suite
-from benchmarks.suites import ROAD_TRAIN, get_suite
+from benchmarks.experiment.profiles import resolve_config
+from benchmarks.experiment.suites import ROAD_TRAIN, get_suite
+from benchmarks.runner.driver import only_entries, run_suite
 
 PARKED_PROGRESS_M = 20.0
 
@@ -34,7 +34,7 @@ def progress_m(xy: np.ndarray, expert_xy: np.ndarray) -> float:
 def parked_share(root: Path, rows: pd.DataFrame, max_steps: int) -> float:
     """Share of ``rows`` (summary.csv episodes) that ran to the time limit without a collision and made
     under ``PARKED_PROGRESS_M`` of progress: winning by standing (or creeping) still."""
-    from benchmarks.figures import expert_key
+    from benchmarks.analysis.figures import expert_key
 
     experts = np.load(root / "experts.npz")
     parked = []

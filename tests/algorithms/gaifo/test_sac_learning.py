@@ -11,13 +11,13 @@ below half the random policy's on the same spawns. Measured at 4000 SAC steps: s
 import numpy as np
 import pytest
 import torch
-from gaifo_standin import LatentLineEnv, expert_latents, mean_hausdorff_m
 
 from algorithms.common.policy import sb3_policy_fn
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.sac import GaifoSacConfig, GaifoSacTrainer
 from algorithms.gaifo.train import expert_transitions
 from algorithms.voila.config import VoilaConfig
+from tests.algorithms.gaifo.gaifo_standin import LatentLineEnv, expert_latents, mean_hausdorff_m
 
 EPISODE_STEPS = 30
 

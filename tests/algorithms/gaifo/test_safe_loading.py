@@ -3,13 +3,13 @@ and the payload are those of tests/algorithms/common/test_no_code_from_results.p
 
 import pytest
 import torch
-from gaifo_standin import LATENT, LatentLineEnv, expert_latents
 from stable_baselines3 import PPO
 
 from algorithms.common.checkpoints import CheckpointError, read_plain
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
 from tests.algorithms.common.payloads import assert_refused, live, plant_zip
+from tests.algorithms.gaifo.gaifo_standin import LATENT, LatentLineEnv, expert_latents
 
 
 @pytest.fixture

@@ -6,7 +6,6 @@ import shutil
 import numpy as np
 import pytest
 import torch
-from gaifo_standin import LATENT, LatentLineEnv, expert_latents
 from stable_baselines3 import PPO
 
 from algorithms.common.trainer import META_KEYS
@@ -14,6 +13,7 @@ from algorithms.gaifo import relabel
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, latest_checkpoint, train_gaifo_on_envs
 from algorithms.gaifo.transitions import absorbing_value, fixed_length_value
+from tests.algorithms.gaifo.gaifo_standin import LATENT, LatentLineEnv, expert_latents
 
 
 def _config(**changes) -> GaifoConfig:
@@ -267,7 +267,7 @@ def test_deterministic_selection_keeps_the_best_mean_action_policy_and_resumes_e
 
 def test_selection_spawns_are_not_the_harness_evaluation_spawns():
     from algorithms.gaifo.selection import selection_seeds
-    from benchmarks.spawns import eval_seeds
+    from benchmarks.experiment.spawns import eval_seeds
 
     worlds = ["voila/Road-01-v0", "voila/Road-02-v0"]
     for seed in range(5):

@@ -3,7 +3,7 @@ another texture (unrelated to every demo frame)."""
 
 import pytest
 
-from .synthetic import sliding_frames, textured_strip
+from tests.algorithms.voila.synthetic import sliding_frames, textured_strip
 
 
 @pytest.fixture(scope="module")

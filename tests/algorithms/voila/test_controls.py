@@ -9,8 +9,7 @@ from algorithms.voila.config import VoilaConfig
 from algorithms.voila.controls import permutation_seed, shuffled_frames
 from algorithms.voila.reward import VoilaReward
 from algorithms.voila.survival import SurvivalReward
-
-from .synthetic import sift_config
+from tests.algorithms.voila.synthetic import sift_config
 
 
 # -- voila-shuffled -----------------------------------------------------------------------------------

@@ -4,8 +4,7 @@ import pytest
 from algorithms.voila.density import density_from_counts, match_density
 from algorithms.voila.detectors import DETECTORS, DetectorError, Features, make_detector, register_detector
 from algorithms.voila.detectors.base import Detector, ratio_test_matches
-
-from .synthetic import sliding_frames, textured_strip
+from tests.algorithms.voila.synthetic import sliding_frames, textured_strip
 
 NAMES = ["sift", "orb", "xfeat"]
 

@@ -4,8 +4,7 @@ import pytest
 
 from algorithms.voila.diagnose import diagnose_frames, shifted_poses
 from algorithms.voila.reward import VoilaReward, VoilaRewardConfig
-
-from .synthetic import sliding_frames, textured_strip
+from tests.algorithms.voila.synthetic import sliding_frames, textured_strip
 
 
 def test_shifted_poses_move_left_of_the_heading_and_turn():

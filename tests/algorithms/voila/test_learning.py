@@ -23,9 +23,9 @@ import torch
 from algorithms.common.evaluation import evaluate_policy_on_world
 from algorithms.common.rae import load_or_train_rae
 from algorithms.voila.train import train_voila
-from benchmarks.metrics import hausdorff_m
-from benchmarks.profiles import resolve_config
-from benchmarks.suites import ROAD_TRAIN
+from benchmarks.analysis.metrics import hausdorff_m
+from benchmarks.experiment.profiles import resolve_config
+from benchmarks.experiment.suites import ROAD_TRAIN
 
 WORLD = "voila/Road-01-v0"
 MARGIN = 0.75

@@ -3,8 +3,7 @@ import pytest
 
 from algorithms.voila.detectors import make_detector
 from algorithms.voila.retrieval import DemoFeatures, ExpertRetriever, NoKeypointsError, window_candidates
-
-from .synthetic import sliding_frames, textured_strip
+from tests.algorithms.voila.synthetic import sliding_frames, textured_strip
 
 
 def test_window_is_the_next_three_frames():

@@ -6,8 +6,7 @@ from algorithms.voila.density import match_density
 from algorithms.voila.retrieval import NoKeypointsError
 from algorithms.voila.reward import VoilaReward, VoilaRewardConfig, resize_frame
 from core.config import ConfigError
-
-from .synthetic import sift_config
+from tests.algorithms.voila.synthetic import sift_config
 
 STRAIGHT = np.array([0.0, 0.5], np.float32)
 

@@ -6,8 +6,7 @@ import pytest
 
 from algorithms.voila.detectors import Features, make_detector
 from algorithms.voila.retrieval import reference_match_counts
-
-from .synthetic import sliding_frames, textured_strip
+from tests.algorithms.voila.synthetic import sliding_frames, textured_strip
 
 pytestmark = pytest.mark.long  # builds five worlds' rewards and searches every spawn both ways
 

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from benchmarks.context import CellContext
+    from benchmarks.runner.context import CellContext
 
 
 class UnknownAlgorithmError(KeyError):
@@ -107,7 +107,7 @@ BANK_CHECK_SKIPPED_PROFILES = ("smoke",)
 
 
 def _gaifo_reward_check(ctx: CellContext, encoder: Any) -> Any:
-    from benchmarks.gaifo_checks import bank_reward_check
+    from benchmarks.diagnostics.gaifo_checks import bank_reward_check
 
     if ctx.profile in BANK_CHECK_SKIPPED_PROFILES:
         return None
@@ -116,7 +116,7 @@ def _gaifo_reward_check(ctx: CellContext, encoder: Any) -> Any:
 
 def _train_gaifo(ctx: CellContext) -> Any:
     from algorithms.gaifo.train import train_gaifo
-    from benchmarks.gaifo_checks import gaifo_demo_paths
+    from benchmarks.diagnostics.gaifo_checks import gaifo_demo_paths
 
     encoder = ctx.load_encoder()
     return train_gaifo(copy.deepcopy(ctx.config.gaifo), list(ctx.train_worlds), gaifo_demo_paths(ctx), encoder,
@@ -126,7 +126,7 @@ def _train_gaifo(ctx: CellContext) -> Any:
 
 def _train_gaifo_sac(ctx: CellContext) -> Any:
     from algorithms.gaifo.sac import GaifoSacConfig, train_gaifo_sac
-    from benchmarks.gaifo_checks import gaifo_demo_paths
+    from benchmarks.diagnostics.gaifo_checks import gaifo_demo_paths
 
     encoder = ctx.load_encoder()
     config = GaifoSacConfig(sac=copy.deepcopy(ctx.config.voila), disc=copy.deepcopy(ctx.config.gaifo))

@@ -1,6 +1,6 @@
 """What a policy did on an episode, from its stored xy path: progress, completion, parking, path errors.
 
-Hausdorff distance (:func:`benchmarks.metrics.hausdorff_m`) is the paper's metric, but it sees only the
+Hausdorff distance (:func:`benchmarks.analysis.metrics.hausdorff_m`) is the paper's metric, but it sees only the
 worst point: a car that parks at the start and one that drives half the route and leaves the road can
 score alike. These per-episode measures say what happened; every one is a pure function of the episode's
 path ``xy`` float64 [T, 2] (x_m, y_m; the reset pose first, one point per control step) and, where needed,

@@ -9,7 +9,7 @@ demonstrator's cameras along a fixed rollout, that rollout's poses and progress,
 ``tests/envs/test_world_versions.py`` compares every registered world with it; a change that alters a
 world fails there and must bump the world's id (``-v1``) and rewrite the fingerprints:
 
-    python -m benchmarks.world_versions --write tests/envs/golden_worlds.npz
+    python -m benchmarks.experiment.world_versions --write tests/envs/golden_worlds.npz
 
 Folders made before versions were declared recorded a hash of the ``envs/`` source instead;
 :data:`LEGACY_WORLDS_CODE` maps the hashes of the committed folders to the version every world had then.
@@ -32,7 +32,7 @@ LEGACY_WORLDS_CODE = {"486593092bcb": 0}
 """``envs/`` source hashes recorded by committed folders before versions were declared -> the version
 all their worlds had (every world was ``-v0``)."""
 
-GOLDEN_PATH = Path(__file__).resolve().parents[1] / "tests" / "envs" / "golden_worlds.npz"
+GOLDEN_PATH = Path(__file__).resolve().parents[2] / "tests" / "envs" / "golden_worlds.npz"
 FINGERPRINT_PX = 32
 """Frame size of the fingerprints: enough to see a texture, a layout or a camera change."""
 ROLLOUT_SEED = 20_261_221
@@ -169,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     from core.quiet import import_quietly
 
     import_quietly("pybullet")
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.world_versions", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.experiment.world_versions", description=__doc__.split("\n\n")[0])
     parser.add_argument("--write", type=Path, default=None, help="write every registered world's fingerprint here")
     parser.add_argument("--check", action="store_true", help="compare every registered world with the golden file")
     args = parser.parse_args(argv)

@@ -2,12 +2,12 @@
 
 Every learned result is judged against its controls (``survival``, ``voila-shuffled``) and the untrained
 references (``straight``, ``random``): this is that table, as data. Pure functions of a suite's
-``summary.csv`` rows; the figure is :func:`benchmarks.figures.difference_forest`, the claims tool writes
-both for the folders it reads (``python -m benchmarks.claims ... --out results/claims``), and the height
+``summary.csv`` rows; the figure is :func:`benchmarks.analysis.figures.difference_forest`, the claims tool writes
+both for the folders it reads (``python -m benchmarks.analysis.claims ... --out results/claims``), and the height
 sweep's ``height_differences`` is this table per height.
 
 A difference is mean(learner) - mean(other) over seeds [m] (negative: closer to the expert path), with a
-95% seed-bootstrap interval (:func:`benchmarks.metrics.compare`): paired by seed when both sides have the
+95% seed-bootstrap interval (:func:`benchmarks.analysis.metrics.compare`): paired by seed when both sides have the
 same seeds (every entry of a suite does: seed s of each meets the same evaluation spawns and encoder, so
 their difference is the unit of evidence), else the two sides' seeds resampled independently; the unpaired
 interval and its verdict are kept beside it. *better* where the whole interval is below 0, *worse* where
@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from benchmarks.metrics import Difference, compare, seed_scores
+from benchmarks.analysis.metrics import Difference, compare, seed_scores
 
 BETTER, WORSE, NOT_DISTINGUISHABLE = "better", "worse", "not distinguishable"
 UNDERPOWERED = "not distinguishable (underpowered)"

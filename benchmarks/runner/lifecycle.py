@@ -2,7 +2,7 @@
 
 A *job* is one training run of one (algorithm, condition, seed): a suite cell is a job of one stage, a
 budget curve is a job of one stage per budget, each stage continuing the same training run. Every stage
-publishes one committed cell (``runs/<cell>/``, see :mod:`benchmarks.store`): it trains to its config's
+publishes one committed cell (``runs/<cell>/``, see :mod:`benchmarks.experiment.store`): it trains to its config's
 budget, evaluates the trained policy on the eval worlds, writes ``config.json``, ``episodes.csv``,
 ``trajectories.npz``, ``metrics.json``, ``meta.json`` and, last, ``manifest.json`` into
 ``runs/.partial/<cell>/``, and commits by one rename. The runner, :func:`run_job`, owns the claim (the
@@ -27,9 +27,9 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from benchmarks.metrics import hausdorff_m
-from benchmarks.spawns import eval_seeds
-from benchmarks.store import (
+from benchmarks.analysis.metrics import hausdorff_m
+from benchmarks.experiment.spawns import eval_seeds
+from benchmarks.experiment.store import (
     EPISODE_COLUMNS,
     CellLock,
     Layout,
@@ -64,9 +64,9 @@ def set_seeds(seed: int, threads: int) -> None:
 
 def episodes_frame(ctx: Any, world_id: str, world_index: int, seeds: Sequence[int],
                    episodes: Sequence[Any]) -> pd.DataFrame:
-    """``episodes.csv`` rows of one world: one per episode, in :data:`~benchmarks.store.EPISODE_COLUMNS`.
+    """``episodes.csv`` rows of one world: one per episode, in :data:`~benchmarks.experiment.store.EPISODE_COLUMNS`.
 
-    ``ctx`` is the cell's :class:`~benchmarks.cells.CellContext`, ``episodes`` its entry's ``EvalEpisode``
+    ``ctx`` is the cell's :class:`~benchmarks.runner.cells.CellContext`, ``episodes`` its entry's ``EvalEpisode``
     list (``xy`` float [T, 2] each), scored against ``ctx.expert_xy[world_id]`` [N, 2]."""
     rows = []
     for i, (s, ep) in enumerate(zip(seeds, episodes, strict=True)):
@@ -93,7 +93,7 @@ class Evaluation:
 
 
 def evaluate_trained(entry: Any, trained: Any, ctx: Any, label: str) -> Evaluation:
-    """Run ``entry.evaluate`` on every eval world from the spawns of :func:`benchmarks.spawns.eval_seeds`."""
+    """Run ``entry.evaluate`` on every eval world from the spawns of :func:`benchmarks.experiment.spawns.eval_seeds`."""
     t0, c0 = time.perf_counter(), time.process_time()
     frames, trajectories = [], {}
     n_ep = ctx.config.eval.episodes_per_world
@@ -134,7 +134,7 @@ class Stage:
 
     cell_id: str
     config: Any
-    """The :class:`~benchmarks.config.ExperimentConfig` this stage trains and evaluates with."""
+    """The :class:`~benchmarks.experiment.config.ExperimentConfig` this stage trains and evaluates with."""
     budget_steps: int | None = None
     """The training budget the stage reaches (budget curves); None for a suite cell."""
 
@@ -174,7 +174,7 @@ class JobHooks:
     """What one kind of job says to :func:`run_job`; the defaults are a suite cell's."""
 
     task: Any
-    """The job's :class:`~benchmarks.cells.CellTask` (entry, context, results root, torch threads)."""
+    """The job's :class:`~benchmarks.runner.cells.CellTask` (entry, context, results root, torch threads)."""
 
     def job_id(self) -> str:
         """The lock and failure-record name of the job."""

@@ -1,11 +1,11 @@
-"""``python -m benchmarks.rewards``: every reward a suite trains on, ranked on a fixed bank of rollouts.
+"""``python -m benchmarks.diagnostics.rewards``: every reward a suite trains on, ranked on a fixed bank of rollouts.
 
-    nice python -m benchmarks.rewards --worlds voila/Road-01-v0 --out results/reward-bank
-    nice python -m benchmarks.rewards --worlds voila/Hallway-v0 --sweep reduced --out results/reward-bank
-    python -m benchmarks.rewards --out results/reward-bank --report-only     # tables and figures from saved rows
+    nice python -m benchmarks.diagnostics.rewards --worlds voila/Road-01-v0 --out results/reward-bank
+    nice python -m benchmarks.diagnostics.rewards --worlds voila/Hallway-v0 --sweep reduced --out results/reward-bank
+    python -m benchmarks.diagnostics.rewards --out results/reward-bank --report-only     # tables and figures from saved rows
 
 Before any RL (XIRL's Kendall-tau evaluator; EPIC, Gleave et al. 2021, compares rewards without training):
-each world's bank (:mod:`benchmarks.reward_bank`: the expert, the expert with steering noise, offset,
+each world's bank (:mod:`benchmarks.diagnostics.reward_bank`: the expert, the expert with steering noise, offset,
 parking at 25% / 50% of the route until the time limit, holding the controls, random actions, on the
 hallway the route backwards) is scored, for each demonstrator camera, with
 
@@ -53,14 +53,14 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from benchmarks.reward_bank import Bank, BankRollout, cached_bank, recipe_for
+from benchmarks.diagnostics.reward_bank import Bank, BankRollout, cached_bank, recipe_for
 
 REWARDS = ("oracle", "voila", "voila-F", "voila-V", "voila-shuffled", "survival", "gaifo")
 """Every reward scored, in table order."""
 TRACKING_TOLERANCE_FRAMES = 3
 """A retrieved demo frame within this many frames of the true one counts as tracking (as in diagnose)."""
 ROAD_SWEEP_HEIGHTS_M = (1.2, 2.0, 2.8, 3.6, 4.4)
-"""The road height sweep's demonstrator heights [m] (benchmarks.suites.HEIGHT_SWEEP_M's rigs)."""
+"""The road height sweep's demonstrator heights [m] (benchmarks.experiment.suites.HEIGHT_SWEEP_M's rigs)."""
 HALLWAY_SWEEP_HEIGHTS_M = (0.9, 1.05, 1.2, 1.35, 1.5, 1.65, 1.8)
 """Heights of the hallway's hand-held demonstrator camera in the sweep [m]."""
 HALLWAY_SWEEP_PITCHES_DEG = (-10.0, 0.0, 10.0)
@@ -396,7 +396,7 @@ class BankScorer:
 
 
 def _imitator(bank: Bank) -> Any:
-    from benchmarks.reward_bank import imitator_rig
+    from benchmarks.diagnostics.reward_bank import imitator_rig
 
     return imitator_rig(bank.recipe)
 
@@ -673,7 +673,7 @@ def slug(world_id: str) -> str:
 def rae_for(world_id: str, config: Any, progress: bool) -> Any:
     """The suite's shared RAE for this world's domain (trained on its training worlds, cached)."""
     from algorithms.common.rae import load_or_train_rae
-    from benchmarks.suites import HALLWAY_TRAIN, ROAD_TRAIN
+    from benchmarks.experiment.suites import HALLWAY_TRAIN, ROAD_TRAIN
     from envs import registry
 
     info = registry.get_world(world_id)
@@ -726,7 +726,7 @@ def write_report(out: Path) -> list[Path]:
     rows_dir = out / "rows"
     returns_files = sorted(rows_dir.glob("*.returns.csv"))
     if not returns_files:
-        raise ValueError(f"{rows_dir}: no scored worlds yet; run python -m benchmarks.rewards --worlds ... --out {out}")
+        raise ValueError(f"{rows_dir}: no scored worlds yet; run python -m benchmarks.diagnostics.rewards --worlds ... --out {out}")
     returns = registry_order(pd.concat([pd.read_csv(p) for p in returns_files], ignore_index=True))
     cameras = registry_order(pd.concat([pd.read_csv(p) for p in sorted(rows_dir.glob("*.cameras.csv"))],
                                        ignore_index=True))
@@ -788,12 +788,12 @@ def run_world(world_id: str, out: Path, config: Any, sweep: str, seed: int, gaif
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.rewards", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.diagnostics.rewards", description=__doc__.split("\n\n")[0])
     parser.add_argument("--worlds", default="", help="comma-separated world ids (python -m envs list)")
     parser.add_argument("--out", type=Path, default=Path("results/reward-bank"), help="output folder")
     parser.add_argument("--profile", default="quick", help="the suite profile whose rewards are scored (quick)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="an ExperimentConfig override, as in benchmarks.run (repeatable)")
+                        help="an ExperimentConfig override, as in benchmarks.runner.driver (repeatable)")
     parser.add_argument("--sweep", default="full", choices=("full", "reduced", "none"),
                         help="viewpoint sweep: full grid, reduced (hallway: pitch 0 plus +-10 deg at two heights), none")
     parser.add_argument("--seed", type=int, default=1000, help="the bank's spawn seed (GAIfO's D trains on seed + 1)")
@@ -802,7 +802,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
 
-    from benchmarks.profiles import UnknownProfileError, parse_set, resolve_config
+    from benchmarks.experiment.profiles import UnknownProfileError, parse_set, resolve_config
     from core.config import ConfigError
 
     worlds = [w for w in args.worlds.split(",") if w]

@@ -2,8 +2,8 @@
 
 A cell gets everything as data (:class:`CellTask`): the resolved config, world splits and rigs, the
 expert trajectories and the demonstration paths the parent prepared. :func:`run_cell` hands it to the
-harness's one lifecycle (:func:`benchmarks.lifecycle.run_job`: claim, train, evaluate, commit, release),
-which writes into ``runs/.partial/<cell>/`` and publishes by one ``os.rename`` (see :mod:`benchmarks.store`),
+harness's one lifecycle (:func:`benchmarks.runner.lifecycle.run_job`: claim, train, evaluate, commit, release),
+which writes into ``runs/.partial/<cell>/`` and publishes by one ``os.rename`` (see :mod:`benchmarks.experiment.store`),
 so a killed cell leaves no result behind and a rerun does it again, exactly once. What is particular to a
 suite cell: its log and its trainer's folder live inside the cell, and its ``meta.json`` below.
 """
@@ -16,10 +16,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from benchmarks.algorithms import AlgorithmEntry
-from benchmarks.context import CellContext
-from benchmarks.lifecycle import JobHooks, StageRecord, run_job
-from benchmarks.store import git_commit, package_versions
+from benchmarks.experiment.store import git_commit, package_versions
+from benchmarks.runner.context import CellContext
+from benchmarks.runner.entries import AlgorithmEntry
+from benchmarks.runner.lifecycle import JobHooks, StageRecord, run_job
 from core.cache import cache_root
 from core.machine import cpu_description
 from core.numerics import kernel_settings

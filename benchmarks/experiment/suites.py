@@ -12,7 +12,7 @@
   :data:`HEIGHT_SWEEP_M` (1.2 m = the car's own pose, up to 4.4 m; pitch as ``envs.road.sweep_rig``),
   VOILA and GAIfO trained from each (condition ``height-2.0m`` etc.) with both controls at every height,
   evaluated on the held-out tracks only.
-  ``python -m benchmarks.heights RESULTS/height-sweep/PROFILE`` adds the reward diagnostics per height
+  ``python -m benchmarks.diagnostics.heights RESULTS/height-sweep/PROFILE`` adds the reward diagnostics per height
   and the sweep figure.
 
 Every suite with VOILA (latent) also runs its controls under each of VOILA's conditions:
@@ -34,12 +34,14 @@ import dataclasses
 import re
 from dataclasses import dataclass, field
 
-from benchmarks.worlds import CONDITIONS, EnvsProvider, WorldProvider
+from benchmarks.experiment.worlds import CONDITIONS, EnvsProvider, WorldProvider
 
 ROAD_TRAIN = ("voila/Road-01-v0", "voila/Road-02-v0")
 ROAD_ALL = tuple(f"voila/Road-{i:02d}-v0" for i in range(1, 13))
 HALLWAY_TRAIN = ("voila/Hallway-v0",)
 HALLWAY_ALL = ("voila/Hallway-v0", "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor-v0")
+DOMAIN_WORLDS = {"road": ROAD_TRAIN, "hallway": HALLWAY_TRAIN}
+"""Training worlds per domain: the curves train and evaluate on these only (never on held-out worlds)."""
 
 
 HEIGHT_SWEEP_M = (1.2, 2.0, 2.8, 3.6, 4.4)
@@ -103,7 +105,7 @@ class Suite:
     """Algorithms compared in the per-world bar chart (paper Fig. 4: VOILA vs GAIfO)."""
     provider: WorldProvider = field(default_factory=EnvsProvider, compare=False, repr=False)
     report_steps: tuple[str, ...] = ("figures",)
-    """What the driver draws once the cells are in, in order: names of :data:`benchmarks.reports.REPORT_STEPS`
+    """What the driver draws once the cells are in, in order: names of :data:`benchmarks.runner.reports.REPORT_STEPS`
     (the summary, tables and figures; the height sweep adds its reward diagnostics)."""
     domain: str = "road"
     """``road`` or ``hallway``: which of a profile's per-domain settings (budgets) the suite runs with."""
@@ -120,7 +122,7 @@ GAIFOS = ("gaifo", "gaifo-sac")
 """The GAIfO entries: the paper's (PPO, 10x VOILA's steps) and its discriminator on VOILA's SAC learner."""
 
 CONTROLS = ("survival", "voila-shuffled")
-"""VOILA's controls (benchmarks.algorithms), run under every condition VOILA runs under."""
+"""VOILA's controls (benchmarks.runner.entries), run under every condition VOILA runs under."""
 
 
 def _controls(conditions: tuple[str, ...]) -> tuple[Entry, ...]:
@@ -170,7 +172,7 @@ def _height_sweep() -> Suite:
     # along the expert path) and the 10-match rule both change with the demonstration's height
     return Suite("height-sweep", "road: demos from cameras at 1.2-4.4 m, VOILA and GAIfO from each, both "
                  "controls; held-out tracks; ends with the reward diagnostics per height and the sweep figure "
-                 "(python -m benchmarks.heights redraws them)",
+                 "(python -m benchmarks.diagnostics.heights redraws them)",
                  ROAD_TRAIN, ROAD_ALL[len(ROAD_TRAIN):],
                  learned + _controls(conditions) + ROAD_REFERENCES,
                  figure_algorithms=("voila", *GAIFOS, *CONTROLS, "oracle", "oracle-ppo"), provider=HeightSweepProvider(),

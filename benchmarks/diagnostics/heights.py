@@ -1,11 +1,11 @@
-"""``python -m benchmarks.heights DIR``: the camera-height sweep's reward diagnostics and figure.
+"""``python -m benchmarks.diagnostics.heights DIR``: the camera-height sweep's reward diagnostics and figure.
 
     python -m benchmarks.run --suite height-sweep --profile standard --seeds 3 --workers 2
-    python -m benchmarks.heights results/height-sweep/standard            # diagnostics + figure
-    python -m benchmarks.heights results/height-sweep/standard --no-diagnostics   # figure from saved ones
-    python -m benchmarks.heights results/height-sweep/standard --profile standard  # before the run: reward only
+    python -m benchmarks.diagnostics.heights results/height-sweep/standard            # diagnostics + figure
+    python -m benchmarks.diagnostics.heights results/height-sweep/standard --no-diagnostics   # figure from saved ones
+    python -m benchmarks.diagnostics.heights results/height-sweep/standard --profile standard  # before the run: reward only
 
-For every height of :data:`benchmarks.suites.HEIGHT_SWEEP_M` and every training world, VOILA's reward is
+For every height of :data:`benchmarks.experiment.suites.HEIGHT_SWEEP_M` and every training world, VOILA's reward is
 diagnosed (``algorithms.voila.diagnose.diagnose_world``: retrieval, tracking, alive margin, ...) with
 the demonstration the suite trains on (the run's ``experiment.json``: reward config, demo resolution,
 frames per step, run-up, seed) recorded from ``envs.road.sweep_rig(height)`` and the imitator's car
@@ -13,9 +13,9 @@ camera; each result is saved as ``DIR/diagnostics/<condition>__<world>.json`` (c
 all of them in ``DIR/diagnostics.csv``. Then ``DIR/height_sweep.csv`` (held-out Hausdorff per learner and
 height, seed-level 95% intervals), ``DIR/height_differences.{csv,md}`` (each learner minus each control and
 reference per height, with its interval and verdict: :func:`height_differences`) and ``DIR/figures/height_sweep.png``
-(:func:`benchmarks.figures.height_sweep`). A folder with no sweep run yet (no experiment.json) and
+(:func:`benchmarks.analysis.figures.height_sweep`). A folder with no sweep run yet (no experiment.json) and
 ``--profile``: the reward diagnostics alone, with that profile's config, and
-``DIR/figures/reward_by_height.png`` (:func:`benchmarks.figures.reward_by_height`): the reward measured before
+``DIR/figures/reward_by_height.png`` (:func:`benchmarks.analysis.figures.reward_by_height`): the reward measured before
 anything is trained on it; the suite reuses them (same reward and demo settings in every profile but smoke).
 """
 
@@ -29,11 +29,11 @@ from typing import Any
 
 import pandas as pd
 
-from benchmarks.config import ExperimentConfig
-from benchmarks.differences import learner_differences
-from benchmarks.metrics import summarise
-from benchmarks.store import Layout, StoreError, read_json
-from benchmarks.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_height_m, height_condition
+from benchmarks.analysis.differences import learner_differences
+from benchmarks.analysis.metrics import summarise
+from benchmarks.experiment.config import ExperimentConfig
+from benchmarks.experiment.store import Layout, StoreError, read_json
+from benchmarks.experiment.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_height_m, height_condition
 from core.atomic import atomic_write_text, write_json
 
 IMITATOR_HEIGHT_M = 1.2
@@ -105,7 +105,7 @@ def diagnostics_by_height(table: pd.DataFrame) -> pd.DataFrame:
 
 def height_scores(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
     """Per (algorithm, condition) of the sweep: seed-level mean Hausdorff on ``split`` worlds with its 95%
-    bootstrap interval (:func:`benchmarks.metrics.summarise`), plus ``height_m`` / ``height_gap_m`` (NaN for
+    bootstrap interval (:func:`benchmarks.analysis.metrics.summarise`), plus ``height_m`` / ``height_gap_m`` (NaN for
     references, whose condition is ``none``)."""
     rows = summary[summary["split"] == split]
     if rows.empty:
@@ -126,7 +126,7 @@ def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int 
     """Per height, learner (:data:`SWEEP_LEARNERS`) and comparison (:data:`SWEEP_COMPARISONS`): the learner's
     mean Hausdorff on ``split`` minus the comparison's, with its 95% seed-bootstrap interval (paired by seed
     where both share seeds) and verdict, the unpaired interval and the power figures beside it
-    (:func:`benchmarks.differences.learner_differences`), sorted by height, learner, comparison. Columns
+    (:func:`benchmarks.analysis.differences.learner_differences`), sorted by height, learner, comparison. Columns
     ``height_m, height_gap_m, learner, against, diff_m, ci_low_m, ci_high_m, verdict, paired,
     unpaired_ci_low_m, unpaired_ci_high_m, unpaired_verdict, mdd_m, seeds_needed``."""
     table = learner_differences(summary, SWEEP_LEARNERS, SWEEP_COMPARISONS, [split], seed=seed)
@@ -162,8 +162,8 @@ def differences_markdown(differences: pd.DataFrame) -> str:
 
 def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
     """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
-    from benchmarks.figures import height_sweep, save_figure
-    from benchmarks.tables import collect_summary, read_summary
+    from benchmarks.analysis.figures import height_sweep, save_figure
+    from benchmarks.analysis.tables import collect_summary, read_summary
 
     root = Path(root)
     layout = Layout(root)
@@ -190,8 +190,8 @@ def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True,
 def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:
     """Reward diagnostics per height with ``profile``'s config, before any sweep run: diagnostics.csv and
     figures/reward_by_height.png under ``root``."""
-    from benchmarks.figures import reward_by_height, save_figure
-    from benchmarks.profiles import resolve_config
+    from benchmarks.analysis.figures import reward_by_height, save_figure
+    from benchmarks.experiment.profiles import resolve_config
 
     diagnostics = run_diagnostics(Path(root), resolve_config(profile), progress=progress, say=say)
     figure = save_figure(reward_by_height(diagnostics_by_height(diagnostics)), Path(root) / "figures" / "reward_by_height.png")
@@ -199,7 +199,7 @@ def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.heights", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.diagnostics.heights", description=__doc__.split("\n\n")[0])
     parser.add_argument("dir", type=Path, help="the sweep's results folder, e.g. results/height-sweep/standard")
     parser.add_argument("--no-diagnostics", action="store_true", help="draw from saved diagnostics only")
     parser.add_argument("--profile", default=None,

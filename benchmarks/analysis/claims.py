@@ -3,7 +3,7 @@
 Karnan et al., ICRA 2022 (VOILA), Fig. 4a/4b (road) and Table I (hallway). Every claim is turned into
 comparisons of Hausdorff distances (lower is better) between groups (algorithm, condition, worlds). The
 unit of evidence is a training run: each seed is scored by its mean over its episodes on a world, and the
-95% interval of the difference of means bootstraps seeds (:func:`benchmarks.metrics.compare`, stratified
+95% interval of the difference of means bootstraps seeds (:func:`benchmarks.analysis.metrics.compare`, stratified
 over the worlds of a split): paired by seed when both groups have the same seeds (entries of a suite
 share seeds, evaluation spawns and the encoder per seed), else independently; the unpaired interval and
 the verdict it would give (``unpaired_verdict``) are reported beside it. The probability of improvement
@@ -30,7 +30,7 @@ Operational definitions (decided once, here, before any result was read):
   the same condition and worlds is reported *not distinguishable from survival* (or *from the shuffled
   demonstration*), whatever it does against random.
 
-    python -m benchmarks.claims results/mismatch/quick results/hallway/quick --out results/claims
+    python -m benchmarks.analysis.claims results/mismatch/quick results/hallway/quick --out results/claims
 
 With ``--out``, also VOILA minus each control, GAIfO and reference per condition and split, with intervals
 and verdicts (:func:`voila_differences`): ``OUT_differences.csv`` and the figure ``OUT_differences.png``.
@@ -48,8 +48,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.differences import learner_differences
-from benchmarks.metrics import (
+from benchmarks.analysis.differences import learner_differences
+from benchmarks.analysis.metrics import (
     Difference,
     SeedScores,
     compare,
@@ -57,8 +57,8 @@ from benchmarks.metrics import (
     score_interval,
     seed_scores,
 )
-from benchmarks.store import Layout, StoreError
-from benchmarks.tables import read_summary, short_world, to_markdown
+from benchmarks.analysis.tables import read_summary, short_world, to_markdown
+from benchmarks.experiment.store import Layout, StoreError
 from core.atomic import atomic_write_text
 
 REPRODUCED, NOT_REPRODUCED, REVERSED, NO_DATA = "reproduced", "not reproduced", "reversed", "no data"
@@ -469,13 +469,13 @@ DIFFERENCE_COMPARISONS = ("survival", "voila-shuffled", "gaifo", "straight", "ra
 
 def voila_differences(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
     """VOILA minus each of :data:`DIFFERENCE_COMPARISONS` per condition, on each split the suite has (road:
-    train, heldout; hallway: train, deploy): :func:`benchmarks.differences.learner_differences`."""
+    train, heldout; hallway: train, deploy): :func:`benchmarks.analysis.differences.learner_differences`."""
     splits = [s for s in ("train", "heldout", "deploy") if s in set(summary["split"])]
     return learner_differences(summary, ("voila",), DIFFERENCE_COMPARISONS, splits, seed=seed)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.claims",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.analysis.claims",
                                      description="Verdicts on the paper's claims from results folders.")
     parser.add_argument("dirs", nargs="+", type=Path, help="results folders with summary.csv, e.g. results/mismatch/quick")
     parser.add_argument("--out", type=Path, default=None,
@@ -486,7 +486,7 @@ def main(argv: list[str] | None = None) -> int:
     for folder in args.dirs:
         path = folder / "summary.csv"
         if not path.is_file() and not Layout(folder).finished_cells():
-            print(f"error: {path} not found; run python -m benchmarks.run (or benchmarks.figures {folder}) first",
+            print(f"error: {path} not found; run python -m benchmarks.run (or benchmarks.analysis.figures {folder}) first",
                   file=sys.stderr)
             return 2
         try:
@@ -510,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
         stem = args.out.with_name(args.out.name + "_differences")
         atomic_write_text(stem.with_suffix(".csv"), table.to_csv(index=False))
         if len(table):
-            from benchmarks.figures import difference_forest, save_figure
+            from benchmarks.analysis.figures import difference_forest, save_figure
 
             print(save_figure(difference_forest(table), stem.with_suffix(".png")))
     return 0

@@ -15,14 +15,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmarks.encoder_quality import QUALITY_COLUMNS, quality_columns
-from benchmarks.store import Layout, StoreError, move_cell_aside, read_json
+from benchmarks.experiment.encoder_quality import QUALITY_COLUMNS, quality_columns
+from benchmarks.experiment.store import Layout, StoreError, move_cell_aside, read_json
 from core.atomic import atomic_write_text
 
 ENCODER_COLUMNS = ("cell", "rae_seed", "rae_key", "rae_sha256", "rae_cpu", *QUALITY_COLUMNS)
 """``encoders.csv``: one row per finished cell that loaded the shared RAE (references load none). ``rae_seed``
 is the draw's seed (empty for cells made before cells recorded it: their suites used one draw); the quality
-columns (:data:`benchmarks.encoder_quality.QUALITY_COLUMNS`: reconstruction error and pose-probe R^2 on
+columns (:data:`benchmarks.experiment.encoder_quality.QUALITY_COLUMNS`: reconstruction error and pose-probe R^2 on
 training and held-out worlds) are empty where the run did not measure its draws (``encoder_probe_frames``)."""
 
 
@@ -174,7 +174,7 @@ def encoder_notes(encoders: pd.DataFrame, current: dict[str, str] | None = None)
 
 
 def supersede_cell(layout: Layout, cell_id: str, sha256: str) -> Path:
-    """:func:`benchmarks.store.move_cell_aside` to ``runs/.superseded/<cell>-rae-<sha8>-...`` (a cell redone on
+    """:func:`benchmarks.experiment.store.move_cell_aside` to ``runs/.superseded/<cell>-rae-<sha8>-...`` (a cell redone on
     another encoder); call it only while holding the cell's lock."""
     return move_cell_aside(layout, cell_id, layout.superseded, tag=f"rae-{sha256[:8]}")
 
@@ -188,17 +188,17 @@ def write_encoders(encoders: pd.DataFrame, root: Path) -> list[Path]:
     return [path]
 
 
-# -- python -m benchmarks.encoders: how good each draw is ---------------------------------------------
+# -- python -m benchmarks.experiment.encoders: how good each draw is ---------------------------------------------
 def measure_draws(suite_name: str, profile: str, seeds: Sequence[int], frames_per_world: int, progress: bool,
                   say: Callable[[str], None] = print) -> pd.DataFrame:
     """Train (or load) the draws ``seeds`` of a suite's shared RAE under ``profile`` and measure each
-    (:func:`benchmarks.encoder_quality.cached_quality`): one row per draw, ``rae_seed, rae_key, rae_sha256``
-    and :data:`~benchmarks.encoder_quality.QUALITY_COLUMNS`."""
+    (:func:`benchmarks.experiment.encoder_quality.cached_quality`): one row per draw, ``rae_seed, rae_key, rae_sha256``
+    and :data:`~benchmarks.experiment.encoder_quality.QUALITY_COLUMNS`."""
     from algorithms.common.rae import load_or_train_rae
-    from benchmarks.encoder_quality import ProbeRecipe, cached_quality
-    from benchmarks.profiles import resolve_config
-    from benchmarks.store import file_sha256
-    from benchmarks.suites import get_suite
+    from benchmarks.experiment.encoder_quality import ProbeRecipe, cached_quality
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.experiment.store import file_sha256
+    from benchmarks.experiment.suites import get_suite
 
     suite = get_suite(suite_name)
     config = resolve_config(profile, domain=suite.domain)
@@ -237,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     from core.quiet import import_quietly
 
     import_quietly("pybullet")
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.encoders",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.experiment.encoders",
                                      description="How good each draw of a suite's shared encoder is: "
                                                  "reconstruction error and pose probes (no RL)")
     parser.add_argument("--suite", default="mismatch")

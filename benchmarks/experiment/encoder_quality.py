@@ -10,7 +10,7 @@ its route cannot be driven well whatever the reward. Two measures, on frames the
   relative to the route's direction, speed [m/s]); R^2 on held-out episodes (fitted on the others, the ridge
   penalty chosen per target on the fitting half).
 
-    python -m benchmarks.encoders results/mismatch/standard     # per cell: which draw and how good
+    python -m benchmarks.experiment.encoders results/mismatch/standard     # per cell: which draw and how good
 """
 
 from __future__ import annotations

@@ -3,10 +3,10 @@
 The tidy table has one row per (algorithm, condition, world) plus, per (algorithm, condition), one row per
 split (``world = "all <split>"``) and one aggregate row (``world = split = "all"``): mean Hausdorff
 distance [m] and its interquartile mean (IQM), each with a 95% bootstrap interval over seeds: every seed
-is first scored by its mean over its episodes on a world (:mod:`benchmarks.metrics`), and split rows are
+is first scored by its mean over its episodes on a world (:mod:`benchmarks.analysis.metrics`), and split rows are
 stratified over their worlds. ``n_seeds`` and ``n_episodes`` say how much data each row rests on.
 
-The summary also carries what each episode did (:mod:`benchmarks.behaviour`, from the cells' stored
+The summary also carries what each episode did (:mod:`benchmarks.analysis.behaviour`, from the cells' stored
 trajectories, so a redraw adds them to committed folders without training): ``progress_m``, ``completed``,
 ``parked``, ``cross_track_m``, ``ndtw`` and ``normalised_hausdorff``; ``behaviour.{csv,md}`` tables them
 per entry and split with the same seed-bootstrap intervals.
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.behaviour import (
+from benchmarks.analysis.behaviour import (
     BEHAVIOUR_COLUMNS,
     PARKED_PATH_M,
     PARKED_WINDOW_STEPS,
@@ -28,8 +28,8 @@ from benchmarks.behaviour import (
     normalised_column,
     normalised_score,
 )
-from benchmarks.metrics import SUMMARY_COLUMNS, summarise
-from benchmarks.store import EPISODE_COLUMNS, Layout, StoreError, verify_cell
+from benchmarks.analysis.metrics import SUMMARY_COLUMNS, summarise
+from benchmarks.experiment.store import EPISODE_COLUMNS, Layout, StoreError, verify_cell
 from core.atomic import atomic_write_text
 
 TABLE_COLUMNS = ("algorithm", "condition", "world", "split", *SUMMARY_COLUMNS)
@@ -39,7 +39,7 @@ def collect_summary(layout: Layout) -> pd.DataFrame:
     """Concatenate ``runs/*/episodes.csv`` of every finished cell (one row per cell x world x episode), with
     the behaviour columns (:func:`with_behaviour`) after the episode columns.
 
-    Every cell is verified first (:func:`benchmarks.store.verify_cell`): a damaged one raises
+    Every cell is verified first (:func:`benchmarks.experiment.store.verify_cell`): a damaged one raises
     :class:`StoreError` naming it, so a summary never silently loses or mangles rows.
     """
     cells = layout.finished_cells()
@@ -172,7 +172,7 @@ def _stored_paths(summary: pd.DataFrame, layout: Layout) -> list[np.ndarray | No
 def _limits_or_empty(summary: pd.DataFrame, layout: Layout) -> dict[str, int]:
     """:func:`time_limits` of the folder's worlds with its ``eval.max_steps``; empty when a world is not
     registered (the tests' stand-ins: no time limit known, no parked flag)."""
-    from benchmarks.store import read_json
+    from benchmarks.experiment.store import read_json
     from envs.registry import UnknownWorldError
 
     record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
@@ -183,8 +183,8 @@ def _limits_or_empty(summary: pd.DataFrame, layout: Layout) -> dict[str, int]:
 
 
 def with_behaviour(summary: pd.DataFrame, layout: Layout) -> pd.DataFrame:
-    """``summary`` (episode rows with ``_cell``) plus :data:`benchmarks.behaviour.BEHAVIOUR_COLUMNS` from
-    the cells' trajectories and ``normalised_hausdorff`` (:func:`benchmarks.behaviour.normalised_score`:
+    """``summary`` (episode rows with ``_cell``) plus :data:`benchmarks.analysis.behaviour.BEHAVIOUR_COLUMNS` from
+    the cells' trajectories and ``normalised_hausdorff`` (:func:`benchmarks.analysis.behaviour.normalised_score`:
     NaN without ``oracle`` rows)."""
     frame = behaviour_frame(summary, _stored_paths(summary, layout), _expert_paths(layout),
                             _limits_or_empty(summary, layout))

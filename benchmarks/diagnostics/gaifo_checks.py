@@ -2,18 +2,18 @@
 on a fixed bank of rollouts after every round, further demonstrations (``gaifo.n_demos``), and the scale of
 the frame shift D's inputs are augmented by.
 
-- :func:`bank_reward_check`: D's per-episode return on :mod:`benchmarks.reward_bank`'s rollouts of every
+- :func:`bank_reward_check`: D's per-episode return on :mod:`benchmarks.diagnostics.reward_bank`'s rollouts of every
   training track (the road recipe: the expert from spawn seed 1000; the expert with steering noise of std
   0.5 / 1 / 2; the expert's path 1 m and 2 m to the left; parked after 25% and 50% of the route, about 20 m
-  and 40 m; holding the controls; random actions), scored as :func:`benchmarks.rewards.discriminator_run`
+  and 40 m; holding the controls; random actions), scored as :func:`benchmarks.diagnostics.rewards.discriminator_run`
   scores it (a crash's fixed-length absorbing tail included) and ranked against the true progress by
-  Kendall's tau (:func:`benchmarks.rewards.kendall_tau`). A D that ranks the bank wrongly is visible
+  Kendall's tau (:func:`benchmarks.diagnostics.rewards.kendall_tau`). A D that ranks the bank wrongly is visible
   before any policy is evaluated. Logged after every round as ``gaifo/bank_tau`` (mean over the tracks)
   and ``gaifo/bank_tau_<track>``; the cell's ``meta.json`` keeps them all (``reward_checks``).
 - :func:`gaifo_demo_paths`: the driver's demonstration of each training world plus ``gaifo.n_demos - 1``
   expert runs from further spawns of it (demo seed + k, no run-up), same camera, lossless at the policy's
   resolution.
-- ``python -m benchmarks.gaifo_checks --profile standard``: how far a 4 px shift moves the latent of each
+- ``python -m benchmarks.diagnostics.gaifo_checks --profile standard``: how far a 4 px shift moves the latent of each
   RAE draw, next to one control step of the expert's motion (:func:`algorithms.gaifo.augment.shift_vs_motion`).
 """
 
@@ -37,9 +37,9 @@ def track_slug(world_id: str) -> str:
 def bank_reward_check(config: Any, train_worlds: Sequence[str], encoder: Any, progress: bool = False
                       ) -> Callable[[Any], dict[str, float]]:
     """A reward check for :class:`algorithms.gaifo.train.GaifoTrainer` (and gaifo-sac's): the banks of
-    ``train_worlds`` (built once and cached, :func:`benchmarks.reward_bank.cached_bank`), their latents
+    ``train_worlds`` (built once and cached, :func:`benchmarks.diagnostics.reward_bank.cached_bank`), their latents
     encoded once here, scored by :func:`bank_scores` after every round."""
-    from benchmarks.reward_bank import cached_bank, recipe_for
+    from benchmarks.diagnostics.reward_bank import cached_bank, recipe_for
 
     banks = []
     for world in train_worlds:
@@ -54,7 +54,7 @@ def bank_scores(disc: Any, banks: Sequence[tuple[str, Any, dict[str, np.ndarray]
     progress), ``bank_expert_rank_<track>`` (the expert's rank by D's return, 1 = best) and ``bank_tau`` (the
     mean tau over the tracks). banks: (world id, Bank, rollout name -> latents float [N, L]) per track.
     disc: a DiscriminatorTrainer (``config``, ``reward(transitions)``)."""
-    from benchmarks.rewards import discriminator_run, kendall_tau
+    from benchmarks.diagnostics.rewards import discriminator_run, kendall_tau
 
     out: dict[str, float] = {}
     taus = []
@@ -95,11 +95,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Print (and with --out write) how far a shift moves the latent next to one control step of motion."""
     from algorithms.common.rae import load_or_train_rae
     from algorithms.gaifo.augment import shift_vs_motion
-    from benchmarks.profiles import get_profile, parse_set, resolve_config
+    from benchmarks.experiment.profiles import get_profile, parse_set, resolve_config
     from core.atomic import write_json
     from envs.demos import cached_demo, load_demo
 
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.gaifo_checks", description=main.__doc__)
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.diagnostics.gaifo_checks", description=main.__doc__)
     parser.add_argument("--profile", default="standard")
     parser.add_argument("--worlds", default="voila/Road-01-v0,voila/Road-02-v0")
     parser.add_argument("--rae-seeds", default="0", help="comma-separated RAE draws (rae_seed + s)")

@@ -1,16 +1,16 @@
-"""Paper-style figures from computed numbers (matplotlib, Agg), and ``python -m benchmarks.figures DIR``.
+"""Paper-style figures from computed numbers (matplotlib, Agg), and ``python -m benchmarks.analysis.figures DIR``.
 
 Each plot function takes numbers and returns a ``Figure`` (rliable's style); :func:`draw_suite_report` reads a results
 folder, rebuilds ``summary.csv`` and the tables, and saves every figure, without training anything.
 
-Error bars are 95% bootstrap intervals over seeds (:mod:`benchmarks.metrics`), not over episodes.
+Error bars are 95% bootstrap intervals over seeds (:mod:`benchmarks.analysis.metrics`), not over episodes.
 
 - :func:`track_bars`: per-world bars of mean Hausdorff distance with 95% intervals, one panel per
   condition, training worlds marked (Karnan et al. 2022, Fig. 4a/4b: VOILA vs GAIfO with/without mismatch).
 - :func:`trajectory_overlay`: top-down paths, expert black, VOILA green, VOILA-lidar red (Fig. 1).
 - :func:`learning_curves`: training return against environment steps per algorithm (from the cells' CSV logs).
-- :func:`budget_curves`: Hausdorff against the training budget (``python -m benchmarks.budget``).
-- :func:`height_sweep`: Hausdorff and reward diagnostics against the camera-height gap (``benchmarks.heights``).
+- :func:`budget_curves`: Hausdorff against the training budget (``python -m benchmarks.runner.budget``).
+- :func:`height_sweep`: Hausdorff and reward diagnostics against the camera-height gap (``benchmarks.diagnostics.heights``).
 """
 
 from __future__ import annotations
@@ -28,10 +28,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from benchmarks.encoders import cell_encoders, write_encoders  # noqa: E402
-from benchmarks.store import Layout, StoreError, read_json  # noqa: E402
-from benchmarks.suites import Cell  # noqa: E402
-from benchmarks.tables import (  # noqa: E402
+from benchmarks.analysis.tables import (  # noqa: E402
     BEHAVIOUR_LABELS,
     BEHAVIOUR_METRICS,
     behaviour_table,
@@ -49,6 +46,9 @@ from benchmarks.tables import (  # noqa: E402
     write_summary,
     write_tables,
 )
+from benchmarks.experiment.encoders import cell_encoders, write_encoders  # noqa: E402
+from benchmarks.experiment.store import Layout, StoreError, read_json  # noqa: E402
+from benchmarks.experiment.suites import Cell  # noqa: E402
 from core.atomic import atomic_path  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
@@ -234,7 +234,7 @@ def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figu
     """Hausdorff distance against the training budget (log x), one panel per domain.
 
     table: rows ``domain, algorithm, condition, budget_steps, mean_m, ci_low_m, ci_high_m`` (mean over seeds
-    and the domain's training worlds, 95% bootstrap interval over seeds: :func:`benchmarks.budget.curve_table`).
+    and the domain's training worlds, 95% bootstrap interval over seeds: :func:`benchmarks.analysis.curves.curve_table`).
     ``budget_steps`` is in SAC steps (GAIfO trains ten times as many PPO steps at each); rows at budget 0
     (untrained references) are drawn as horizontal dashes. flatten_steps: marked with a vertical line.
     """
@@ -331,7 +331,7 @@ def difference_forest(differences: pd.DataFrame) -> Figure:
     over seeds, coloured by verdict (green: better, red: worse, grey: not distinguishable), grouped by
     where (split or world) and condition, a line at 0.
 
-    differences: rows of :func:`benchmarks.differences.learner_differences` plus a ``panel`` column."""
+    differences: rows of :func:`benchmarks.analysis.differences.learner_differences` plus a ``panel`` column."""
     if differences.empty:
         raise ValueError("difference_forest: no differences")
     panels = list(dict.fromkeys(differences["panel"]))
@@ -471,10 +471,10 @@ def split_bars(table: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = 
 
 
 def behaviour_bars(behaviour: pd.DataFrame, entries: Sequence[tuple[str, str]] | None = None) -> Figure:
-    """What the policies did, one panel per metric of :data:`benchmarks.tables.BEHAVIOUR_METRICS` present:
+    """What the policies did, one panel per metric of :data:`benchmarks.analysis.tables.BEHAVIOUR_METRICS` present:
     per split, one bar per entry with its 95% interval over seeds (hatched = matched, as :func:`entry_bars`).
 
-    behaviour: :func:`benchmarks.tables.behaviour_table` rows (the ``split = "all"`` rows are left out)."""
+    behaviour: :func:`benchmarks.analysis.tables.behaviour_table` rows (the ``split = "all"`` rows are left out)."""
     rows = behaviour[behaviour["split"].isin(list(SPLIT_NAMES))]
     metrics = [m for m in BEHAVIOUR_METRICS if m in rows.columns and rows[m].notna().any()]
     if rows.empty or not metrics:
@@ -588,7 +588,7 @@ def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.figures",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.analysis.figures",
                                      description="Redraw summary, tables and figures of a results folder "
                                                  "(RESULTS/<suite>/<profile>) without training.")
     parser.add_argument("dir", type=Path, help="a results folder, e.g. results/mismatch/quick")

@@ -1,6 +1,6 @@
 """A suite's report steps: what the driver draws once the cells are in, named by the suite as data.
 
-A :class:`~benchmarks.suites.Suite` lists step names (``report_steps``); :func:`run_report_steps` runs them
+A :class:`~benchmarks.experiment.suites.Suite` lists step names (``report_steps``); :func:`run_report_steps` runs them
 in order on the results folder. Keeping the functions here, not in the suite, lets a suite stay plain data
 that post-processing (figures, tables, height diagnostics) may import without importing itself back.
 """
@@ -16,13 +16,15 @@ ReportStep = Callable[[Path, Any, bool], list[Path]]
 
 
 def _suite_figures(root: Path, suite: Any, progress: bool) -> list[Path]:
-    from benchmarks.figures import draw_suite_report
+    from benchmarks.analysis.figures import draw_suite_report
 
     return draw_suite_report(root, suite.figure_algorithms)
 
 
 def _height_diagnostics(root: Path, suite: Any, progress: bool) -> list[Path]:
-    from benchmarks.heights import draw_height_report  # imports the VOILA reward: only when a sweep is drawn
+    from benchmarks.diagnostics.heights import (
+        draw_height_report,  # imports the VOILA reward: only when a sweep is drawn
+    )
 
     return draw_height_report(root, diagnose=True, progress=progress)
 

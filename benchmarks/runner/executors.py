@@ -1,4 +1,4 @@
-"""Executors: send :class:`~benchmarks.cells.CellTask` s to workers, hand back results as they finish.
+"""Executors: send :class:`~benchmarks.runner.cells.CellTask` s to workers, hand back results as they finish.
 
 - ``local``: one process per worker (``--workers N``, default the core count). ``N == 1`` runs cells in
   this process. Workers are *spawned*, not forked: the parent has already run torch (the shared RAE) and
@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import TypeVar
 
-from benchmarks.cells import CellResult, CellTask, run_cell
+from benchmarks.runner.cells import CellResult, CellTask, run_cell
 
 BACKENDS = ("local", "ray")
 T = TypeVar("T")

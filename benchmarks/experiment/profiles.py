@@ -1,7 +1,7 @@
 """Profiles scale budgets and the evaluation protocol, never the method: ``smoke``, ``quick``, ``standard``
 (the paired protocol), ``standard-v1`` (the protocol of the first reruns) and ``paper``.
 
-Profiles that make claims (``quick``, ``paper``) run at least 5 seeds (:data:`benchmarks.claims.MIN_SEEDS`);
+Profiles that make claims (``quick``, ``paper``) run at least 5 seeds (:data:`benchmarks.analysis.claims.MIN_SEEDS`);
 ``smoke`` runs 1 and its claims say "too few seeds". The controls (``survival``, ``voila-shuffled``) use
 the ``voila.*`` budget: same trainer, same steps.
 
@@ -16,7 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from benchmarks.config import ExperimentConfig
+from benchmarks.experiment.config import ExperimentConfig
 from core.config import parse_overrides
 
 GAIFO_STEPS_PER_VOILA_STEP = 10
@@ -66,7 +66,7 @@ SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing"
 # core (two renders, XFeat against 3 demo frames, one SAC gradient step per env step), so 4000 steps is
 # ~6-7 min per cell; on Road-01 returns were still rising at 4000 steps (episodes.csv: mean return -3.8 in
 # the first 500 steps, 9.4 at 2500-3000; expert ~31). GAIfO keeps 10x the steps (40k PPO steps, ~6 min).
-# Evaluation: 3 episodes per world. Seeds: 5, the fewest benchmarks.claims gives a verdict on (claims are
+# Evaluation: 3 episodes per world. Seeds: 5, the fewest benchmarks.analysis.claims gives a verdict on (claims are
 # judged over seeds; at 3 seeds they print "too few seeds"). With the controls (run
 # like VOILA at VOILA's budget) `mismatch` is 40 learned cells + references, about 2.5-3 h with --workers 2
 # (at 3 seeds and without controls it was 12 cells in ~50 min: results/REPORT.md); `hallway` 35 cells.
@@ -95,7 +95,7 @@ PAPER = Profile("paper", "the paper's budgets: 100k SAC / 1M PPO steps, 5 seeds,
 
 # `standard-v1`: the protocol of the results made before the oracle and the paired protocol existed (kept
 # so their folders, results/<suite>/standard-v1/, still resume and redraw). Its budget was chosen from
-# VOILA's road learning curves (`python -m benchmarks.budget --profile quick --seeds 2 --steps
+# VOILA's road learning curves (`python -m benchmarks.runner.budget --profile quick --seeds 2 --steps
 # 1000,2000,4000,8000 --domains road`, results/budget-curves/quick/) as the smaller of where VOILA's curve
 # flattens (4000: matched 56.0 / 62.4 / 21.2 / 26.6 m at 1000-8000 steps, 2 seeds) and the largest budget whose
 # `mismatch` suite runs in <= 2 hours on 2 cores (6000): 4000 SAC / 40,000 PPO steps, the quick profile's.
@@ -116,7 +116,7 @@ STANDARD_V1 = Profile("standard-v1", "the first rerun protocol: VOILA's road cur
 STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": STANDARD_FLATTENS_AT_STEPS}
 """VOILA's (SAC) budget per domain in ``standard``; GAIfO's is ten times."""
 STANDARD_BUDGET_RULE = ("the oracle curves are not run yet: both domains keep VOILA's road-curve budget (4000 SAC "
-                        "steps) until `python -m benchmarks.budget` with the oracle entries sizes them; at 4000 the "
+                        "steps) until `python -m benchmarks.runner.budget` with the oracle entries sizes them; at 4000 the "
                         "SAC oracle does not reach the expert (2-65 m over 2 seeds, it parks on the true reward "
                         "too; results/oracle-sac-probe/), so the SAC settings are examined before sizing on it")
 """Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
@@ -141,7 +141,7 @@ def get_profile(name: str) -> Profile:
 
 
 def parse_set(items: list[str] | None) -> dict[str, str]:
-    """``--set`` items of ``benchmarks.run`` (dotted keys into ExperimentConfig) -> {key: value}."""
+    """``--set`` items of ``benchmarks.runner.driver`` (dotted keys into ExperimentConfig) -> {key: value}."""
     return parse_overrides(items, example="voila.total_steps=20000")
 
 
