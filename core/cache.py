@@ -14,7 +14,7 @@ def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
     if cache_dir is not None:
         return Path(cache_dir)
     env = os.environ.get("VOILA_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "voila-bench"  # same default as envs.demos
+    return Path(env) if env else Path.home() / ".cache" / "voila-bench"  # an empty VOILA_CACHE counts as unset
 
 
 def content_key(payload: Any, *blobs: bytes, length: int = 16) -> str:

@@ -21,7 +21,7 @@ import gymnasium
 import numpy as np
 
 from core.atomic import atomic_path, atomic_write_text
-from core.cache import file_sha256
+from core.cache import cache_root, file_sha256
 from envs import registry
 from envs.experts import run_reference
 
@@ -216,8 +216,7 @@ def code_version() -> str:
 
 
 def demo_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:
-    root = Path(cache_dir) if cache_dir is not None else Path(
-        os.environ.get("VOILA_CACHE", Path.home() / ".cache" / "voila-bench")) / "demos"
+    root = cache_root(cache_dir) / "demos"
     root.mkdir(parents=True, exist_ok=True)
     return root
 

@@ -83,7 +83,7 @@ def parse_rig(text: str, world_id: str) -> Any:
 
 
 @dataclasses.dataclass
-class Demo:
+class DiagnosticDemo:
     """frames uint8 [N, H, W, 3] from the demonstrator rig; poses float64 [N, 3] (None for a user's video
     without a sidecar); source for messages; frames_per_step demo frames per imitator control step."""
 
@@ -94,7 +94,7 @@ class Demo:
 
 
 def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int, frames_per_step: int = 1,
-                       run_up_m: float = 0.0) -> Demo:
+                       run_up_m: float = 0.0) -> DiagnosticDemo:
     """The demonstration with its poses, through the same video path training uses (envs.demos); pass the
     run's ``demo.frames_per_step`` and ``demo.run_up_m`` to get the demo the benchmark trains on."""
     from envs import demos
@@ -106,10 +106,10 @@ def record_expert_demo(world_id: str, rig: Any, resolution_px: int, seed: int, f
         raise SystemExit(
             f"{path}: no pose sidecar {demos.sidecar_path(path)}; delete the video to re-record it"
         )
-    return Demo(np.asarray(demo.frames), np.asarray(demo.poses, np.float64), str(path), frames_per_step)
+    return DiagnosticDemo(np.asarray(demo.frames), np.asarray(demo.poses, np.float64), str(path), frames_per_step)
 
 
-def load_user_demo(path: Path, resolution_px: int) -> Demo:
+def load_user_demo(path: Path, resolution_px: int) -> DiagnosticDemo:
     """A demonstration video given by the user (``--demo``): frames, and poses if it has a pose sidecar.
 
     Runs the content checks of :mod:`envs.demos` where it has them (``check_demo``), else load_demo's own.
@@ -122,7 +122,7 @@ def load_user_demo(path: Path, resolution_px: int) -> Demo:
         check(demo, path)
     k = int(demo.meta.get("frames_per_step", 1))
     poses = None if demo.poses is None else np.asarray(demo.poses, np.float64)
-    return Demo(np.asarray(demo.frames), poses, str(path), k)
+    return DiagnosticDemo(np.asarray(demo.frames), poses, str(path), k)
 
 
 def nearest_demo_frame(demo_poses: np.ndarray, pose: np.ndarray) -> int:

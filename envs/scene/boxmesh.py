@@ -1,8 +1,8 @@
 """Boxes as tiled meshes: every face shows its whole texture, split into tiles no longer than a limit.
 
 pybullet's own box maps one small cell of a texture atlas per face, so textured boxes are meshes (as in
-``envs.hallway.meshes``: six faces, UVs over the full image, upright seen from outside). Here each face is
-also cut into a grid of tiles whose edges are at most ``max_edge_m`` long, the UVs interpolated across
+the hallway's, which use one tile per face: six faces, UVs over the full image, upright seen from outside). Each face can
+also be cut into a grid of tiles whose edges are at most ``max_edge_m`` long, the UVs interpolated across
 the grid. TinyRenderer tests every pixel of a triangle's screen bounding box, and a long thin face (a
 60 m lawn, a 40 m curb or lane line) seen in perspective has a bounding box of half the frame around a
 sliver of pixels; shorter tiles cut that waste, while each extra triangle costs its vertex work
@@ -25,7 +25,6 @@ from envs.scene import builder, textures
 # (bottom-left, bottom-right, top-right, top-left) UVs of a face seen from outside. TinyRenderer samples
 # u right-to-left and v bottom-to-top relative to the PNG rows; this order shows the image upright. The
 # half-texel inset keeps edge lookups inside the image (at exactly 0/1 TinyRenderer drew a white seam).
-# Same values as envs.hallway.meshes, so a box looks the same built either way.
 _INSET = 0.004
 FACE_UVS = np.array([(1.0 - _INSET, _INSET), (_INSET, _INSET), (_INSET, 1.0 - _INSET), (1.0 - _INSET, 1.0 - _INSET)])
 

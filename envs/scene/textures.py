@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
-import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import cv2
 import numpy as np
 
 from core.atomic import atomic_path
+from core.cache import cache_root
 
 GENERATORS: dict[str, Callable[[np.random.Generator, int], np.ndarray]] = {}
 
@@ -44,8 +44,7 @@ def register(kind: str):
 
 def cache_dir() -> Path:
     """Where rendered textures live: ``$VOILA_CACHE/textures`` (default ``~/.cache/voila-bench``)."""
-    root = Path(os.environ.get("VOILA_CACHE", Path.home() / ".cache" / "voila-bench"))
-    path = root / "textures"
+    path = cache_root() / "textures"
     path.mkdir(parents=True, exist_ok=True)
     return path
 

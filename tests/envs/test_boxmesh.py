@@ -19,15 +19,22 @@ def _winding_signs(mesh):
     return np.sign(np.einsum("ij,ij->i", winding, normals[corners[:, 0]]))
 
 
-def test_untiled_box_is_main_s_box_mesh():
-    """Without tiling: main's triangles (corners and UVs, in the same winding), so the picture is main's."""
-    from envs.hallway import meshes
-
-    vertices, normals, uvs, indices = boxmesh.box_mesh((2.0, 0.5, 0.3))
-    ref_vertices, ref_normals, ref_uvs, ref_indices = (np.asarray(a) for a in meshes.box_mesh(2.0, 0.5, 0.3))
-    np.testing.assert_allclose(_triangles(vertices, indices), _triangles(ref_vertices, ref_indices))
-    np.testing.assert_allclose(_triangles(uvs, indices), _triangles(ref_uvs, ref_indices))
-    np.testing.assert_allclose(_triangles(normals, indices), _triangles(ref_normals, ref_indices))
+def test_untiled_box_is_six_whole_image_faces():
+    """Without tiling: two triangles per face, wound outward, each face's UVs the whole (inset) image, so a
+    hallway wall shows its whole texture upright (the +x face written out by hand)."""
+    hx, hy, hz = 2.0, 0.5, 0.3
+    vertices, normals, uvs, indices = boxmesh.box_mesh((hx, hy, hz))
+    assert vertices.shape == (24, 3) and len(indices) == 36
+    lo, hi = 0.004, 0.996
+    np.testing.assert_allclose(_triangles(vertices, indices)[:2], [
+        [(hx, hy, -hz), (hx, -hy, hz), (hx, -hy, -hz)],
+        [(hx, hy, -hz), (hx, hy, hz), (hx, -hy, hz)]])
+    np.testing.assert_allclose(_triangles(uvs, indices)[:2], [[(hi, lo), (lo, hi), (lo, lo)], [(hi, lo), (hi, hi), (lo, hi)]])
+    np.testing.assert_allclose(normals[:4], [(1.0, 0.0, 0.0)] * 4)
+    for face in range(6):
+        face_uvs = uvs[4 * face: 4 * face + 4]
+        np.testing.assert_allclose(sorted(map(tuple, face_uvs)), [(lo, lo), (lo, hi), (hi, lo), (hi, hi)])
+    assert set(_winding_signs((vertices, normals, uvs, indices))) == {1.0}
 
 
 def test_tiles_cover_the_box_with_short_edges_and_outward_winding():
@@ -40,7 +47,7 @@ def test_tiles_cover_the_box_with_short_edges_and_outward_winding():
     edges = np.linalg.norm(tris - np.roll(tris, 1, axis=1), axis=2)
     assert edges.max() <= 0.7 * np.sqrt(2) + 1e-9  # quad sides <= 0.7 m, diagonals <= sqrt(2) of that
     assert np.allclose(np.abs(vertices / half).max(axis=1), 1.0)  # every vertex on the surface
-    # every tile wound like main's untiled faces (all one way round, the side TinyRenderer draws)
+    # every tile wound like the untiled faces (all outward, the side TinyRenderer draws)
     reference = set(_winding_signs(boxmesh.box_mesh(half)))
     assert len(reference) == 1 and set(_winding_signs((vertices, normals, uvs, indices))) == reference
     assert uvs.min() == pytest.approx(0.004) and uvs.max() == pytest.approx(0.996)
