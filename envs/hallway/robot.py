@@ -86,6 +86,9 @@ class FootprintCollider:
         self._box_u = np.stack([np.cos(yaw), np.sin(yaw)], axis=1)  # [B, 2] first axis
         self._box_v = np.stack([-np.sin(yaw), np.cos(yaw)], axis=1)  # [B, 2] second axis
         self._box_r = np.linalg.norm(self._box_e, axis=1)
+        # a box's own half extent on its own two axes does not depend on the robot: once per floor
+        self._box_r_on_u = self._half_extent_on(self._box_u)  # [B]
+        self._box_r_on_v = self._half_extent_on(self._box_v)  # [B]
         self._circ_c = np.array([p.position_m[:2] for p in circles], np.float64).reshape(-1, 2)
         self._circ_r = np.array([p.size_m[0] for p in circles], np.float64)
         self._robot_r = math.hypot(config.half_length_m, config.half_width_m)
@@ -120,36 +123,72 @@ class FootprintCollider:
     def collides(self, pose: np.ndarray) -> bool:
         return bool(self.hits(pose))
 
+    def _half_extent_on(self, axis: np.ndarray) -> np.ndarray:
+        """Each box's half extent projected on its own ``axis`` float [B, 2] -> float [B]."""
+        e, bu, bv = self._box_e, self._box_u, self._box_v
+        return (e[:, 0] * np.abs(_dot(axis, bu))
+                + e[:, 1] * np.abs(_dot(axis, bv)))
+
     def collides_many(self, poses: np.ndarray) -> np.ndarray:
-        """Vectorised :meth:`collides`: poses float [N, 3] -> bool [N]."""
+        """Vectorised :meth:`collides`: poses float [N, 3] -> bool [N].
+
+        Separating-axis test of every (pose, nearby box) pair on the four axes (the robot's two, the
+        box's two). Each projection is formed once and shared by the axes that need it (a dot product
+        of 2-vectors, x0 * y0 + x1 * y1, is the same number whichever vector is the axis), so the
+        verdicts are those of the test written axis by axis, with a fraction of its array passes.
+        """
         poses = np.asarray(poses, np.float64).reshape(-1, 3)
         a, b = self.config.half_length_m, self.config.half_width_m
-        ru = np.stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])], axis=1)[:, None, :]  # [N, 1, 2]
-        rv = np.stack([-np.sin(poses[:, 2]), np.cos(poses[:, 2])], axis=1)[:, None, :]
+        cos, sin = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        ru = np.stack([cos, sin], axis=1)[:, None, :]  # [N, 1, 2]
+        rv = np.stack([-sin, cos], axis=1)[:, None, :]
         hit = np.zeros(len(poses), bool)
         # broad phase: only prims that can reach the bounding circle of all poses
         centre = poses[:, :2].mean(axis=0)
-        reach = float(np.linalg.norm(poses[:, :2] - centre, axis=1).max()) + self._robot_r
-        boxes = np.flatnonzero(np.linalg.norm(self._box_c - centre, axis=1) <= reach + self._box_r)
-        circles = np.flatnonzero(np.linalg.norm(self._circ_c - centre, axis=1) <= reach + self._circ_r)
+        reach = float(_norm(poses[:, :2] - centre).max()) + self._robot_r
+        boxes = np.flatnonzero(_norm(self._box_c - centre) <= reach + self._box_r)
+        circles = np.flatnonzero(_norm(self._circ_c - centre) <= reach + self._circ_r)
         if len(boxes):
-            d = self._box_c[boxes][None] - poses[:, None, :2]  # [N, B, 2]
-            e = self._box_e[boxes]
-            bu, bv = self._box_u[boxes][None], self._box_v[boxes][None]
-            separated = np.zeros(d.shape[:2], bool)
-            for axis in (ru, rv, bu, bv):
-                axis = np.broadcast_to(axis, d.shape)
-                r_robot = a * np.abs(np.sum(axis * ru, axis=2)) + b * np.abs(np.sum(axis * rv, axis=2))
-                r_box = (e[None, :, 0] * np.abs(np.sum(axis * bu, axis=2))
-                         + e[None, :, 1] * np.abs(np.sum(axis * bv, axis=2)))
-                separated |= np.abs(np.sum(d * axis, axis=2)) > r_robot + r_box
-            hit |= (~separated).any(axis=1)
+            hit |= self._boxes_hit(poses, ru, rv, boxes)
         if len(circles):
             d = self._circ_c[circles][None] - poses[:, None, :2]  # [N, C, 2]
-            local = np.stack([np.sum(d * ru, axis=2), np.sum(d * rv, axis=2)], axis=2)
+            local = np.stack([_dot(d, ru), _dot(d, rv)], axis=2)
             clamped = np.clip(local, [-a, -b], [a, b])
-            hit |= (np.linalg.norm(local - clamped, axis=2) < self._circ_r[circles][None]).any(axis=1)
+            hit |= (_norm(local - clamped) < self._circ_r[circles][None]).any(axis=1)
         return hit
+
+    def _boxes_hit(self, poses: np.ndarray, ru: np.ndarray, rv: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+        """Whether each pose overlaps any of ``boxes`` (int [B] indices): poses float [N, 3], robot axes
+        ru, rv float [N, 1, 2] -> bool [N]."""
+        a, b = self.config.half_length_m, self.config.half_width_m
+        d = self._box_c[boxes][None] - poses[:, None, :2]  # [N, B, 2]
+        e = self._box_e[boxes][None]  # [1, B, 2]
+        bu, bv = self._box_u[boxes][None], self._box_v[boxes][None]  # [1, B, 2]
+        uu, uv, vu, vv = _dot(ru, bu), _dot(ru, bv), _dot(rv, bu), _dot(rv, bv)  # robot axis . box axis [N, B]
+        ru_ru, ru_rv, rv_rv = _dot(ru, ru), _dot(ru, rv), _dot(rv, rv)  # [N, 1]
+        # on each axis: |centre distance| > robot's half extent + box's half extent means separated
+        separated = np.abs(_dot(d, ru)) > (a * np.abs(ru_ru) + b * np.abs(ru_rv)) + (
+            e[..., 0] * np.abs(uu) + e[..., 1] * np.abs(uv))
+        separated |= np.abs(_dot(d, rv)) > (a * np.abs(ru_rv) + b * np.abs(rv_rv)) + (
+            e[..., 0] * np.abs(vu) + e[..., 1] * np.abs(vv))
+        separated |= np.abs(_dot(d, bu)) > (a * np.abs(uu) + b * np.abs(vu)) + self._box_r_on_u[boxes][None]
+        separated |= np.abs(_dot(d, bv)) > (a * np.abs(uv) + b * np.abs(vv)) + self._box_r_on_v[boxes][None]
+        return (~separated).any(axis=1)
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Dot products of 2-vectors along the last axis, broadcast: float [..., 2] x [..., 2] -> float [...].
+
+    x0 * y0 + x1 * y1 is the value ``np.sum(x * y, axis=-1)`` gives for two terms, without the
+    temporary product array or the reduction's call overhead.
+    """
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1]
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    """Lengths of 2-vectors along the last axis: float [..., 2] -> float [...], the value of
+    ``np.linalg.norm(x, axis=-1)`` (the square root of the same two-term sum)."""
+    return np.sqrt(_dot(x, x))
 
 
 def move(pose: np.ndarray, v_mps: float, omega_radps: float, dt_s: float, collider: FootprintCollider
