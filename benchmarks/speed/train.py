@@ -22,7 +22,9 @@ Baselines, both with the VOILA trainer's SAC settings (VoilaConfig defaults: 3 x
 Prints the per-step cost breakdown in CPU ms of this process (equal to wall ms on an idle core; on a
 shared machine it leaves out the waiting for a core): sim + render, reward, encode, SAC gradient step,
 episode resets (the env's reset and the reward's search over the whole demonstration, spread over the
-run's steps) and the rest (SAC acting and storing, wrappers, logging, checkpoints), for budget sizing;
+run's steps), the scene build (an env's first reset loads its pybullet scene: once per run, spread over its
+steps; plain SAC's run pays it too) and the rest (SAC acting and storing, wrappers, logging, building the
+env and the reward, the final save), for budget sizing;
 then, last, the ratios. ``--json`` prints one JSON object instead (keys ``steps_per_s``, ``ratio_vs_same_env``, ``ratio_vs_dummy_env``, ``per_step_ms``,
 ``loadavg_1min``, ``sac_gradient`` (the gradient step's FLOP counted from the network shapes, the rate it
 achieves and that of the same products as plain ``torch.mm`` on this core: :mod:`benchmarks.speed.sac_flops`),
@@ -173,7 +175,9 @@ def main(argv: list[str]) -> int:
     env = gymnasium.make(args.world, rig=rig, resolution=encoder.resolution_px,
                          reward_resolution=config.reward.resolution_px)
     rng = np.random.default_rng(0)
-    obs, info = env.reset(seed=0)
+    c0 = time.process_time()
+    obs, info = env.reset(seed=0)  # an env's first reset also builds its pybullet scene (once per run)
+    first_reset_ms = 1000 * (time.process_time() - c0)
     frames, reward_frames = [obs], [info.get("reward_frame", obs)]
     t0 = time.process_time()
     n_env = 100
@@ -238,7 +242,9 @@ def main(argv: list[str]) -> int:
     step_ms = 1000 * (total_cpu_s - args.learning_starts * (env_ms + reward_ms + encode_ms) / 1000) / args.steps
     # episode starts, spread over the run's steps (random-action episodes are short: resets are frequent)
     reset_ms = (n_episodes + 1) / config.total_steps * (env_reset_ms + reward_reset_ms)
-    rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms + reset_ms)
+    # the trainer's env builds its scene at its first reset, as every fresh env does (plain SAC's too)
+    build_ms = max(0.0, first_reset_ms - env_reset_ms) / config.total_steps
+    rest_ms = step_ms - (env_ms + reward_ms + encode_ms + grad_ms + reset_ms + build_ms)
 
     same_env_sps = config.total_steps / same_env_total_s
     voila_whole_sps = config.total_steps / total_s
@@ -261,8 +267,10 @@ def main(argv: list[str]) -> int:
             "ratio_vs_same_env": ratio_same, "ratio_vs_same_env_cpu": ratio_same_cpu,
             "ratio_vs_dummy_env": ratio_dummy, "target_ratio_vs_same_env": 1.25,
             "per_step_ms": {"sim_render": env_ms, "reward": reward_ms, "encode": encode_ms,
-                            "sac_gradient": grad_ms, "episode_resets": reset_ms, "rest": rest_ms},
+                            "sac_gradient": grad_ms, "episode_resets": reset_ms, "scene_build": build_ms,
+                            "rest": rest_ms},
             "per_reset_ms": {"env": env_reset_ms, "reward_full_search": reward_reset_ms},
+            "scene_build_ms": first_reset_ms - env_reset_ms,
             "sac_gradient": limit,
             "voila_episodes": n_episodes + 1,
             "rae": {"arch": rae_config.arch, "resolution_px": rae_config.resolution_px,
@@ -280,6 +288,7 @@ def main(argv: list[str]) -> int:
         (f"encode ({rae_config.arch} {rae_config.resolution_px}px)", encode_ms),
         ("SAC gradient step", grad_ms),
         (f"episode resets ({n_episodes + 1} in {config.total_steps} steps)", reset_ms),
+        ("scene build (first reset, once per run)", build_ms),
         ("rest (wrappers, logging, SAC act/store)", rest_ms),
         ("VOILA trainer step, total (learning phase)", step_ms),
         ("plain SAC step on dummy env", 1000 / sac_cpu_sps),
