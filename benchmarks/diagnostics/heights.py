@@ -34,6 +34,7 @@ from benchmarks.analysis.metrics import summarise
 from benchmarks.experiment.config import ExperimentConfig
 from benchmarks.experiment.store import Layout, StoreError, read_json
 from benchmarks.experiment.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_height_m, height_condition
+from benchmarks.experiment.world_versions import LEGACY_WORLDS_CODE, world_version
 from core.atomic import atomic_write_text, write_json
 
 IMITATOR_HEIGHT_M = 1.2
@@ -65,25 +66,34 @@ def diagnose_height(world_id: str, height_m: float, config: ExperimentConfig, pr
     return result
 
 
+def saved_world_version(saved: dict[str, Any]) -> int | None:
+    """The world version a saved diagnosis was made on: its ``world_version``, or for one saved before
+    versions were declared, the version its ``worlds_code`` hash maps to; None when neither says."""
+    if "world_version" in saved:
+        return int(saved["world_version"])
+    return LEGACY_WORLDS_CODE.get(saved.get("worlds_code"))
+
+
 def run_diagnostics(root: Path, config: ExperimentConfig, heights: Sequence[float] = HEIGHT_SWEEP_M,
                     worlds: Sequence[str] = ROAD_TRAIN, progress: bool = True, say=print) -> pd.DataFrame:
-    """Diagnose every (height, world) not yet saved under ``root/diagnostics/`` with the current worlds
-    (``worlds_code``, the envs package's hash: a saved one from other world code, e.g. the road under its former
-    spawn law, is diagnosed again); returns all as a frame."""
+    """Diagnose every (height, world) not yet saved under ``root/diagnostics/`` on the world's declared
+    version (its id's ``-vN``: a diagnosis saved on another version, e.g. the road under a former spawn law,
+    is diagnosed again; an edit of the envs code that changes no world reuses it); returns all as a frame."""
     from envs.demos import code_version
 
     folder = Path(root) / "diagnostics"
     folder.mkdir(parents=True, exist_ok=True)
-    worlds_code = code_version()
     rows = []
     for height in heights:
         for world in worlds:
             path = folder / f"{height_condition(height)}__{world.replace('/', '_')}.json"
             saved = read_json(path, fix="delete it to diagnose again") if path.is_file() else None
-            if saved is None or saved.get("worlds_code") != worlds_code:
-                why = "" if saved is None else f" again (saved with world code {saved.get('worlds_code')})"
+            version = world_version(world)
+            if saved is None or saved_world_version(saved) != version:
+                why = "" if saved is None else f" again (saved on world version {saved_world_version(saved)})"
                 say(f"diagnosing {world} from a {height:.1f} m camera{why}")
-                saved = {**diagnose_height(world, height, config, progress=progress), "worlds_code": worlds_code}
+                saved = {**diagnose_height(world, height, config, progress=progress), "world_version": version,
+                         "worlds_code": code_version()}  # the hash for the record only
                 write_json(path, saved)
             rows.append(saved)
     table = pd.DataFrame(rows)

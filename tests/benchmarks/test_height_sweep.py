@@ -230,7 +230,6 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
     computed) and draw figures/reward_by_height.png; without ``--profile`` a missing folder is one line."""
     from benchmarks.experiment.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, height_condition
     from core.atomic import write_json
-    from envs.demos import code_version
 
     root = tmp_path / "height-sweep" / "standard"
     for k, height in enumerate(HEIGHT_SWEEP_M):
@@ -239,7 +238,7 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
                 "world": world, "height_m": height, "height_gap_m": round(height - 1.2, 6),
                 "tracking_accuracy": 1.0 - 0.2 * k, "retrieval_accuracy": 1.0 - 0.15 * k,
                 "alive_margin": 0.6 - 0.1 * k, "reward_beats_offset": max(0.5, 1.0 - 0.25 * k),
-                "worlds_code": code_version()})
+                "world_version": 0})
     assert heights.main([str(root), "--profile", "standard", "--quiet"]) == 0
     assert (root / "figures" / "reward_by_height.png").stat().st_size > 5000
     table = pd.read_csv(root / "diagnostics.csv")
@@ -250,11 +249,12 @@ def test_diagnostics_before_the_sweep_runs_reuse_saved_ones_and_draw_the_reward_
     assert "--profile" in capsys.readouterr().err
 
 
-def test_saved_diagnostics_from_other_world_code_are_diagnosed_again(tmp_path, monkeypatch):
-    """A diagnostics file made on other worlds (the road before its spawns changed) is not reused."""
+def test_saved_diagnostics_from_another_world_version_are_diagnosed_again(tmp_path, monkeypatch):
+    """A diagnosis saved on another declared version of the world (the road before its spawns changed) is
+    redone; one saved on the same version is reused, whatever the envs code's hash is now, and one saved
+    before versions were declared counts as the version its recorded hash maps to."""
     from benchmarks.experiment.profiles import resolve_config
     from core.atomic import write_json
-    from envs.demos import code_version
 
     calls = []
 
@@ -264,15 +264,17 @@ def test_saved_diagnostics_from_other_world_code_are_diagnosed_again(tmp_path, m
 
     monkeypatch.setattr(heights, "diagnose_height", fake)
     folder = tmp_path / "diagnostics"
-    current = {"world": "w", "height_m": 1.2, "height_gap_m": 0.0, "tracking_accuracy": 1.0,
-               "worlds_code": code_version()}
-    write_json(folder / "height-1.2m__w.json", current)
-    write_json(folder / "height-2.0m__w.json", {**current, "height_m": 2.0, "worlds_code": "0ld"})
-    write_json(folder / "height-2.8m__w.json", {k: v for k, v in current.items() if k != "worlds_code"})
+    current = {"world": "x/W-v0", "height_m": 1.2, "height_gap_m": 0.0, "tracking_accuracy": 1.0,
+               "world_version": 0, "worlds_code": "an-older-hash"}
+    write_json(folder / "height-1.2m__x_W-v0.json", current)
+    write_json(folder / "height-2.0m__x_W-v0.json", {**current, "height_m": 2.0, "world_version": 1})
+    unversioned = {k: v for k, v in current.items() if k != "world_version"}
+    write_json(folder / "height-2.8m__x_W-v0.json", {**unversioned, "height_m": 2.8})
+    write_json(folder / "height-3.6m__x_W-v0.json", {**unversioned, "height_m": 3.6, "worlds_code": "486593092bcb"})
     said = []
-    table = heights.run_diagnostics(tmp_path, resolve_config("smoke"), heights=(1.2, 2.0, 2.8), worlds=("w",),
-                                    progress=False, say=said.append)
-    assert calls == [("w", 2.0), ("w", 2.8)]  # the current one is reused, the other two redone
-    assert "again (saved with world code 0ld)" in said[0]
-    assert table["tracking_accuracy"].tolist() == [1.0, 0.5, 0.5]
-    assert set(table["worlds_code"]) == {code_version()}
+    table = heights.run_diagnostics(tmp_path, resolve_config("smoke"), heights=(1.2, 2.0, 2.8, 3.6),
+                                    worlds=("x/W-v0",), progress=False, say=said.append)
+    assert calls == [("x/W-v0", 2.0), ("x/W-v0", 2.8)]  # same version and the legacy hash reused
+    assert said[0].endswith("again (saved on world version 1)") and said[1].endswith("(saved on world version None)")
+    assert table["tracking_accuracy"].tolist() == [1.0, 0.5, 0.5, 1.0]
+    assert table["world_version"].tolist()[:3] == [0, 0, 0] and pd.isna(table["world_version"].iloc[3])
