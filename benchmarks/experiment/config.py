@@ -96,9 +96,9 @@ class ExperimentConfig(Config):
     the whole suite (the protocol of the results made before this option existed)."""
     encoder_probe_frames: int = added_later(0)
     """Frames per world on which each encoder draw is measured before any cell reads it (reconstruction
-    error and pose probes, :mod:`benchmarks.experiment.encoder_quality`; recorded in ``encoders.csv``); 0 = not measured."""
+    error and pose probes, :mod:`benchmarks.diagnostics.encoder_quality`; recorded in ``encoders.csv``); 0 = not measured."""
     encoder_gate_min_r2: float = added_later(0.0)
-    """The pose-probe gate: a draw whose held-out lateral-offset probe (:data:`benchmarks.experiment.encoder_quality.GATE_PROBE`)
+    """The pose-probe gate: a draw whose held-out lateral-offset probe (:data:`benchmarks.diagnostics.encoder_quality.GATE_PROBE`)
     is below this R^2 is redrawn with the next seed, up to ``encoder_gate_tries`` draws, every draw tried
     recorded (``encoders.csv``, cell meta). 0 = no gate. Needs ``encoder_probe_frames``."""
     encoder_gate_tries: int = added_later(3)

@@ -80,7 +80,7 @@ class CellContext:
                                       f"{spec['sha256'][:12]}...); clear that cache folder and rerun")
         self.rae_used = {"key": spec["key"], "sha256": sha, "folder": str(folder), "seed": spec.get("seed")}
         if spec.get("quality"):
-            self.rae_used["quality"] = spec["quality"]  # how good this draw is (benchmarks.experiment.encoder_quality)
+            self.rae_used["quality"] = spec["quality"]  # how good this draw is (benchmarks.diagnostics.encoder_quality)
         if spec.get("gate"):
             self.rae_used["gate"] = spec["gate"]  # the draws the pose-probe gate tried before this one
         return FrozenEncoder.load(folder, device=self.config.rae.device)

@@ -258,11 +258,11 @@ def shared_encoder_spec(suite: Suite, config: ExperimentConfig, progress: bool,
     ``config.rae_seed``); the spec every encoder-using cell of that draw must load.
 
     With the pose-probe gate on (``encoder_gate_min_r2``), a draw whose probe falls short is redrawn with
-    the next gate seed (:func:`benchmarks.experiment.encoder_quality.gated_draw`) and the spec says what was tried.
+    the next gate seed (:func:`benchmarks.diagnostics.encoder_quality.gated_draw`) and the spec says what was tried.
     With the results folder's ``layout``: a draw the folder carries (``encoders/<key>/``) is installed into
     this machine's cache and used instead of retraining (weights differ across CPU kinds), and the draw the
     cells use is copied into it if it is not there yet (:func:`benchmarks.experiment.encoders.carry_encoder`)."""
-    from benchmarks.experiment.encoder_quality import gated_draw
+    from benchmarks.diagnostics.encoder_quality import gated_draw
     from benchmarks.experiment.encoders import carry_encoder
 
     rae_seed = config.rae_seed if rae_seed is None else rae_seed
@@ -299,7 +299,7 @@ def _encoder_draw(suite: Suite, config: ExperimentConfig, progress: bool, say: C
     spec = {"world_ids": list(suite.train_worlds), "rig": rig, "seed": rae_seed, "key": encoder.path.name,
             "sha256": file_sha256(encoder.path / "model.pt"), "cache_root": str(cache_root().resolve())}
     if config.encoder_probe_frames:
-        from benchmarks.experiment.encoder_quality import ProbeRecipe, cached_quality
+        from benchmarks.diagnostics.encoder_quality import ProbeRecipe, cached_quality
 
         heldout = [w for w in suite.eval_worlds if w not in suite.train_worlds][:2]
         say(f"measuring RAE draw {rae_seed}: reconstruction and pose probes on {len(suite.train_worlds)} training "

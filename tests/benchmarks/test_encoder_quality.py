@@ -5,16 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from benchmarks.experiment.encoder_quality import (
-    POSE_TARGETS,
-    QUALITY_COLUMNS,
+from benchmarks.diagnostics.encoder_quality import (
     ProbeFrames,
     ProbeRecipe,
     collect_probe_frames,
     probe_r2,
-    quality_columns,
     ridge_r2,
 )
+from benchmarks.experiment.encoders import POSE_TARGETS, QUALITY_COLUMNS, quality_columns
 
 
 def test_ridge_r2_is_one_for_a_linear_target_and_not_above_zero_for_noise():
@@ -69,7 +67,7 @@ def _spec(seed: int, r2: float) -> dict:
 
 
 def test_the_gate_redraws_until_a_draw_holds_the_lateral_offset_and_records_every_try():
-    from benchmarks.experiment.encoder_quality import gated_draw
+    from benchmarks.diagnostics.encoder_quality import gated_draw
 
     r2_by_seed = {0: 0.15, 1000: 0.39, 2000: 0.68, 3000: 0.9}
     drawn, said = [], []
@@ -88,7 +86,7 @@ def test_the_gate_redraws_until_a_draw_holds_the_lateral_offset_and_records_ever
 
 
 def test_a_gate_no_draw_passes_uses_the_best_draw_and_says_so():
-    from benchmarks.experiment.encoder_quality import gated_draw
+    from benchmarks.diagnostics.encoder_quality import gated_draw
 
     said = []
     spec = gated_draw(lambda s: _spec(s, {5: 0.2, 1005: float("nan"), 2005: 0.3}[s]), 5, 0.5, 3, said.append)

@@ -10,20 +10,23 @@ its route cannot be driven well whatever the reward. Two measures, on frames the
   relative to the route's direction, speed [m/s]); R^2 on held-out episodes (fitted on the others, the ridge
   penalty chosen per target on the fitting half).
 
-    python -m benchmarks.experiment.encoders results/mismatch/standard     # per cell: which draw and how good
+    python -m benchmarks.diagnostics.encoder_quality results/mismatch/standard     # per cell: which draw and how good
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
-POSE_TARGETS = ("lateral_m", "heading_rad", "speed_mps")
+from benchmarks.experiment.encoders import POSE_TARGETS, quality_columns
+from core.atomic import atomic_write_text
+
 """What the probes predict: offset from the route's centre line (positive left), heading relative to the
 route's direction of travel, and speed."""
 PROBE_SEED_OFFSET = 1_000_003
@@ -201,23 +204,6 @@ def measure_encoder(encoder: Any, train_worlds: Sequence[str], heldout_worlds: S
     return record
 
 
-def quality_columns(record: dict[str, Any] | None) -> dict[str, float]:
-    """Flat columns of a quality record for ``encoders.csv``: ``recon_mse_<set>`` and
-    ``r2_<input>_<target>_<set>`` (NaN where the record has none)."""
-    out: dict[str, float] = {}
-    for where in ("train", "heldout"):
-        part = (record or {}).get(where) or {}
-        out[f"recon_mse_{where}"] = float(part.get("reconstruction_mse", math.nan))
-        for kind in ("latent", "stacked"):
-            for target in POSE_TARGETS:
-                out[f"r2_{kind}_{target}_{where}"] = float((part.get("probe_r2") or {}).get(kind, {}).get(target, math.nan))
-    return out
-
-
-QUALITY_COLUMNS = tuple(quality_columns(None))
-"""The quality columns of ``encoders.csv``, in order."""
-
-
 def cached_quality(encoder: Any, train_worlds: Sequence[str], heldout_worlds: Sequence[str], rig: Any,
                    seed: int, recipe: ProbeRecipe = ProbeRecipe()) -> dict[str, Any]:
     """:func:`measure_encoder`, kept as ``quality.json`` beside the cached encoder (measured once per draw,
@@ -287,3 +273,82 @@ def gated_draw(draw: Any, rae_seed: int, min_r2: float, tries: int, say: Any = p
     chosen["gate"] = {"min_r2": min_r2, "probe": "/".join(GATE_PROBE), "tried": tried,
                       "passed": bool(tried[best]["r2"] >= min_r2)}
     return chosen
+
+
+# -- python -m benchmarks.diagnostics.encoder_quality: how good each draw is ---------------------------------------------
+def measure_draws(suite_name: str, profile: str, seeds: Sequence[int], frames_per_world: int, progress: bool,
+                  say: Callable[[str], None] = print) -> pd.DataFrame:
+    """Train (or load) the draws ``seeds`` of a suite's shared RAE under ``profile`` and measure each
+    (:func:`cached_quality`): one row per draw, ``rae_seed, rae_key, rae_sha256``
+    and :data:`~benchmarks.experiment.encoders.QUALITY_COLUMNS`."""
+    from algorithms.common.rae import load_or_train_rae
+    from benchmarks.experiment.profiles import resolve_config
+    from benchmarks.experiment.store import file_sha256
+    from benchmarks.experiment.suites import get_suite
+
+    suite = get_suite(suite_name)
+    config = resolve_config(profile, domain=suite.domain)
+    rig = suite.provider.imitator_rig(suite.train_worlds[0])
+    heldout = [w for w in suite.eval_worlds if w not in suite.train_worlds][:2]
+    rows = []
+    for seed in seeds:
+        say(f"RAE draw {seed} of {suite.name}/{profile}: train or load, then measure")
+        encoder = load_or_train_rae(list(suite.train_worlds), rig, config.rae, seed=seed, progress=progress, say=say)
+        quality = cached_quality(encoder, suite.train_worlds, heldout, rig, seed,
+                                 ProbeRecipe.for_frames(frames_per_world))
+        rows.append({"rae_seed": seed, "rae_key": encoder.path.name,
+                     "rae_sha256": file_sha256(encoder.path / "model.pt"), **quality_columns(quality)})
+    return pd.DataFrame(rows)
+
+
+def quality_text(table: pd.DataFrame) -> str:
+    """A markdown table of the headline numbers per draw: reconstruction and the stacked-input probes."""
+    lines = ["| draw | sha256 | recon MSE train / held-out | R^2 lateral train / held-out | "
+             "R^2 heading train / held-out | R^2 speed train / held-out |", "|---|---|---|---|---|---|"]
+    def pair(row: dict, name: str, fmt: str = ".2f") -> str:
+        return f"{row[name + '_train']:{fmt}} / {row[name + '_heldout']:{fmt}}"
+
+    for r in table.itertuples(index=False):
+        row = r._asdict()
+        lines.append(f"| {row['rae_seed']} | {str(row['rae_sha256'])[:8]} | {pair(row, 'recon_mse', '.4f')} | "
+                     f"{pair(row, 'r2_stacked_lateral_m')} | {pair(row, 'r2_stacked_heading_rad')} | "
+                     f"{pair(row, 'r2_stacked_speed_mps')} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import sys
+
+    from core.quiet import import_quietly
+
+    import_quietly("pybullet")
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.diagnostics.encoder_quality",
+                                     description="How good each draw of a suite's shared encoder is: "
+                                                 "reconstruction error and pose probes (no RL)")
+    parser.add_argument("--suite", default="mismatch")
+    parser.add_argument("--profile", default="standard")
+    parser.add_argument("--seeds", default="0,1,2,3,4", help="RAE draws to measure, e.g. 0,1,2 (default 0-4)")
+    parser.add_argument("--frames-per-world", type=int, default=300)
+    parser.add_argument("--out", type=Path, default=None, help="write quality.csv and quality.md here")
+    parser.add_argument("--quiet", action="store_true")
+    args = parser.parse_args(argv)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+        if not seeds or args.frames_per_world < 10:
+            raise ValueError("--seeds needs at least one draw and --frames-per-world at least 10")
+        table = measure_draws(args.suite, args.profile, seeds, args.frames_per_world, progress=not args.quiet)
+    except (ValueError, KeyError) as err:
+        print(f"error: {str(err).strip(chr(39))}", file=sys.stderr)
+        return 2
+    text = quality_text(table)
+    print(text, end="")
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.out / "quality.csv", table.to_csv(index=False))
+        atomic_write_text(args.out / "quality.md", text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
