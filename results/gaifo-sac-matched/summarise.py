@@ -1,13 +1,19 @@
-"""Per-cell numbers of the two folders: Hausdorff to the expert path (train tracks 1-2, 10 common episodes each),
-collisions, D's bank tau (selected round), paired differences over seeds."""
+"""Per-cell numbers of the folders: Hausdorff to the expert path (train tracks 1-2, 10 common episodes each),
+collisions, D's bank tau (selected round), and paired differences over seeds by the harness's own
+statistics (``benchmarks.analysis.metrics.compare``: the paired bootstrap over seeds, the paired t interval,
+and the envelope of the two that its verdicts use)."""
 import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
+
+from benchmarks.analysis.metrics import compare, seed_scores
 
 rows = []
 HERE = Path(__file__).resolve().parent
-for label, root in (("aug", HERE / "aug"), ("base", HERE / "base"), ("nd5", HERE / "nd5")):
+FOLDERS = ("aug", "base", "nd5", "mismatched")
+for label, root in ((name, HERE / name) for name in FOLDERS):
     for cell in sorted(Path(root, "cells").glob("*__seed*")):
         if not (cell / "metrics.json").is_file():
             continue
@@ -36,18 +42,39 @@ print()
 for k, v in sorted(by.items()):
     vals = [v[s] for s in sorted(v)]
     print(f"{k[0]:5s} {k[1]:10s} seeds {sorted(v)} mean {np.mean(vals):.1f} m  ({' / '.join(f'{x:.1f}' for x in vals)})")
+SUMMARIES = {name: pd.read_csv(HERE / name / "summary.csv") for name in FOLDERS if (HERE / name / "summary.csv").is_file()}
+
+
+def scores(folder: str, algorithm: str, condition: str):
+    frame = SUMMARIES[folder]
+    return seed_scores(frame[(frame["algorithm"] == algorithm) & (frame["condition"] == condition)])
+
+
 def paired(a, b):
-    A, B = by.get(a, {}), by.get(b, {})
-    common = sorted(set(A) & set(B))
+    """a, b: (folder, algorithm, condition); the seed-paired difference a - b of the mean Hausdorff [m]."""
+    if a[0] not in SUMMARIES or b[0] not in SUMMARIES:
+        return
+    A, B = scores(*a), scores(*b)
+    common = sorted(set(A.seeds) & set(B.seeds))
     if not common:
         return
-    d = np.array([A[s] - B[s] for s in common])
-    rng = np.random.default_rng(0)
-    boots = [rng.choice(d, len(d)).mean() for _ in range(10000)]
-    lo, hi = np.percentile(boots, [2.5, 97.5])
-    print(f"{a} - {b}: seeds {common}, differences {np.round(d,1).tolist()}, mean {d.mean():.1f} m, bootstrap 95% [{lo:.1f}, {hi:.1f}]"
+    d = compare(A, B)
+    gaps = [by[a[:2]][s] - by[b[:2]][s] for s in common]
+    print(f"{'/'.join(a)} - {'/'.join(b)}: seeds {common}, differences {np.round(gaps, 1).tolist()}, paired mean {np.mean(gaps):.1f} m (difference of all seeds' means {d.diff:.1f}), "
+          f"paired bootstrap [{d.paired_boot_low:.1f}, {d.paired_boot_high:.1f}], t [{d.paired_t_low:.1f}, {d.paired_t_high:.1f}], "
+          f"verdict interval [{d.paired_low:.1f}, {d.paired_high:.1f}]"
           + (" (fewer than 5 seeds: too few for a verdict)" if len(common) < 5 else ""))
-for a, b in [(("aug","gaifo-sac"),("aug","survival")), (("aug","gaifo-sac"),("aug","random")), (("aug","gaifo"),("base","gaifo")),
-             (("aug","gaifo-sac"),("base","gaifo-sac")),
-             (("base","gaifo-sac"),("aug","survival")), (("nd5","gaifo-sac"),("base","gaifo-sac")), (("aug","gaifo"),("aug","survival")), (("base","gaifo"),("aug","survival"))]:
+
+
+for a, b in [(("aug", "gaifo-sac", "matched"), ("aug", "survival", "matched")),
+             (("aug", "gaifo-sac", "matched"), ("aug", "random", "none")),
+             (("aug", "gaifo", "matched"), ("base", "gaifo", "matched")),
+             (("aug", "gaifo-sac", "matched"), ("base", "gaifo-sac", "matched")),
+             (("base", "gaifo-sac", "matched"), ("aug", "survival", "matched")),
+             (("nd5", "gaifo-sac", "matched"), ("base", "gaifo-sac", "matched")),
+             (("aug", "gaifo", "matched"), ("aug", "survival", "matched")),
+             (("base", "gaifo", "matched"), ("aug", "survival", "matched")),
+             (("mismatched", "gaifo-sac", "mismatched"), ("mismatched", "survival", "mismatched")),
+             (("mismatched", "gaifo-sac", "mismatched"), ("base", "gaifo-sac", "matched")),
+             (("mismatched", "gaifo", "mismatched"), ("mismatched", "survival", "mismatched"))]:
     paired(a, b)
