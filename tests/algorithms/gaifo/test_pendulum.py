@@ -7,7 +7,8 @@ the expert here (-156 / -168 vs expert -155, random -1247) in about 150k steps.
 Margin, fixed before running: the trained policy's mean return over 10 evaluation episodes closes at least
 75% of the gap from the random policy to the expert. Measured with a discriminator on three-frame windows
 with RunningNorm inputs and absorbing states, and reward softplus: GAIfO -176, expert -155, random -1193
-(passed, 17 min on a loaded machine); not yet rerun with today's default reward ``logit``.
+(passed, 17 min on a loaded machine); with today's defaults (reward ``logit``, D augmentation off):
+GAIfO -163, expert -155, random -1193 (passed, 44 s on an idle 2-core machine, 2026-12-21).
 """
 
 import gymnasium as gym
