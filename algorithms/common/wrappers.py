@@ -75,7 +75,7 @@ class ImitationRewardWrapper(gymnasium.Wrapper):
         return obs, float(out.reward), bool(terminated or out.done), truncated, info
 
 
-class _HistoryWrapper(gymnasium.Wrapper):
+class HistoryWrapper(gymnasium.Wrapper):
     """obs -> float32 [f(obs_t), f(obs_{t-1}), a_{t-1}]; at reset both slots hold f(obs_0) and a = 0."""
 
     def __init__(self, env: gymnasium.Env, feature_dim: int, low: float, high: float):
@@ -112,7 +112,7 @@ class _HistoryWrapper(gymnasium.Wrapper):
         return self._out.copy(), reward, terminated, truncated, info
 
 
-class LatentHistoryWrapper(_HistoryWrapper):
+class LatentHistoryWrapper(HistoryWrapper):
     """obs -> float32 ``[z_t, z_{t-1}, a_{t-1}]`` of size ``2 * latent_dim + 2`` (VOILA Sec. IV-C).
 
     encoder: a frozen encoder with ``encode_one(frame uint8 [H, W, 3]) -> float32 [latent_dim]`` and
@@ -151,7 +151,7 @@ class LatentHistoryWrapper(_HistoryWrapper):
         return obs, reward, terminated, truncated, self._with_frames(info)
 
 
-class LidarHistoryWrapper(_HistoryWrapper):
+class LidarHistoryWrapper(HistoryWrapper):
     """obs Dict(image, lidar) -> float32 ``[scan_t, scan_{t-1}, a_{t-1}]``, scans divided by range_max_m.
 
     For the lidar variant (VOILA Sec. V): the policy reads lidar while the reward still reads camera

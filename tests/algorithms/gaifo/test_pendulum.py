@@ -18,14 +18,14 @@ import torch
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.monitor import Monitor
 
-from algorithms.common.wrappers import _HistoryWrapper
+from algorithms.common.wrappers import HistoryWrapper
 from algorithms.gaifo.config import GaifoConfig
 from algorithms.gaifo.train import expert_transitions, train_gaifo_on_envs
 
 STATE_DIM = 3  # (cos theta, sin theta, theta_dot)
 
 
-class StateHistoryWrapper(_HistoryWrapper):
+class StateHistoryWrapper(HistoryWrapper):
     """obs -> float32 [s_t, s_{t-1}, a_{t-1}]: the policy-input layout GAIfO reads, with s as the latent."""
 
     def __init__(self, env: gym.Env):
