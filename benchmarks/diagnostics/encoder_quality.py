@@ -10,7 +10,7 @@ its route cannot be driven well whatever the reward. Two measures, on frames the
   relative to the route's direction, speed [m/s]); R^2 on held-out episodes (fitted on the others, the ridge
   penalty chosen per target on the fitting half).
 
-    python -m benchmarks.diagnostics.encoder_quality results/mismatch/standard     # per cell: which draw and how good
+    python -m benchmarks.diagnostics.encoder_quality --suite mismatch --profile standard --seeds 0,1,2 --out DIR
 """
 
 from __future__ import annotations
@@ -27,8 +27,6 @@ import pandas as pd
 from benchmarks.experiment.encoders import POSE_TARGETS, quality_columns
 from core.atomic import atomic_write_text
 
-"""What the probes predict: offset from the route's centre line (positive left), heading relative to the
-route's direction of travel, and speed."""
 PROBE_SEED_OFFSET = 1_000_003
 """Probe rollouts start from ``encoder seed + this``: never the episodes the RAE collected its frames from."""
 RIDGE_ALPHAS = (0.1, 1.0, 10.0, 100.0, 1000.0)

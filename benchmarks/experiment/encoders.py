@@ -21,7 +21,8 @@ from benchmarks.experiment.store import Layout, StoreError, move_cell_aside, rea
 from core.atomic import atomic_write_text
 
 POSE_TARGETS = ("lateral_m", "heading_rad", "speed_mps")
-"""What the pose probes predict from an encoder's latent (:mod:`benchmarks.diagnostics.encoder_quality`)."""
+"""What the pose probes (:mod:`benchmarks.diagnostics.encoder_quality`) predict: offset from the route's
+centre line (positive left), heading relative to the route's direction of travel, and speed."""
 
 
 def quality_columns(record: dict[str, Any] | None) -> dict[str, float]:
