@@ -18,8 +18,6 @@ from benchmarks.experiment.suites import DOMAIN_WORLDS
 
 def collect_curves(root: Path) -> pd.DataFrame:
     """Every committed budget cell's episodes under ``root/<domain>/runs/`` (verified), one frame."""
-
-
     frames = []
     for domain in DOMAIN_WORLDS:
         layout = Layout(Path(root) / domain)

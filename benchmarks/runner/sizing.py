@@ -114,7 +114,7 @@ DEFAULT_STEP_COSTS = StepCosts()
 """The quick curves' costs, for estimates made before any curve run measured its own."""
 
 
-def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = StepCosts()) -> StepCosts:
+def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], default: StepCosts = DEFAULT_STEP_COSTS) -> StepCosts:
     """Step costs measured by a curve run (its budget cells' meta.json): seconds per new env step of each
     stage, and seconds per evaluation step; what a run did not measure keeps ``default``.
 
@@ -148,7 +148,7 @@ def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], defau
 
 
 def suite_wall_s(suite: Suite, config: ExperimentConfig, voila_steps: int, workers: int = 2,
-                 costs: StepCosts = StepCosts()) -> float:
+                 costs: StepCosts = DEFAULT_STEP_COSTS) -> float:
     """Estimated wall time [s] of ``suite`` at ``voila_steps`` (GAIfO ten times) with ``config``'s seeds and
     evaluation: the driver's set-up, then the cells' core-seconds spread over ``workers`` (longest-first
     packing, the cells are independent)."""
@@ -165,7 +165,7 @@ def suite_wall_s(suite: Suite, config: ExperimentConfig, voila_steps: int, worke
 
 
 def largest_budget_within(hours: float, suite: Suite, config: ExperimentConfig, workers: int = 2,
-                          costs: StepCosts = StepCosts(), step: int = 500) -> int:
+                          costs: StepCosts = DEFAULT_STEP_COSTS, step: int = 500) -> int:
     """The largest VOILA budget (a multiple of ``step``) whose ``suite`` fits in ``hours`` (0 if none)."""
     budget = 0
     while suite_wall_s(suite, config, budget + step, workers, costs) <= hours * 3600.0:
