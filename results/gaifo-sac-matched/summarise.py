@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from benchmarks.analysis.metrics import compare, seed_scores
+from benchmarks.analysis.metrics import compare, paired_seed_differences, seed_scores
 
 rows = []
 HERE = Path(__file__).resolve().parent
@@ -55,11 +55,11 @@ def paired(a, b):
     if a[0] not in SUMMARIES or b[0] not in SUMMARIES:
         return
     A, B = scores(*a), scores(*b)
-    common = sorted(set(A.seeds) & set(B.seeds))
+    common = [s for s in A.seeds if s in set(B.seeds)]
     if not common:
         return
     d = compare(A, B)
-    gaps = [by[a[:2]][s] - by[b[:2]][s] for s in common]
+    gaps = paired_seed_differences(A, B)  # per common seed, in A's order
     print(f"{'/'.join(a)} - {'/'.join(b)}: seeds {common}, differences {np.round(gaps, 1).tolist()}, paired mean {np.mean(gaps):.1f} m (difference of all seeds' means {d.diff:.1f}), "
           f"paired bootstrap [{d.paired_boot_low:.1f}, {d.paired_boot_high:.1f}], t [{d.paired_t_low:.1f}, {d.paired_t_high:.1f}], "
           f"verdict interval [{d.paired_low:.1f}, {d.paired_high:.1f}]"
