@@ -56,6 +56,8 @@ class PolicyEnvs:
     reward_resolution_px: int | None = None
     frame_window: int = 0
     """Latent policies: frames behind the last this many latents in ``info["policy_frames"]`` (0 = none)."""
+    action_slot: str = "action"
+    """The history observation's last slot (:data:`~algorithms.common.wrappers.ACTION_SLOTS`)."""
 
     def rig_of(self, world_id: str) -> Any:
         from envs.registry import get_world
@@ -66,7 +68,8 @@ class PolicyEnvs:
         """The policy env of ``world_id``: with ``reward_fn`` the training env, without it the eval env."""
         return make_policy_env(world_id, self.rig_of(world_id), encoder=self.encoder, policy_input=self.policy_input,
                                reward_fn=reward_fn, reward_resolution_px=self.reward_resolution_px,
-                               max_episode_steps=self.max_episode_steps, frame_window=self.frame_window)
+                               max_episode_steps=self.max_episode_steps, frame_window=self.frame_window,
+                               action_slot=self.action_slot)
 
 
 def sb3_policy_fn(model: Any, deterministic: bool = True) -> Callable[[Any], np.ndarray]:
@@ -88,6 +91,7 @@ def make_policy_env(
     reward_resolution_px: int | None = None,
     max_episode_steps: int | None = None,
     frame_window: int = 0,
+    action_slot: str = "action",
     **env_kwargs: Any,
 ) -> gymnasium.Env:
     """The env a policy trains and is evaluated on.
@@ -96,7 +100,8 @@ def make_policy_env(
         camera resolution. reward_fn: plugged in with ImitationRewardWrapper when given (training);
         evaluation leaves it out. reward_resolution_px: the reward's own camera resolution; when it
         differs from the policy camera the env renders ``info["reward_frame"]`` at it. frame_window: see
-        :class:`~algorithms.common.wrappers.LatentHistoryWrapper` (latent policies only).
+        :class:`~algorithms.common.wrappers.LatentHistoryWrapper` (latent policies only). action_slot: what the
+        observation's last slot holds (:class:`~algorithms.common.wrappers.HistoryWrapper`).
     """
     import envs  # noqa: F401  (registers the gymnasium ids)
 
@@ -114,5 +119,5 @@ def make_policy_env(
     if reward_fn is not None:
         env = ImitationRewardWrapper(env, reward_fn)
     if policy_input == "latent":
-        return LatentHistoryWrapper(env, encoder, frame_window=frame_window)
-    return LidarHistoryWrapper(env)
+        return LatentHistoryWrapper(env, encoder, frame_window=frame_window, action_slot=action_slot)
+    return LidarHistoryWrapper(env, action_slot=action_slot)

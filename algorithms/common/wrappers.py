@@ -6,6 +6,10 @@ Stack order (innermost first)::
         -> LatentHistoryWrapper(encoder)   # obs = [z_t, z_{t-1}, a_{t-1}]  (VOILA Sec. IV-C)
         or LidarHistoryWrapper()           # obs = [scan_t, scan_{t-1}, a_{t-1}] (the lidar variant)
 
+The last slot (``action_slot``) is the most recent action ``a_{t-1}`` (the paper's reading), the controls
+it left the vehicle with (``c_t``: steering and throttle in [-1, 1], which a real robot knows because it
+sends them; the action is only their change), or nothing.
+
 The reward always reads camera frames (``info["reward_frame"]`` when the env renders one at the
 reward's own resolution, else the image observation); the policy reads only what the history wrapper
 gives it. No wrapper reads ``info["pose"]``: that is for evaluation only.
@@ -28,7 +32,11 @@ __all__ = [
     "LatentHistoryWrapper",
     "LidarHistoryWrapper",
     "image_of",
+    "ACTION_SLOTS",
 ]
+
+ACTION_SLOTS = ("action", "controls", "none")
+"""What the history observation's last slot holds: ``a_{t-1}``, the env's controls ``c_t``, or nothing."""
 
 
 def _reward_frame(obs: Any, info: dict) -> np.ndarray:
@@ -76,23 +84,45 @@ class ImitationRewardWrapper(gymnasium.Wrapper):
 
 
 class HistoryWrapper(gymnasium.Wrapper):
-    """obs -> float32 [f(obs_t), f(obs_{t-1}), a_{t-1}]; at reset both slots hold f(obs_0) and a = 0."""
+    """obs -> float32 [f(obs_t), f(obs_{t-1}), slot_t]; at reset both feature slots hold f(obs_0).
 
-    def __init__(self, env: gymnasium.Env, feature_dim: int, low: float, high: float):
+    action_slot (:data:`ACTION_SLOTS`): "action" puts ``a_{t-1}`` in the slot (0 at reset); "controls" the
+    env's normalised controls after that action (``env.unwrapped.controls``, float[n_act] in [-1, 1]; the
+    spawn's controls at reset); "none" leaves the slot out.
+    """
+
+    def __init__(self, env: gymnasium.Env, feature_dim: int, low: float, high: float, action_slot: str = "action"):
         super().__init__(env)
         act = env.action_space
         if not isinstance(act, gymnasium.spaces.Box) or len(act.shape) != 1:
             raise TypeError(f"{type(self).__name__}: needs a 1-d Box action space, got {act}")
-        self._n_act = act.shape[0]
+        if action_slot not in ACTION_SLOTS:
+            raise ValueError(f"{type(self).__name__}: action_slot={action_slot!r}; choose one of {ACTION_SLOTS}")
+        if action_slot == "controls" and np.shape(getattr(env.unwrapped, "controls", None)) != act.shape:
+            raise TypeError(f"{type(self).__name__}: action_slot='controls' needs an env with controls of shape "
+                            f"{act.shape} (envs.base.EgoCameraEnv); use action_slot='action'")
+        self.action_slot = action_slot
+        self._n_slot = 0 if action_slot == "none" else act.shape[0]
         self._feature_dim = feature_dim
-        n = 2 * feature_dim + self._n_act
-        low_vec = np.concatenate([np.full(2 * feature_dim, low), act.low]).astype(np.float32)
-        high_vec = np.concatenate([np.full(2 * feature_dim, high), act.high]).astype(np.float32)
+        n = 2 * feature_dim + self._n_slot
+        # controls share the action space's [-1, 1] bounds
+        low_vec = np.concatenate([np.full(2 * feature_dim, low), act.low[:self._n_slot]]).astype(np.float32)
+        high_vec = np.concatenate([np.full(2 * feature_dim, high), act.high[:self._n_slot]]).astype(np.float32)
         self.observation_space = gymnasium.spaces.Box(low_vec, high_vec, (n,), np.float32)
         self._out = np.zeros(n, dtype=np.float32)  # reused buffer; a copy is returned each step
 
     def _features(self, obs: Any) -> np.ndarray:  # float32 [feature_dim]
         raise NotImplementedError
+
+    def _slot(self, action: Any | None) -> np.ndarray:  # float32 [n_slot]
+        if self.action_slot == "controls":
+            values = self.env.unwrapped.controls
+        elif self.action_slot == "action" and action is not None:
+            values = action
+        else:
+            values = np.zeros(self._n_slot)
+        low, high = self.observation_space.low[2 * self._feature_dim:], self.observation_space.high[2 * self._feature_dim:]
+        return np.clip(np.asarray(values, dtype=np.float32)[:self._n_slot], low, high)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
@@ -100,7 +130,7 @@ class HistoryWrapper(gymnasium.Wrapper):
         d = self._feature_dim
         self._out[:d] = f
         self._out[d : 2 * d] = f
-        self._out[2 * d :] = 0.0
+        self._out[2 * d :] = self._slot(None)
         return self._out.copy(), info
 
     def step(self, action):
@@ -108,7 +138,7 @@ class HistoryWrapper(gymnasium.Wrapper):
         d = self._feature_dim
         self._out[d : 2 * d] = self._out[:d]  # z_t becomes z_{t-1}
         self._out[:d] = self._features(obs)
-        self._out[2 * d :] = np.clip(np.asarray(action, dtype=np.float32), self.action_space.low, self.action_space.high)
+        self._out[2 * d :] = self._slot(action)
         return self._out.copy(), reward, terminated, truncated, info
 
 
@@ -122,12 +152,12 @@ class LatentHistoryWrapper(HistoryWrapper):
     at reset): what GAIfO's discriminator augments. The observation itself is unchanged.
     """
 
-    def __init__(self, env: gymnasium.Env, encoder: Any, frame_window: int = 0):
+    def __init__(self, env: gymnasium.Env, encoder: Any, frame_window: int = 0, action_slot: str = "action"):
         self.encoder = encoder
         self.frame_window = int(frame_window)
         self._frames: list[np.ndarray] = []
         # latents are unbounded in principle; SB3 only needs a Box
-        super().__init__(env, encoder.latent_dim, -np.inf, np.inf)
+        super().__init__(env, encoder.latent_dim, -np.inf, np.inf, action_slot=action_slot)
 
     def _features(self, obs: Any) -> np.ndarray:
         frame = image_of(obs)
@@ -158,7 +188,7 @@ class LidarHistoryWrapper(HistoryWrapper):
     frames (the reward wrapper sits inside this one). Scans are normalised to [0, 1].
     """
 
-    def __init__(self, env: gymnasium.Env):
+    def __init__(self, env: gymnasium.Env, action_slot: str = "action"):
         space = env.observation_space
         if not isinstance(space, gymnasium.spaces.Dict) or "lidar" not in space.spaces:
             raise TypeError(
@@ -167,7 +197,7 @@ class LidarHistoryWrapper(HistoryWrapper):
             )
         lidar = space.spaces["lidar"]
         self._range_max = np.maximum(lidar.high.astype(np.float32), 1e-6)
-        super().__init__(env, int(np.prod(lidar.shape)), 0.0, 1.0)
+        super().__init__(env, int(np.prod(lidar.shape)), 0.0, 1.0, action_slot=action_slot)
 
     def _features(self, obs: Any) -> np.ndarray:
         scan = np.asarray(obs["lidar"], dtype=np.float32).reshape(-1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from algorithms.common.wrappers import ACTION_SLOTS
 from algorithms.voila.reward import VoilaRewardConfig
 from core.config import Config, require, require_device
 
@@ -45,6 +46,9 @@ class VoilaConfig(Config):
     """Training episode cap [steps]; None keeps the world's own time limit."""
     policy_input: str = "latent"
     """"latent" (RAE codes [z_t, z_{t-1}, a_{t-1}]) or "lidar" ([scan_t, scan_{t-1}, a_{t-1}])."""
+    policy_action: str = "action"
+    """The input's last slot: "action" (a_{t-1}, the paper's most recent action: a change of the controls),
+    "controls" (the steering and throttle that action left, c_t) or "none"."""
     device: str = "cpu"
     """Torch device of SAC: "cpu" (default), "cuda", "cuda:N" or "auto" (CUDA when present)."""
     reward: VoilaRewardConfig = dataclasses.field(default_factory=VoilaRewardConfig)
@@ -67,6 +71,7 @@ class VoilaConfig(Config):
         require(self.checkpoint_every_steps >= 1, "voila.checkpoint_every_steps: must be >= 1")
         require(self.max_episode_steps is None or self.max_episode_steps >= 1, "voila.max_episode_steps: >= 1")
         require(self.policy_input in POLICY_INPUTS, f"voila.policy_input: {self.policy_input!r}; choose {POLICY_INPUTS}")
+        require(self.policy_action in ACTION_SLOTS, f"voila.policy_action: {self.policy_action!r}; choose {ACTION_SLOTS}")
         require_device("voila.device", self.device)
 
     def check_consistent(self) -> None:

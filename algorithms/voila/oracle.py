@@ -39,6 +39,7 @@ class OracleTrainer(VoilaTrainer):
         # Trainer's own constructor: VOILA's would ask for one demonstration per world
         Trainer.__init__(self, config, out_dir, seed,
                          worlds=PolicyEnvs(rig=rig, encoder=encoder, policy_input=config.policy_input,
+                                           action_slot=config.policy_action,
                                            max_episode_steps=config.max_episode_steps),
                          train_worlds=list(train_worlds), demos=(), meta_extra=meta_extra, **kwargs)
 

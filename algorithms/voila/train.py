@@ -47,7 +47,7 @@ def voila_reward_for(demo: DemoSource, config: VoilaConfig) -> VoilaReward:
 
 def policy_envs(config: VoilaConfig, encoder: Any, rig: Any = None) -> PolicyEnvs:
     """VOILA's policy envs: ``config.policy_input`` observations, the reward's own camera resolution."""
-    return PolicyEnvs(rig=rig, encoder=encoder, policy_input=config.policy_input,
+    return PolicyEnvs(rig=rig, encoder=encoder, policy_input=config.policy_input, action_slot=config.policy_action,
                       max_episode_steps=config.max_episode_steps, reward_resolution_px=config.reward.resolution_px)
 
 

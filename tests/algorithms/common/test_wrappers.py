@@ -121,3 +121,42 @@ def test_env_checker_accepts_wrapped_stack():
     from gymnasium.utils.env_checker import check_env as gym_check_env
 
     gym_check_env(env, skip_render_check=True)
+
+
+def test_history_controls_slot_holds_the_controls_the_action_left():
+    import gymnasium
+
+    import envs  # noqa: F401  (registers the gymnasium ids)
+
+    env = LatentHistoryWrapper(gymnasium.make("voila/Road-01-v0", resolution=32), FakeEncoder(),
+                               action_slot="controls")
+    assert env.observation_space.shape == (2 * 3 + 2,)
+    obs0, _ = env.reset(seed=0)
+    controls = env.unwrapped.controls.copy()
+    assert controls[0] == 0.0 and controls[1] > 0.0  # a spawn: wheel straight, cruise throttle
+    np.testing.assert_allclose(obs0[6:], controls, rtol=1e-6)
+    step = np.asarray(env.unwrapped.control_step)
+    for action in ([1.0, -1.0], [0.5, 1.0], [1.0, 1.0], [1.0, 0.0]):
+        obs, *_ = env.step(np.array(action, np.float32))
+        # controls integrate the actions (clipped to [-1, 1]); the slot is that state, not the last action
+        controls = np.clip(controls + np.array(action) * step, -1, 1)
+        np.testing.assert_allclose(obs[6:], controls, rtol=1e-6)
+        assert env.observation_space.contains(obs)
+    assert obs[6] == pytest.approx(0.875)  # 0.25 * (1 + 0.5 + 1 + 1); the last action was 1.0
+
+
+def test_history_without_action_slot():
+    base = StandInCameraEnv()
+    env = LatentHistoryWrapper(base, FakeEncoder(), action_slot="none")
+    assert env.observation_space.shape == (2 * 3,)
+    obs0, _ = env.reset(seed=3)
+    z0 = FakeEncoder().encode_one(base._frame())
+    obs1, *_ = env.step(np.array([0.3, -0.2], np.float32))
+    np.testing.assert_allclose(obs1, np.concatenate([FakeEncoder().encode_one(base._frame()), z0]), rtol=1e-6)
+
+
+def test_history_slot_errors_name_the_fix():
+    with pytest.raises(ValueError, match="choose one of"):
+        LatentHistoryWrapper(StandInCameraEnv(), FakeEncoder(), action_slot="steering")
+    with pytest.raises(TypeError, match="action_slot='action'"):  # a stand-in env has no controls
+        LatentHistoryWrapper(StandInCameraEnv(), FakeEncoder(), action_slot="controls")
