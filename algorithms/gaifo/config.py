@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from algorithms.common.wrappers import ACTION_SLOTS
 from core.config import Config, added_later, require, require_device
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
@@ -81,6 +82,8 @@ class GaifoConfig(Config):
     """PPO entropy bonus coefficient."""
     net_arch: tuple[int, ...] = (256, 256, 256)
     """Policy and value MLP hidden sizes (same 3x256 as VOILA's SAC)."""
+    policy_action: str = added_later("action")
+    """The policy input's last slot, as ``voila.policy_action`` (set both alike: equal representations)."""
     disc_net_arch: tuple[int, ...] = (256, 256)
     """Discriminator MLP hidden sizes over the flattened window (``disc_frames`` latents + flags)."""
     disc_frames: int = 3
@@ -195,6 +198,8 @@ class GaifoConfig(Config):
                 f"gaifo.max_episode_steps must be None or >= 1, got {self.max_episode_steps}")
         require(self.vec_env in ("dummy", "subproc"),
                 f"gaifo.vec_env {self.vec_env!r} unknown; use 'dummy' or 'subproc'")
+        require(self.policy_action in ACTION_SLOTS,
+                f"gaifo.policy_action: {self.policy_action!r}; choose {ACTION_SLOTS}")
         require(self.disc_frames >= 2, f"gaifo.disc_frames must be >= 2, got {self.disc_frames}")
         require(self.disc_frame_stride >= 1, f"gaifo.disc_frame_stride must be >= 1, got {self.disc_frame_stride}")
         require(self.reward_source in REWARD_SOURCES,

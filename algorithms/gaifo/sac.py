@@ -285,7 +285,8 @@ class GaifoSacTrainer(Trainer):
         kwargs.setdefault("algorithm", "gaifo-sac")
         augment = expert_frames is not None
         worlds = None if encoder is None else PolicyEnvs(
-            rig=rig, encoder=encoder, max_episode_steps=config.sac.max_episode_steps, frame_window=3 if augment else 0)
+            rig=rig, encoder=encoder, max_episode_steps=config.sac.max_episode_steps, frame_window=3 if augment else 0,
+            action_slot=config.sac.policy_action)
         super().__init__(config, out_dir, seed, worlds=worlds, train_worlds=train_worlds, **kwargs)
         self.expert, self.expert_frames, self.encoder = expert, expert_frames, encoder
         self.latent_dim = int(expert.latent_dim)

@@ -373,7 +373,8 @@ def train_gaifo(
     # PPO on the world's reward without a demonstration (the oracle) has no discriminator to feed
     expert, expert_frames = expert_data(demos, encoder, config)
     worlds = PolicyEnvs(rig=rig, encoder=encoder, max_episode_steps=config.max_episode_steps,
-                        frame_window=frame_window(config) if expert_frames is not None else 0)
+                        frame_window=frame_window(config) if expert_frames is not None else 0,
+                        action_slot=config.policy_action)
 
     def make_switching_env() -> gym.Env:
         return WorldSwitchEnv([worlds.make(w) for w in train_worlds], train_worlds)

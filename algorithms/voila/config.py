@@ -11,7 +11,7 @@ import dataclasses
 
 from algorithms.common.wrappers import ACTION_SLOTS
 from algorithms.voila.reward import VoilaRewardConfig
-from core.config import Config, require, require_device
+from core.config import Config, added_later, require, require_device
 
 POLICY_INPUTS = ("latent", "lidar")
 
@@ -46,7 +46,7 @@ class VoilaConfig(Config):
     """Training episode cap [steps]; None keeps the world's own time limit."""
     policy_input: str = "latent"
     """"latent" (RAE codes [z_t, z_{t-1}, a_{t-1}]) or "lidar" ([scan_t, scan_{t-1}, a_{t-1}])."""
-    policy_action: str = "action"
+    policy_action: str = added_later("action")
     """The input's last slot: "action" (a_{t-1}, the paper's most recent action: a change of the controls),
     "controls" (the steering and throttle that action left, c_t) or "none"."""
     device: str = "cpu"

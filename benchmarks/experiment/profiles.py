@@ -120,11 +120,20 @@ STANDARD_BUDGET_RULE = ("the oracle curves are not run yet: both domains keep VO
                         "SAC oracle does not reach the expert (2-65 m over 2 seeds, it parks on the true reward "
                         "too; results/oracle-sac-probe/), so the SAC settings are examined before sizing on it")
 """Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
+# The policy input's last slot is the controls c_t (steering, throttle) the last action left, not that action
+# a_{t-1}: actions are changes of the controls, so with a_{t-1} the policy cannot see where its wheel and
+# throttle stand (the latent holds no speed: R^2 ~0 in the encoder probes). Measured on the SAC oracle
+# (standard-v1, 2 seeds, 5 common episodes on Road-01/02/03/07, results/oracle-sac-probe/): a_{t-1} 32.6 / 20.8 m
+# from the expert on the training tracks, parking up to 40%; no slot 32.1 / 56.2 m; c_t 3.2 / 1.8 m (held out 2.6 /
+# 1.7), 95% of episodes complete the route, none park. Every learner gets it (VOILA, its controls, the
+# oracles, both GAIfO entries): equal representations.
+STANDARD_POLICY_ACTION = "controls"
 STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episodes per world, an encoder draw per "
-                   "seed, budgets per domain (road/hallway " + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values())
-                   + " SAC steps)", {
+                   "seed, the controls in the policy input, budgets per domain (road/hallway "
+                   + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values()) + " SAC steps)", {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
     "eval.episodes_per_world": 10, "eval.spawns": "common", "encoder_per_seed": True, "encoder_probe_frames": 300,
+    "voila.policy_action": STANDARD_POLICY_ACTION, "gaifo.policy_action": STANDARD_POLICY_ACTION,
     "voila.total_steps": STANDARD_VOILA_STEPS["road"],
     "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS["road"],
 }, domain_settings={d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps}

@@ -40,7 +40,8 @@ def test_write_json_and_text(tmp_path):
     assert (tmp_path / "t.txt").read_text(encoding="utf-8") == "héllo"
 
 
-@pytest.mark.parametrize("key, value", [("rae.torch_threads", "0"), ("gaifo.device", "tpu"), ("gaifo.gamma", "2")])
+@pytest.mark.parametrize("key, value", [("rae.torch_threads", "0"), ("gaifo.device", "tpu"), ("gaifo.gamma", "2"),
+                                        ("voila.policy_action", "steering"), ("gaifo.policy_action", "wheel")])
 def test_a_bad_override_names_its_key_once(key, value):
     from benchmarks.experiment.config import ExperimentConfig
 
@@ -72,4 +73,8 @@ def test_an_option_added_later_keeps_old_hashes_while_at_its_default():
     config.override("gaifo.disc_input_noise_std", "0.5")  # an added_later field
     assert config.content_hash() != before
     config.override("gaifo.disc_input_noise_std", "0")
+    assert config.content_hash() == before
+    config.override("voila.policy_action", "controls")  # the policy input's slot, also added later
+    assert config.content_hash() != before
+    config.override("voila.policy_action", "action")
     assert config.content_hash() == before
