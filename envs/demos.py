@@ -203,16 +203,28 @@ def record_demo(world_id: str, rig, out_path: str | os.PathLike, resolution: int
     return out
 
 
+DATA_CODE_FILES = ("demos.py", "experts.py", "rollout.py")
+"""The envs sources that make recorded data beyond what a world's declared version covers: the recorder, the
+scripted experts' recording helpers and the rollout loop. What a world shows or does (scene, camera, dynamics,
+its expert's path) is held by the world's golden fingerprint (``tests/envs/test_world_versions.py``): a change
+there bumps the world's id, and the id is in every cache key, so it need not be hashed here."""
+
+
+def source_hash(root: str | os.PathLike, files: tuple[str, ...] = DATA_CODE_FILES) -> str:
+    """sha1 of ``files`` (paths relative to ``root``, in order) with their names: 12 hex digits."""
+    digest = hashlib.sha1()
+    for name in files:
+        digest.update(name.encode())
+        digest.update((Path(root) / name).read_bytes())
+    return digest.hexdigest()[:12]
+
+
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """Hash of the envs package's source: editing a world, the expert or the recorder invalidates cached demos."""
-    root = Path(__file__).parent
-    digest = hashlib.sha1()
-    for path in sorted(root.rglob("*.py")):
-        if path.name != "__main__.py":
-            digest.update(path.relative_to(root).as_posix().encode())
-            digest.update(path.read_bytes())
-    return digest.hexdigest()[:12]
+    """Hash of :data:`DATA_CODE_FILES`: editing the recorder, the experts' helpers or the rollout loop invalidates
+    cached demos, encoders and banks; a comment or a refactor elsewhere in ``envs/`` does not (worlds are keyed by
+    their versioned ids)."""
+    return source_hash(Path(__file__).parent)
 
 
 def demo_cache_dir(cache_dir: str | os.PathLike | None = None) -> Path:

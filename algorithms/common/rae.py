@@ -374,18 +374,6 @@ def write_reconstruction_grid(
 
 
 # --------------------------------------------------------------------------------------------- cache
-def _envs_fingerprint() -> str:
-    """Hash of the envs package source: a change in rendering or dynamics invalidates cached weights."""
-    import envs
-
-    root = Path(envs.__file__).parent
-    digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        digest.update(str(path.relative_to(root)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
-
-
 def _rig_key(rig: Any) -> Any:
     if dataclasses.is_dataclass(rig) and not isinstance(rig, type):
         return dataclasses.asdict(rig)
@@ -395,8 +383,8 @@ def _rig_key(rig: Any) -> Any:
 def rae_cache_key(world_ids: list[str], rig: Any, config: RAEConfig, seed: int,
                   frames: np.ndarray | None = None) -> str:
     """The cache folder name of the RAE these arguments train (:func:`load_or_train_rae`): a hash of the
-    config (device aside), seed, code version, worlds, rig and the envs source (or the given frames, already
-    at ``config.resolution_px``)."""
+    config (device aside), seed, code version, worlds (their ids carry their versions), rig and the envs data
+    code (:func:`envs.demos.code_version`; or the given frames, already at ``config.resolution_px``)."""
     payload: dict[str, Any] = {
         "config": config.to_dict() | {"device": None},  # the device does not change what is learned
         "seed": seed,
@@ -406,7 +394,9 @@ def rae_cache_key(world_ids: list[str], rig: Any, config: RAEConfig, seed: int,
     }
     if frames is not None:
         return content_key(payload | {"data": "given"}, frames.tobytes())
-    return content_key(payload | {"envs": _envs_fingerprint()})
+    from envs.demos import code_version
+
+    return content_key(payload | {"envs": code_version()})
 
 
 def load_or_train_rae(

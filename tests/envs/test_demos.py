@@ -245,3 +245,26 @@ def test_run_up_starts_the_road_demo_before_the_spawns_centred_and_aligned(tmp_p
     assert demo.meta["run_up_m"] == 6.0
     with pytest.raises(demos.DemoError, match="run_up_m"):
         demos.cached_demo("voila/Road-01-v0", "truck", resolution=32, run_up_m=30.0, cache_dir=tmp_path)
+
+
+def test_cache_code_version_follows_the_recording_code_not_the_worlds(tmp_path):
+    """Worlds reach cache keys through their versioned ids (golden fingerprints enforce a bump); the code
+    version hashes only what records data on top of a world, so an edit elsewhere in envs/ keeps caches."""
+    import shutil
+    from pathlib import Path
+
+    import envs
+
+    root = tmp_path / "envs"
+    shutil.copytree(Path(envs.__file__).parent, root, ignore=shutil.ignore_patterns("__pycache__"))
+    before = demos.source_hash(root)
+    assert before == demos.code_version()
+    (root / "road" / "env.py").write_text((root / "road" / "env.py").read_text() + "\n# a comment\n")
+    assert demos.source_hash(root) == before
+    for name in demos.DATA_CODE_FILES:
+        edited = root / name
+        original = edited.read_text()
+        edited.write_text(original + "\n# a comment\n")
+        assert demos.source_hash(root) != before, name
+        edited.write_text(original)
+    assert demos.source_hash(root) == before
