@@ -113,12 +113,17 @@ STANDARD_V1 = Profile("standard-v1", "the first rerun protocol: VOILA's road cur
 # from one spawn list per world, whatever the training seed) and seed s of every encoder-using entry reads
 # the RAE draw s, so differences between entries pair by seed and seed intervals include the encoder's
 # variance. Budgets per domain: see STANDARD_BUDGET_RULE.
-STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": STANDARD_FLATTENS_AT_STEPS}
+STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": 5000}
 """VOILA's (SAC) budget per domain in ``standard``; GAIfO's is ten times."""
-STANDARD_BUDGET_RULE = ("the oracle curves are not run yet: both domains keep VOILA's road-curve budget (4000 SAC "
-                        "steps) until `python -m benchmarks.runner.budget` with the oracle entries sizes them; at 4000 the "
-                        "SAC oracle does not reach the expert (2-65 m over 2 seeds, it parks on the true reward "
-                        "too; results/oracle-sac-probe/), so the SAC settings are examined before sizing on it")
+STANDARD_BUDGET_RULE = (
+    "the SAC oracle's curves with the controls in its input (`python -m benchmarks.runner.budget --profile standard "
+    "--only oracle,random --steps 1000,2000,4000,8000 --seeds 2`, results/budget-curves/standard/): road, the oracle's "
+    "90% budget, 4000 (46.8 / 35.1 / 3.2 / 2.9 m from the expert on tracks 1-2 at 1000-8000 steps, random 81.2 m); "
+    "the road's wall bound could not apply: at the measured step costs the `mismatch` suite's evaluation alone (75 "
+    "cells x 12 worlds x 10 episodes) is over its 2-hour bound at any budget. Hallway, the wall bound, 5000 (below "
+    "the oracle's 90% budget, 8000), but the oracle never gets round the loop (16.2 / 16.1 / 15.7 / 15.5 m, random "
+    "16.7 m: it drives to the first corner, 7-9 m along the loop, and stops there), so no budget these machines afford "
+    "decides the full-loop hallway task")
 """Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
 # The policy input's last slot is the controls c_t (steering, throttle) the last action left, not that action
 # a_{t-1}: actions are changes of the controls, so with a_{t-1} the policy cannot see where its wheel and

@@ -147,6 +147,9 @@ def test_standard_profile_is_the_paired_protocol_with_a_budget_per_domain():
         config = resolve_config("standard", domain=domain)
         assert (config.voila.total_steps, config.gaifo.total_steps) == (steps, 10 * steps)
         assert config.eval.episodes_per_world == 10 and config.eval.spawns == "common" and config.encoder_per_seed
+        # every learner reads the controls in its input: equal representations
+        assert config.voila.policy_action == config.gaifo.policy_action == "controls"
+    assert resolve_config("standard-v1").voila.policy_action == "action"  # its folders were made with a_{t-1}
     quick = resolve_config("quick").to_dict()
     assert resolve_config("standard").to_dict()["rae"] == quick["rae"]  # the same encoder recipe, drawn per seed
 
