@@ -11,26 +11,35 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.analysis.behaviour import normalised_column
 from benchmarks.analysis.metrics import summarise
+from benchmarks.analysis.tables import with_behaviour
 from benchmarks.experiment.store import BUDGET_COLUMNS, EPISODE_COLUMNS, Layout, StoreError, verify_cell
 from benchmarks.experiment.suites import DOMAIN_WORLDS
 
 
 def collect_curves(root: Path) -> pd.DataFrame:
-    """Every committed budget cell's episodes under ``root/<domain>/runs/`` (verified), one frame."""
-    frames = []
+    """Every committed budget cell's episodes under ``root/<domain>/runs/`` (verified), one frame, with the
+    behaviour columns of a suite's summary (progress, completed, parked, cross-track, nDTW; from the cells'
+    trajectories, :func:`benchmarks.analysis.tables.with_behaviour`) after the episode and budget columns; the
+    oracle-normalised score is left out (the curves' own is :func:`oracle_budget`'s, per budget)."""
+    per_domain = []
     for domain in DOMAIN_WORLDS:
         layout = Layout(Path(root) / domain)
+        frames = []
         for cell in layout.finished_cells():
             check = verify_cell(layout.cell(cell))
             if not check.ok:
                 raise StoreError(f"budget cell {domain}/{cell} is damaged: {check.problem}; rerun python -m "
                                  "benchmarks.runner.budget with the same options (it redoes it)")
-            frames.append(pd.read_csv(layout.cell(cell) / "episodes.csv"))
-    columns = [*EPISODE_COLUMNS, *BUDGET_COLUMNS]
-    if not frames:
-        return pd.DataFrame(columns=columns)
-    summary = pd.concat(frames, ignore_index=True)[columns]
+            frames.append(pd.read_csv(layout.cell(cell) / "episodes.csv").assign(_cell=cell))
+        if frames:
+            episodes = pd.concat(frames, ignore_index=True)[[*EPISODE_COLUMNS, *BUDGET_COLUMNS, "_cell"]]
+            # a suite's normalised score pools the oracle's rows; over budgets that mean is no reference
+            per_domain.append(with_behaviour(episodes, layout).drop(columns=["_cell", normalised_column("hausdorff_m")]))
+    if not per_domain:
+        return pd.DataFrame(columns=[*EPISODE_COLUMNS, *BUDGET_COLUMNS])
+    summary = pd.concat(per_domain, ignore_index=True)
     return summary.sort_values(["domain", "algorithm", "condition", "budget_steps", "seed", "world", "episode"],
                                kind="stable", ignore_index=True)
 

@@ -229,6 +229,10 @@ def test_tiny_curve_run_end_to_end(curve_root):
     summary = pd.read_csv(root / "summary.csv")
     assert set(summary["budget_steps"]) == {0, 12, 24} and set(summary["world"]) == {"voila/Road-01-v0"}
     assert len(summary) == 3 and (summary["hausdorff_m"] > 0).all()
+    # the behaviour columns of a suite's summary, from the cells' trajectories (no normalised score over budgets)
+    behaviour = summary[["progress_m", "completed", "parked", "cross_track_m", "ndtw"]]
+    assert behaviour.notna().all().all() and (summary["progress_m"] < 120).all()
+    assert "normalised_hausdorff" not in summary.columns
     curves = pd.read_csv(root / "curves.csv")
     assert {"mean_m", "ci_low_m", "ci_high_m", "env_steps"} <= set(curves.columns)
     assert (root / "figures" / "budget_curves.png").stat().st_size > 5000
