@@ -72,6 +72,7 @@ def _config(args: argparse.Namespace, steps: int):
 def run_ppo(cfg, env_fns, seed: int) -> tuple[float, float]:
     """Plain SB3 PPO (wall, CPU-time) steps/s with GAIfO's PPO settings on ``env_fns`` (the env's own reward)."""
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -80,6 +81,7 @@ def run_ppo(cfg, env_fns, seed: int) -> tuple[float, float]:
     model = PPO("MlpPolicy", venv, n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
                 learning_rate=cfg.learning_rate, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda,
                 ent_coef=cfg.ent_coef, policy_kwargs={"net_arch": list(cfg.net_arch)}, seed=seed, device="cpu")
+    model.set_logger(Logger(None, []))  # SB3's default logger would leave an empty SB3-<time> folder in /tmp
     start, cpu = time.perf_counter(), time.process_time()
     model.learn(cfg.total_steps)
     elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu

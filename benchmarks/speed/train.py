@@ -122,6 +122,7 @@ def _mean_ms(fn, items) -> float:
 def main(argv: list[str]) -> int:
     import torch
     from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import Logger
 
     import envs  # noqa: F401
     from algorithms.common.rae import load_or_train_rae
@@ -205,6 +206,7 @@ def main(argv: list[str]) -> int:
                       learning_starts=config.learning_starts, batch_size=config.batch_size, gamma=config.gamma,
                       policy_kwargs={"net_arch": list(config.net_arch)}, seed=0, device="auto")
     dummy = SAC("MlpPolicy", DummyLatentEnv(obs_dim), **sac_kwargs)
+    dummy.set_logger(Logger(None, []))  # SB3's default logger would leave an empty SB3-<time> folder in /tmp
     clock = _StepClock(config.learning_starts)
     dummy.learn(config.total_steps, callback=clock)
     sac_sps, sac_cpu_sps = clock.steps_per_s(), clock.cpu_steps_per_s()
@@ -219,8 +221,9 @@ def main(argv: list[str]) -> int:
     from algorithms.common.policy import make_policy_env
 
     same_env = make_policy_env(args.world, rig, encoder=encoder, reward_fn=ZeroReward(),
-                               max_episode_steps=config.max_episode_steps)
+                               max_episode_steps=config.max_episode_steps, action_slot=config.policy_action)
     same = SAC("MlpPolicy", same_env, **sac_kwargs)
+    same.set_logger(Logger(None, []))
     t0, c0 = time.perf_counter(), time.process_time()
     same.learn(config.total_steps)
     same_env_total_s, same_env_cpu_s = time.perf_counter() - t0, time.process_time() - c0

@@ -62,6 +62,7 @@ def test_sac_gradient_flop_count_is_what_torch_counts_in_sb3s_train_step():
     """The shape count of :mod:`benchmarks.speed.sac_flops` against torch's own FLOP counter run over one
     ``SAC.train`` gradient step (same products: forwards, both backwards, target critics)."""
     from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import Logger
     from torch.utils.flop_counter import FlopCounterMode
 
     from benchmarks.speed.sac_flops import sac_gradient_gemms, total_flop
@@ -69,6 +70,7 @@ def test_sac_gradient_flop_count_is_what_torch_counts_in_sb3s_train_step():
 
     model = SAC("MlpPolicy", DummyLatentEnv(10), learning_starts=0, batch_size=16, seed=0, device="cpu",
                 policy_kwargs={"net_arch": [32, 24]})
+    model.set_logger(Logger(None, []))  # no SB3-<time> folder left in /tmp
     model.learn(20)
     with FlopCounterMode(display=False) as counter:
         model.train(gradient_steps=1, batch_size=16)
