@@ -211,7 +211,9 @@ def suggestion(table: pd.DataFrame, costs: StepCosts, bound_config: ExperimentCo
             f"{BOUND_WORKERS} workers, <= {WALL_BOUND_H:g} h", "costs": dataclasses.asdict(costs),
             "standard_voila_steps": chosen, "standard_gaifo_steps": GAIFO_STEPS_PER_VOILA_STEP * chosen,
             "bound_applied": which,
-            "estimated_mismatch_h": suite_wall_s(get_suite("mismatch"), config, chosen, BOUND_WORKERS, costs) / 3600}
+            "estimated_mismatch_h": suite_wall_s(get_suite("mismatch"), config, chosen, BOUND_WORKERS, costs) / 3600,
+            # what no budget can shrink: set-up and every cell's evaluation (a bound of 0 steps says it is over)
+            "untrained_mismatch_h": suite_wall_s(get_suite("mismatch"), config, 0, BOUND_WORKERS, costs) / 3600}
 
 
 def suggestion_text(s: dict[str, Any]) -> str:
@@ -226,8 +228,10 @@ def suggestion_text(s: dict[str, Any]) -> str:
         (f"suggested standard budget: {s['standard_voila_steps']} SAC / {s['standard_gaifo_steps']} PPO steps "
          f"({s['bound_applied']} applied; mismatch estimated at {s['estimated_mismatch_h']:.1f} h)")
         if s["standard_voila_steps"] else
-        "suggested standard budget: none: not even 500 SAC steps fit the bound at these step costs "
-        "(measured on a loaded machine? rerun the curves on an idle one, or raise the bound)",
+        "suggested standard budget: none: not even 500 SAC steps fit the bound at these step costs: the suite's "
+        f"set-up and evaluation alone take {s.get('untrained_mismatch_h', float('nan')):.1f} h (fewer evaluation "
+        "episodes or worlds, or a larger bound; or the costs were measured on a loaded machine: rerun the curves on "
+        "an idle one)",
         *(["per domain, by the oracle (the rule of the paired protocol):",
            *("  " + line for line in oracle_suggestion_text(s.get("by_oracle", {})))] if s.get("by_oracle") else []),
     ])

@@ -104,6 +104,10 @@ def test_suggestion_takes_the_smaller_bound_and_says_which():
     dear_rising = sizing.suggestion(_table([60.0, 40.0, 20.0]), sizing.StepCosts(sac_s=1.0))
     assert dear_rising["standard_voila_steps"] == dear_rising["bound_steps"] < 8000
     assert "suggested standard budget: 8000 SAC" in sizing.suggestion_text(rising)
+    # evaluation alone over the bound: no budget fits, and the text says what the untrained suite costs
+    over = sizing.suggestion(_table([60.0, 30.0, 29.8]), sizing.StepCosts(sac_s=1e-4, ppo_s=1e-5, eval_s=1.0))
+    assert over["bound_steps"] == 0 and over["untrained_mismatch_h"] > sizing.WALL_BOUND_H
+    assert f"evaluation alone take {over['untrained_mismatch_h']:.1f} h" in sizing.suggestion_text(over)
 
 
 def test_budget_curves_figure_from_a_synthetic_table():
