@@ -58,8 +58,10 @@ SMOKE = Profile("smoke", "seconds per cell: proves the pipeline, learns nothing"
     # whole episodes (about 100 steps on a road): a truncated rollout's Hausdorff distance mostly
     # measures the part of the track it never reached
     "eval.episodes_per_world": 1, "eval.max_steps": 0,
-    # the paired protocol's machinery, as in `standard` (one seed: one encoder draw; a few probe frames)
+    # the paired protocol's machinery, as in `standard` (one seed: one encoder draw; a few probe frames; the
+    # controls in the policy input)
     "eval.spawns": "common", "encoder_per_seed": True, "encoder_probe_frames": 20,
+    "voila.policy_action": "controls", "gaifo.policy_action": "controls",
 })
 
 # Sized from measured costs on this 2-core machine: VOILA trains at ~10-12 SAC steps/s on one

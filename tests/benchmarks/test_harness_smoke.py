@@ -39,6 +39,9 @@ def test_smoke_suite_outputs(smoke_root):
         assert meta["rae"]["seed"] == 0 and meta["rae"]["quality"]["train"]["n_frames"] == 20
     assert json.loads((smoke_root / "runs" / "oracle__none__seed0" / "meta.json").read_text()
                       )["trained_meta"]["reward"] == "progress_m"
+    for cell in ("voila__mismatched__seed0", "gaifo__mismatched__seed0", "oracle__none__seed0"):
+        config = json.loads((smoke_root / "runs" / cell / "config.json").read_text())
+        assert config["voila"]["policy_action"] == config["gaifo"]["policy_action"] == "controls", cell
     encoders = pd.read_csv(smoke_root / "encoders.csv")
     assert encoders["recon_mse_train"].notna().all() and set(encoders["rae_seed"]) == {0}
     assert set(summary["world"]) == set(suite.eval_worlds)

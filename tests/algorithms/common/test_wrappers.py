@@ -160,3 +160,14 @@ def test_history_slot_errors_name_the_fix():
         LatentHistoryWrapper(StandInCameraEnv(), FakeEncoder(), action_slot="steering")
     with pytest.raises(TypeError, match="action_slot='action'"):  # a stand-in env has no controls
         LatentHistoryWrapper(StandInCameraEnv(), FakeEncoder(), action_slot="controls")
+
+
+def test_policy_envs_give_training_and_evaluation_the_same_slot():
+    from algorithms.common.policy import PolicyEnvs
+
+    envs = PolicyEnvs(encoder=FakeEncoder(), action_slot="controls")
+    for env in (envs.make("voila/Road-01-v0"), envs.make("voila/Road-01-v0", reward_fn=RecordingReward())):
+        obs, _ = env.reset(seed=1)
+        obs, *_ = env.step(np.array([1.0, 0.0], np.float32))
+        np.testing.assert_allclose(obs[6:], env.unwrapped.controls, rtol=1e-6)
+        assert obs[6] == pytest.approx(0.25)
