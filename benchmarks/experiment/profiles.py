@@ -123,9 +123,9 @@ STANDARD_BUDGET_RULE = (
     "90% budget, 4000 (46.8 / 35.1 / 3.2 / 2.9 m from the expert on tracks 1-2 at 1000-8000 steps, random 81.2 m); "
     "the road's wall bound could not apply: at the measured step costs the `mismatch` suite's evaluation alone (75 "
     "cells x 12 worlds x 10 episodes) is over its 2-hour bound at any budget. Hallway, the wall bound, 5000 (below "
-    "the oracle's 90% budget, 8000), but the oracle never gets round the loop (16.2 / 16.1 / 15.7 / 15.5 m, random "
-    "16.7 m: it drives to the first corner, 7-9 m along the loop, and stops there), so no budget these machines afford "
-    "decides the full-loop hallway task")
+    "the oracle's 90% budget, 16,000), but the oracle never gets round the 50 m loop (16.2 / 16.1 / 15.7 / 15.5 / 12.1 m "
+    "at 1000-16,000 steps, random 16.7 m: it stops at the first corner, 7-9 m along the loop, until 16,000 steps, where "
+    "one seed of two turns it and parks at 19 m), so no budget these machines afford decides the full-loop hallway task")
 """Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
 # The policy input's last slot is the controls c_t (steering, throttle) the last action left, not that action
 # a_{t-1}: actions are changes of the controls, so with a_{t-1} the policy cannot see where its wheel and
