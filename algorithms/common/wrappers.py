@@ -109,6 +109,7 @@ class HistoryWrapper(gymnasium.Wrapper):
         low_vec = np.concatenate([np.full(2 * feature_dim, low), act.low[:self._n_slot]]).astype(np.float32)
         high_vec = np.concatenate([np.full(2 * feature_dim, high), act.high[:self._n_slot]]).astype(np.float32)
         self.observation_space = gymnasium.spaces.Box(low_vec, high_vec, (n,), np.float32)
+        self._slot_low, self._slot_high = low_vec[2 * feature_dim:], high_vec[2 * feature_dim:]
         self._out = np.zeros(n, dtype=np.float32)  # reused buffer; a copy is returned each step
 
     def _features(self, obs: Any) -> np.ndarray:  # float32 [feature_dim]
@@ -121,8 +122,7 @@ class HistoryWrapper(gymnasium.Wrapper):
             values = action
         else:
             values = np.zeros(self._n_slot)
-        low, high = self.observation_space.low[2 * self._feature_dim:], self.observation_space.high[2 * self._feature_dim:]
-        return np.clip(np.asarray(values, dtype=np.float32)[:self._n_slot], low, high)
+        return np.clip(np.asarray(values, dtype=np.float32)[:self._n_slot], self._slot_low, self._slot_high)
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)

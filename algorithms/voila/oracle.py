@@ -18,9 +18,9 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from algorithms.common.multiworld import WorldSwitchEnv
-from algorithms.common.policy import PolicyEnvs, TrainedPolicy
+from algorithms.common.policy import TrainedPolicy
 from algorithms.common.trainer import Trainer
-from algorithms.voila.train import VoilaTrainer
+from algorithms.voila.train import VoilaTrainer, policy_envs
 
 TASK_REWARD = "progress_m"
 """What the oracle is paid: the env's own reward, metres of progress along the route per step."""
@@ -38,9 +38,9 @@ class OracleTrainer(VoilaTrainer):
         meta_extra = {"reward": TASK_REWARD, **kwargs.pop("meta_extra", {})}
         # Trainer's own constructor: VOILA's would ask for one demonstration per world
         Trainer.__init__(self, config, out_dir, seed,
-                         worlds=PolicyEnvs(rig=rig, encoder=encoder, policy_input=config.policy_input,
-                                           action_slot=config.policy_action,
-                                           max_episode_steps=config.max_episode_steps),
+                         # VOILA's own policy envs (input, slot, episode cap); with no reward plugged in, their
+                         # reward camera is never rendered
+                         worlds=policy_envs(config, encoder, rig),
                          train_worlds=list(train_worlds), demos=(), meta_extra=meta_extra, **kwargs)
 
     def env_fns(self) -> list[Callable[[], Any]]:
