@@ -33,7 +33,10 @@ Operational definitions (decided once, here, before any result was read):
     python -m benchmarks.analysis.claims results/mismatch/quick results/hallway/quick --out results/claims
 
 With ``--out``, also VOILA minus each control, GAIfO and reference per condition and split, with intervals
-and verdicts (:func:`voila_differences`): ``OUT_differences.csv`` and the figure ``OUT_differences.png``.
+and verdicts (:func:`voila_differences`): ``OUT_differences.csv`` and the figure ``OUT_differences.png``; and
+whether each folder can decide at all (the oracle's separation from random, the width of VOILA's paired
+intervals against its controls, and the seeds or episodes that would narrow them:
+:mod:`benchmarks.analysis.power`): ``OUT_power.md`` and ``OUT_power.csv``.
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ from benchmarks.analysis.metrics import (
     score_interval,
     seed_scores,
 )
+from benchmarks.analysis.power import power_markdown, power_table
 from benchmarks.analysis.tables import read_summary, short_world, to_markdown
 from benchmarks.experiment.store import Layout, StoreError
 from core.atomic import atomic_write_text
@@ -479,10 +483,11 @@ def main(argv: list[str] | None = None) -> int:
                                      description="Verdicts on the paper's claims from results folders.")
     parser.add_argument("dirs", nargs="+", type=Path, help="results folders with summary.csv, e.g. results/mismatch/quick")
     parser.add_argument("--out", type=Path, default=None,
-                        help="write OUT.md and OUT.csv, and VOILA against its controls and references as "
-                             "OUT_differences.csv and OUT_differences.png (default: print the verdicts)")
+                        help="write OUT.md and OUT.csv, VOILA against its controls and references as "
+                             "OUT_differences.csv and OUT_differences.png, and the folders' power as "
+                             "OUT_power.md and OUT_power.csv (default: print the verdicts)")
     args = parser.parse_args(argv)
-    tables, differences = [], []
+    tables, differences, powers = [], [], []
     for folder in args.dirs:
         path = folder / "summary.csv"
         if not path.is_file() and not Layout(folder).finished_cells():
@@ -498,6 +503,7 @@ def main(argv: list[str] | None = None) -> int:
         tables.append(table.assign(source=str(folder)))
         differences.append(voila_differences(summary).assign(panel=f"{folder.parent.name}/{folder.name}",
                                                              source=str(folder)))
+        powers.append(power_table(summary).assign(source=str(folder)))
     result = pd.concat(tables, ignore_index=True)
     markdown = to_markdown(result[["claim", "paper", "measured", "verdict", "unpaired_verdict"]])
     if args.out is None:
@@ -509,6 +515,11 @@ def main(argv: list[str] | None = None) -> int:
         table = pd.concat(differences, ignore_index=True)
         stem = args.out.with_name(args.out.name + "_differences")
         atomic_write_text(stem.with_suffix(".csv"), table.to_csv(index=False))
+        power = pd.concat(powers, ignore_index=True)
+        power_stem = args.out.with_name(args.out.name + "_power")
+        atomic_write_text(power_stem.with_suffix(".csv"), power.to_csv(index=False))
+        atomic_write_text(power_stem.with_suffix(".md"), power_markdown(power))
+        print(power_stem.with_suffix(".md"))
         if len(table):
             from benchmarks.analysis.figures import difference_forest, save_figure
 

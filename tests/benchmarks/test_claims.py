@@ -191,6 +191,9 @@ def test_cli_writes_md_and_csv_and_names_a_missing_summary(tmp_path, capsys):
     assert set(differences["against"]) == {"random"} and set(differences["where"]) == {"train", "heldout"}
     assert (differences["verdict"] == "better").all() and (differences["panel"] == "mismatch/quick").all()
     assert (tmp_path / "claims_differences.png").stat().st_size > 0
+    # no oracle and no control in the folder: the power table has nothing to check, and says how to read it
+    assert pd.read_csv(tmp_path / "claims_power.csv").empty
+    assert "Can this suite decide?" in (tmp_path / "claims_power.md").read_text()
 
 
 def test_voila_differences_pair_controls_by_condition_and_references_by_none():
