@@ -8,7 +8,7 @@ from ``info["pose"]``: pose is read here, for the Hausdorff metric only, and nev
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium
@@ -63,14 +63,36 @@ def evaluate_policy_on_world(
         env = gymnasium.make(world_id, rig=rig)
     else:
         env = make_env(world_id)
-    on_reset = getattr(policy_fn, "on_reset", None)
-    trajectories: list[Trajectory] = []
     try:
-        for episode in tqdm(range(n_episodes), desc=f"eval {world_id}", disable=not progress, leave=False):
-            run = rollout(env, lambda obs, info: policy_fn(obs), seed + episode, max_steps=max_steps,
-                          on_reset=on_reset)
-            trajectories.append(Trajectory(world_id, episode, run.poses[:, :2].copy(), run.collided, run.length_steps,
-                                           sum(run.rewards.tolist(), 0.0), run.offroad, run.truncated))  # in step order
+        return evaluate_on_seeds(policy_fn, env, world_id, [seed + k for k in range(n_episodes)], max_steps=max_steps,
+                                 progress=progress)
     finally:
         env.close()
+
+
+def evaluate_on_seeds(
+    policy_fn: Callable[[Any], np.ndarray],
+    env: gymnasium.Env,
+    world_id: str,
+    seeds: Sequence[int],
+    max_steps: int | None = None,
+    before_episode: Callable[[int], None] | None = None,
+    progress: bool = False,
+) -> list[Trajectory]:
+    """One episode of ``policy_fn`` per reset seed in ``seeds``, all on the one built ``env`` (left open).
+
+    ``reset(seed)`` rebuilds the episode from scratch (spawn, controls, observation history), so episode k is
+    the same whether it runs on a fresh env or after others: building the world once per world instead of
+    once per episode saves its scene build (about a second) per episode. before_episode: called with each
+    seed before its reset (e.g. to seed the sampled actions of a stochastic policy). Trajectory ``episode``
+    is the index k into ``seeds``.
+    """
+    on_reset = getattr(policy_fn, "on_reset", None)
+    trajectories: list[Trajectory] = []
+    for episode, seed in enumerate(tqdm(seeds, desc=f"eval {world_id}", disable=not progress, leave=False)):
+        if before_episode is not None:
+            before_episode(seed)
+        run = rollout(env, lambda obs, info: policy_fn(obs), seed, max_steps=max_steps, on_reset=on_reset)
+        trajectories.append(Trajectory(world_id, episode, run.poses[:, :2].copy(), run.collided, run.length_steps,
+                                       sum(run.rewards.tolist(), 0.0), run.offroad, run.truncated))  # in step order
     return trajectories

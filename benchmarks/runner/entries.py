@@ -1,7 +1,7 @@
 """The algorithm registry: name -> how to train it for one cell and how to roll it out on one world.
 
 Learned algorithms call the trainers of CONTRACTS.md (``train_voila``, ``train_gaifo``) and evaluate through
-the one shared loop ``algorithms.common.evaluation.evaluate_policy_on_world``; the controls ``survival`` and
+the one shared loop ``algorithms.common.evaluation.evaluate_on_seeds`` (one env per world); the controls ``survival`` and
 ``voila-shuffled`` (:mod:`algorithms.voila.controls`) train with ``train_voila`` too. The learned references
 ``oracle`` (VOILA's SAC) and ``oracle-ppo`` (GAIfO's PPO) train on the world's own task reward with no
 demonstration: what each learner reaches at the budget when the reward is right. The untrained references
@@ -151,27 +151,25 @@ def _train_oracle_ppo(ctx: CellContext) -> Any:
 
 
 def _evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list[int]) -> list[EvalEpisode]:
-    from algorithms.common.evaluation import evaluate_policy_on_world
+    from algorithms.common.evaluation import evaluate_on_seeds
 
-    policy_fn = trained.policy_fn
+    policy_fn, before_episode = trained.policy_fn, None
     if ctx.config.eval.actions == "stochastic":
         if trained.sample_fn is None:
             raise ValueError(f"{ctx.algorithm}: eval.actions=stochastic, but its policy has no distribution to "
                              "sample; use eval.actions=deterministic")
-        policy_fn = trained.sample_fn
-    episodes = []
-    for seed in seeds:  # one call per seed: every algorithm sees the same spawns on a world
-        kwargs: dict[str, Any] = {"make_env": trained.make_eval_env}
-        if ctx.config.eval.max_steps:
-            kwargs["max_steps"] = ctx.config.eval.max_steps
-        if ctx.config.eval.actions == "stochastic":
-            import torch
+        import torch
 
-            torch.manual_seed(seed)  # the sampled actions depend on the episode only, not on what ran before
-        (traj,) = evaluate_policy_on_world(policy_fn, world_id, ctx.imitator_rigs[world_id], 1, seed, **kwargs)
-        episodes.append(EvalEpisode(np.asarray(traj.xy, dtype=np.float64), bool(traj.collided),
-                                    int(traj.length_steps), float(traj.return_)))
-    return episodes
+        # the sampled actions depend on the episode only, not on what ran before
+        policy_fn, before_episode = trained.sample_fn, torch.manual_seed
+    env = trained.make_eval_env(world_id)  # one env per world: every algorithm meets the same spawns on it
+    try:
+        trajectories = evaluate_on_seeds(policy_fn, env, world_id, seeds, max_steps=ctx.config.eval.max_steps or None,
+                                         before_episode=before_episode)
+    finally:
+        env.close()
+    return [EvalEpisode(np.asarray(traj.xy, dtype=np.float64), bool(traj.collided), int(traj.length_steps),
+                        float(traj.return_)) for traj in trajectories]
 
 
 # -- references --------------------------------------------------------------------------------------

@@ -4,7 +4,8 @@ import gymnasium
 import numpy as np
 import pytest
 
-from algorithms.common.evaluation import Trajectory, evaluate_policy_on_world
+from algorithms.common.evaluation import Trajectory, evaluate_on_seeds, evaluate_policy_on_world
+from algorithms.common.policy import PolicyEnvs
 from tests.algorithms.common.conftest import STANDIN_ID
 
 
@@ -55,3 +56,36 @@ def test_make_env_and_on_reset_hook():
 def test_bad_episode_count():
     with pytest.raises(ValueError, match="n_episodes"):
         evaluate_policy_on_world(straight, STANDIN_ID, "car", n_episodes=0, seed=0)
+
+
+def test_one_env_per_world_gives_the_episodes_of_a_fresh_env_per_episode(tiny_road_encoder):
+    """The eval env is built once per world and reset per seed: each episode must be the one a fresh env
+    gives, whatever ran before it on that env (latent history and controls slot included)."""
+    weights = np.random.default_rng(0).normal(0, 1, (2, 2 * tiny_road_encoder.latent_dim + 2))
+
+    def policy(obs):  # reads the whole history observation, so a stale slot would change the path
+        return np.tanh(weights @ np.asarray(obs, np.float64)).astype(np.float32)
+
+    envs = PolicyEnvs(encoder=tiny_road_encoder, action_slot="controls", max_episode_steps=25)
+    world, seeds = "voila/Road-01-v0", [7, 3, 7]
+    env = envs.make(world)
+    try:
+        reused = evaluate_on_seeds(policy, env, world, seeds)
+    finally:
+        env.close()
+    fresh = [evaluate_policy_on_world(policy, world, None, 1, seed, make_env=envs.make)[0] for seed in seeds]
+    assert [t.episode for t in reused] == [0, 1, 2]
+    for a, b in zip(reused, fresh, strict=True):
+        np.testing.assert_array_equal(a.xy, b.xy)
+        assert (a.collided, a.length_steps, a.return_) == (b.collided, b.length_steps, b.return_)
+    assert not np.array_equal(reused[0].xy, reused[1].xy)  # the seeds' spawns differ
+
+
+def test_before_episode_gets_each_seed_before_its_reset():
+    seen = []
+    env = gymnasium.make(STANDIN_ID)
+    try:
+        evaluate_on_seeds(straight, env, STANDIN_ID, [4, 9], max_steps=2, before_episode=seen.append)
+    finally:
+        env.close()
+    assert seen == [4, 9]
