@@ -8,11 +8,12 @@
     python -m benchmarks.speed gaifo    # GAIfO throughput vs plain SB3 PPO
     python -m benchmarks.speed harness  # suite wall time vs its cells' own time; --workers 2 vs 1
     python -m benchmarks.speed resample # one render per step: what the policy RAE would see
+    python -m benchmarks.speed evaluation  # a policy env per world vs a fresh env per episode
 
 Each name is a module ``benchmarks.speed.<name>`` (dashes as underscores) with ``main(argv: list[str]) -> int``.
 """
 
-BENCHMARKS = ("envs", "render", "reward", "reset-search", "train", "gaifo", "harness", "resample")
+BENCHMARKS = ("envs", "render", "reward", "reset-search", "train", "gaifo", "harness", "resample", "evaluation")
 
 TIMING_RAE_TRAINING = {"n_frames": 256, "train_steps": 50, "batch_size": 32}
 """The timing runs train their RAE only as far as it must be to exist: its weights do not change a step's cost."""

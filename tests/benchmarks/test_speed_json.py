@@ -85,3 +85,12 @@ def test_reset_search_json_reports_equal_counts_and_the_speed_up(capsys):
     (road,) = out["worlds"]
     assert road["counts_equal"] and road["spawns"] == 2 and road["demo_frames"] > 0
     assert out["speedup_worst"] == road["speedup"] == road["reference_ms"] / road["search_ms"]
+
+
+@pytest.mark.long  # trains the timing RAE
+def test_evaluation_benchmark_checks_that_both_ways_give_the_same_paths(capsys):
+    from benchmarks.speed import evaluation
+
+    assert evaluation.main(["--episodes", "2", "--max-steps", "5", "--rounds", "1", "--worlds", "voila/Road-01-v0"]) == 0
+    out = capsys.readouterr().out
+    assert "True" in out.splitlines()[1] and out.strip().splitlines()[-1].startswith("ratio (fresh env per episode")
