@@ -121,6 +121,21 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
     def _sim_progress_m(self) -> float:
         """Distance travelled along the route [m]."""
 
+    def _sim_hidden_state(self) -> np.ndarray:
+        """Simulator state beyond pose, speed and controls that the next step depends on, float64 [K] (none here)."""
+        return np.zeros(0, np.float64)
+
+    def rest_state(self) -> np.ndarray | None:
+        """Everything the next step depends on besides the action, float64 [6 + K]: pose, speed, controls and
+        :meth:`_sim_hidden_state`; None when the observation also depends on time (a hand-held rig's sway, bob or
+        jitter). The scene is static, so two steps that leave the same rest state and observation are a fixed
+        point of a policy that is a pure function of its observation: every later step repeats them (evaluation
+        fast-forwards such parked episodes, :class:`algorithms.common.evaluation.AtRestStop`)."""
+        if self.rig.sway_m or self.rig.bob_m or self.rig.jitter_deg:
+            return None
+        return np.concatenate([np.asarray(self._sim_pose(), np.float64), [float(self._sim_speed_mps())],
+                               np.asarray(self.controls, np.float64), self._sim_hidden_state()])
+
     @abc.abstractmethod
     def expert_action(self, lateral_offset_m: float = 0.0) -> np.ndarray:
         """Scripted expert's action float32[2] tracking the route at ``lateral_offset_m`` (privileged)."""

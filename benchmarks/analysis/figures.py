@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from benchmarks.analysis.power import power_markdown, power_table  # noqa: E402
 from benchmarks.analysis.tables import (  # noqa: E402
     BEHAVIOUR_LABELS,
     BEHAVIOUR_METRICS,
@@ -49,7 +50,7 @@ from benchmarks.analysis.tables import (  # noqa: E402
 from benchmarks.experiment.encoders import cell_encoders, write_encoders  # noqa: E402
 from benchmarks.experiment.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.experiment.suites import Cell  # noqa: E402
-from core.atomic import atomic_path  # noqa: E402
+from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
@@ -516,6 +517,18 @@ def _behaviour(summary: pd.DataFrame, root: Path, entries: Sequence[tuple[str, s
     return [*written, save_figure(figure, Path(root) / "figures" / "behaviour_by_split.png")]
 
 
+def _power(summary: pd.DataFrame, root: Path, seed: int) -> list[Path]:
+    """``power.{md,csv}``: whether the folder can decide (the oracle's separation from random, VOILA's paired
+    intervals against its controls, what would narrow them); none when it has neither an oracle nor a control."""
+    table = power_table(summary, seed=seed)
+    if table.empty:
+        return []
+    paths = [Path(root) / "power.csv", Path(root) / "power.md"]
+    atomic_write_text(paths[0], table.to_csv(index=False))
+    atomic_write_text(paths[1], power_markdown(table))
+    return paths
+
+
 def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
     """``endings.{csv,md}`` of a folder whose worlds are all registered (the time limits come from the
     registry and ``record``'s ``eval.max_steps``); none for worlds it does not know (the tests' stand-ins)."""
@@ -559,6 +572,7 @@ def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None
     suite_entries = record.get("entries")
     entries = [tuple(e) for e in suite_entries] if suite_entries else None  # the suite's own order
     written += _behaviour(summary, layout.root, entries, seed)
+    written += _power(summary, layout.root, seed)
     written.append(save_figure(entry_bars(table, entries), layout.figures / "hausdorff_by_entry.png"))
     if table["world"].astype(str).isin(["all train", "all heldout"]).any():
         written.append(save_figure(split_bars(table, entries), layout.figures / "hausdorff_by_split.png"))

@@ -102,10 +102,11 @@ def oracle_separation(summary: pd.DataFrame, where: str, value: str = "hausdorff
     mean, low, high = score_interval(scores, seed=seed)
     per_seed = np.nanmean(scores.values, axis=0)  # [S] each seed's mean over the split's worlds
     var = float(np.var(per_seed, ddof=1)) if len(per_seed) >= 2 else float("nan")
-    half = max((high - low) / 2, t_half_width(var, len(per_seed)))
+    half = float(np.fmax((high - low) / 2, t_half_width(var, len(per_seed))))  # NaN with one seed
     gap = float(score_interval(seed_scores(random, value), seed=seed)[0] - mean)
+    ratio = float("nan") if not np.isfinite(half) else gap / half if half > 0 else float("inf")
     return {"where": where, "check": "oracle separation", "against": "random", "n_seeds": scores.n_seeds,
-            "value_m": mean, "gap_m": gap, "half_width_m": half, "ratio": gap / half if half > 0 else float("inf"),
+            "value_m": mean, "gap_m": gap, "half_width_m": half, "ratio": ratio,
             "meets": bool(gap >= min_separation * half), "bar": f">= {min_separation:g} half-widths",
             "seeds_needed": seeds_for_half_width(var, gap / min_separation)}
 

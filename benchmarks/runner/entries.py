@@ -164,8 +164,9 @@ def _evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list
         policy_fn, before_episode = trained.sample_fn, torch.manual_seed
     env = trained.make_eval_env(world_id)  # one env per world: every algorithm meets the same spawns on it
     try:
+        # a deterministic policy is a pure function of its observation: parked episodes are fast-forwarded
         trajectories = evaluate_on_seeds(policy_fn, env, world_id, seeds, max_steps=ctx.config.eval.max_steps or None,
-                                         before_episode=before_episode)
+                                         before_episode=before_episode, stop_at_rest=before_episode is None)
     finally:
         env.close()
     return [EvalEpisode(np.asarray(traj.xy, dtype=np.float64), bool(traj.collided), int(traj.length_steps),

@@ -118,6 +118,10 @@ class HallwayEnv(EgoCameraEnv):
     def _sim_progress_m(self) -> float:
         return float(self._s_unwrapped)
 
+    def _sim_hidden_state(self) -> np.ndarray:
+        """The contact flag (a robot in contact no longer moves) and the unwrapped arc length [m]."""
+        return np.array([float(self._collided), float(self._s_unwrapped)], np.float64)
+
     # ------------------------------------------------------------------ expert and route
     def expert_action(self, lateral_offset_m: float = 0.0) -> np.ndarray:
         """Pure pursuit on the loop shifted ``lateral_offset_m`` to the left [m] (clipped where unsafe)."""

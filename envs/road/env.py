@@ -97,6 +97,12 @@ class RoadEnv(EgoCameraEnv):
     def _sim_progress_m(self) -> float:
         return float(self.sim.progress_m(self.sim.ego.position))
 
+    def _sim_hidden_state(self) -> np.ndarray:
+        """highway-env's crash flag and pending collision impulse (applied to the position at the next step)."""
+        impact = self.sim.ego.impact
+        return np.array([float(self.sim.ego.crashed), float(impact is not None),
+                         *(np.zeros(2) if impact is None else np.asarray(impact, np.float64)[:2])], np.float64)
+
     # ------------------------------------------------------------------ expert and route
     @staticmethod
     def _cruise_throttle() -> float:

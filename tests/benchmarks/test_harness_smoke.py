@@ -58,7 +58,7 @@ def test_smoke_suite_outputs(smoke_root):
     shuffled = json.loads((smoke_root / "runs" / "voila-shuffled__mismatched__seed0" / "meta.json").read_text())
     (shuffle,) = shuffled["trained_meta"]["control"]["shuffles"]
     assert sorted(shuffle["permutation"]) == list(range(len(shuffle["permutation"])))
-    for name in ("tables.md", "tables.csv", "tables.tex", "endings.md", "endings.csv"):
+    for name in ("tables.md", "tables.csv", "tables.tex", "endings.md", "endings.csv", "power.md", "power.csv"):
         assert (smoke_root / name).stat().st_size > 0
     endings = pd.read_csv(smoke_root / "endings.csv")  # one row per entry and split + its "all" row
     assert len(endings) == len(summary.groupby(["algorithm", "condition"])) * 3

@@ -91,3 +91,8 @@ def test_power_table_has_a_row_per_split_check_and_control_present():
     assert list(table["check"]) == ["oracle separation", "voila (matched) - control"]
     assert list(table["against"]) == ["random", "survival"]  # no voila-shuffled rows: none in the summary
     assert "Can this suite decide?" in power.power_markdown(table)
+
+
+def test_one_seed_gives_no_half_width_and_does_not_meet_the_bar():
+    row = power.oracle_separation(_suite([3.0]), "train")
+    assert np.isnan(row["half_width_m"]) and np.isnan(row["ratio"]) and not row["meets"]

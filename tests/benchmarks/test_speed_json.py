@@ -93,4 +93,4 @@ def test_evaluation_benchmark_checks_that_both_ways_give_the_same_paths(capsys):
 
     assert evaluation.main(["--episodes", "2", "--max-steps", "5", "--rounds", "1", "--worlds", "voila/Road-01-v0"]) == 0
     out = capsys.readouterr().out
-    assert "True" in out.splitlines()[1] and out.strip().splitlines()[-1].startswith("ratio (fresh env per episode")
+    assert out.splitlines()[1].endswith("True") and out.strip().splitlines()[-1].startswith("ratio (fresh env per episode")

@@ -89,3 +89,54 @@ def test_before_episode_gets_each_seed_before_its_reset():
     finally:
         env.close()
     assert seen == [4, 9]
+
+
+def _stopping_policy(brake):
+    """Steer the wheel back to centre and brake (road: throttle -1; hallway: speed control to 0), reading the
+    controls c_t from the history observation's last slot: a pure function of the observation."""
+
+    def policy(obs):
+        steer, throttle = np.asarray(obs, np.float64)[-2:]
+        return np.clip([-steer / 0.25, brake(throttle)], -1, 1).astype(np.float32)
+
+    return policy
+
+
+@pytest.mark.parametrize("world, brake", [("voila/Road-03-v0", lambda c: -1.0),
+                                          ("voila/Hallway-v0", lambda c: -c / 0.15)])
+def test_parked_episodes_fast_forward_to_the_same_trajectories(tiny_road_encoder, world, brake):
+    """A policy that stops reaches a fixed point; evaluation then copies the last step to the time limit
+    instead of simulating it, and every trajectory is the one full simulation gives."""
+    envs = PolicyEnvs(encoder=tiny_road_encoder, action_slot="controls", max_episode_steps=60)
+    policy, seeds = _stopping_policy(brake), [0, 1, 2]
+    runs = {}
+    for stop_at_rest in (False, True):
+        env = envs.make(world)
+        try:
+            runs[stop_at_rest] = evaluate_on_seeds(policy, env, world, seeds, stop_at_rest=stop_at_rest)
+        finally:
+            env.close()
+    for full, fast in zip(runs[False], runs[True], strict=True):
+        np.testing.assert_array_equal(full.xy, fast.xy)
+        assert (full.length_steps, full.return_, full.collided, full.truncated) == \
+               (fast.length_steps, fast.return_, fast.collided, fast.truncated)
+        assert full.fast_forwarded_steps == 0
+    parked = [t for t in runs[True] if t.fast_forwarded_steps]
+    assert parked, "no episode reached a fixed point: the test's policy no longer stops the vehicle"
+    assert all(t.length_steps == 60 and t.truncated for t in parked)
+
+
+def test_a_moving_policy_and_a_hand_held_camera_are_never_cut(tiny_road_encoder):
+    envs = PolicyEnvs(encoder=tiny_road_encoder, action_slot="controls", max_episode_steps=20)
+    env = envs.make("voila/Road-03-v0")
+    try:
+        (moving,) = evaluate_on_seeds(straight, env, "voila/Road-03-v0", [0], stop_at_rest=True)
+    finally:
+        env.close()
+    assert moving.fast_forwarded_steps == 0
+    human = gymnasium.make("voila/Hallway-v0", rig="human", resolution=16)
+    try:
+        human.reset(seed=0)
+        assert human.unwrapped.rest_state() is None  # the phone sways and bobs: frames change while standing
+    finally:
+        human.close()
