@@ -101,9 +101,9 @@ class AtRestStop(gymnasium.Wrapper):
         state = self._rest_state()
         at_rest = (state is not None and self._last[0] is not None and np.array_equal(state, self._last[0])
                    and _same_observation(obs, self._last[1]))
-        if at_rest and not (terminated or truncated) and self._steps_left() > 0:
-            self.skipped_steps = self._steps_left()
-            truncated = True
+        steps_left = self._steps_left() if at_rest and not (terminated or truncated) else 0
+        if steps_left > 0:
+            self.skipped_steps, truncated = steps_left, True
         self._last = (state, _observation_copy(obs))
         return obs, reward, terminated, truncated, info
 

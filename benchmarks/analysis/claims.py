@@ -60,7 +60,7 @@ from benchmarks.analysis.metrics import (
     score_interval,
     seed_scores,
 )
-from benchmarks.analysis.power import power_markdown, power_table
+from benchmarks.analysis.power import power_table, write_power
 from benchmarks.analysis.tables import read_summary, short_world, to_markdown
 from benchmarks.experiment.store import Layout, StoreError
 from core.atomic import atomic_write_text
@@ -516,10 +516,7 @@ def main(argv: list[str] | None = None) -> int:
         stem = args.out.with_name(args.out.name + "_differences")
         atomic_write_text(stem.with_suffix(".csv"), table.to_csv(index=False))
         power = pd.concat(powers, ignore_index=True)
-        power_stem = args.out.with_name(args.out.name + "_power")
-        atomic_write_text(power_stem.with_suffix(".csv"), power.to_csv(index=False))
-        atomic_write_text(power_stem.with_suffix(".md"), power_markdown(power))
-        print(power_stem.with_suffix(".md"))
+        print(write_power(power, args.out.with_name(args.out.name + "_power"))[1])
         if len(table):
             from benchmarks.analysis.figures import difference_forest, save_figure
 

@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from benchmarks.analysis.power import power_markdown, power_table  # noqa: E402
+from benchmarks.analysis.power import power_table, write_power  # noqa: E402
 from benchmarks.analysis.tables import (  # noqa: E402
     BEHAVIOUR_LABELS,
     BEHAVIOUR_METRICS,
@@ -50,7 +50,7 @@ from benchmarks.analysis.tables import (  # noqa: E402
 from benchmarks.experiment.encoders import cell_encoders, write_encoders  # noqa: E402
 from benchmarks.experiment.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.experiment.suites import Cell  # noqa: E402
-from core.atomic import atomic_path, atomic_write_text  # noqa: E402
+from core.atomic import atomic_path  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
@@ -523,10 +523,7 @@ def _power(summary: pd.DataFrame, root: Path, seed: int) -> list[Path]:
     table = power_table(summary, seed=seed)
     if table.empty:
         return []
-    paths = [Path(root) / "power.csv", Path(root) / "power.md"]
-    atomic_write_text(paths[0], table.to_csv(index=False))
-    atomic_write_text(paths[1], power_markdown(table))
-    return paths
+    return write_power(table, Path(root) / "power")
 
 
 def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:

@@ -24,6 +24,7 @@ and k times the episodes is then t(0.975, n - 1) * sqrt((var_seed + var_episode 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -31,6 +32,7 @@ from scipy.stats import t
 
 from benchmarks.analysis.metrics import compare, score_interval, seed_scores
 from benchmarks.analysis.tables import to_markdown
+from core.atomic import atomic_write_text
 
 MIN_SEPARATION = 5.0
 """Fewest oracle half-widths between random and the oracle for a suite to place learners between them."""
@@ -172,3 +174,11 @@ def power_markdown(table: pd.DataFrame) -> str:
         if shown[column].dtype.kind == "f":
             shown[column] = shown[column].map(lambda x: "" if pd.isna(x) else f"{x:.2f}")
     return header + to_markdown(shown)
+
+
+def write_power(table: pd.DataFrame, stem: Path) -> list[Path]:
+    """``STEM.csv`` and ``STEM.md`` (:func:`power_markdown`) of a power table."""
+    paths = [stem.with_suffix(".csv"), stem.with_suffix(".md")]
+    atomic_write_text(paths[0], table.to_csv(index=False))
+    atomic_write_text(paths[1], power_markdown(table))
+    return paths
