@@ -20,6 +20,8 @@ Operational definitions (decided once, here, before any result was read):
   (intervals over 3 runs are too unstable to decide on), the numbers are still printed.
 - *A imitates on a world*: A is better than the ``random`` reference on that world.
 - *A generalises* / *fails on most*: A imitates on at least half / fewer than half of the held-out worlds.
+  "Generalises" that falls short only by worlds whose comparison was underpowered is *not reproduced
+  (underpowered)*, not reversed: those worlds could not have shown a win of the size seen.
 - *A fails (on a split)*: A is *not* better than ``random`` there; reversed when A is better.
 - *collision-free*: no evaluation episode of A on that world collided.
 - *partly fails on a new world*: A beats random at home (premise), and on the new world its distance is
@@ -275,8 +277,12 @@ def imitates_on_heldout(claim: str, paper: str, algorithm: str, condition: str, 
         if min(n_seeds) < MIN_SEEDS:
             return Verdict(claim, paper, text, too_few_seeds(min(n_seeds)))
         majority = 2 * len(wins) >= tested
-        verdict = REPRODUCED if majority == at_least_half else REVERSED
-        return Verdict(claim, paper, text, verdict)
+        if majority == at_least_half:
+            return Verdict(claim, paper, text, REPRODUCED)
+        if at_least_half and 2 * (len(wins) + weak) >= tested:
+            # the worlds it did not win could not have shown a win of the size seen: no evidence either way
+            return Verdict(claim, paper, text, NOT_REPRODUCED + UNDERPOWERED)
+        return Verdict(claim, paper, text, REVERSED)
 
     return judge
 

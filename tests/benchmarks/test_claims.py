@@ -92,6 +92,22 @@ def test_heldout_count_uses_only_heldout_worlds():
     assert generalises.verdict == claims.REVERSED
 
 
+def test_generalises_short_only_by_underpowered_worlds_is_not_reversed():
+    # tracks 3-4 clearly better than random, the other held-out tracks straddle random over seeds: the
+    # count (2 of 10) misses half only by worlds the suite could not have decided
+    rows = []
+    for world in ROAD_WORLDS:
+        for s, delta in enumerate((-3.0, -1.0, 0.5, 2.0, 1.0)):
+            mean = 1.0 if world in list(ROAD_WORLDS)[2:4] else 5.0 + delta
+            rows += [dict(algorithm="voila", condition="matched", world=world, split=ROAD_WORLDS[world], seed=s,
+                          episode=e, hausdorff_m=mean + 0.01 * e, collided=False) for e in range(3)]
+            rows += [dict(algorithm="random", condition="none", world=world, split=ROAD_WORLDS[world], seed=s,
+                          episode=e, hausdorff_m=5.0 + 0.01 * e, collided=False) for e in range(3)]
+    verdict = imitates_on_heldout("x", "", "voila", "matched", at_least_half=True)(pd.DataFrame(rows), 0)
+    assert "2 of 10 heldout" in verdict.measured and "8 of the others underpowered" in verdict.measured
+    assert verdict.verdict == claims.NOT_REPRODUCED + claims.UNDERPOWERED
+
+
 def test_collision_free_counts_collisions():
     rows = pd.DataFrame(_rows("voila", "mismatched", "voila/Hallway-Perturbed-v0", "deploy", 1.0)
                         + _rows("voila", "mismatched", "voila/Hallway-OtherFloor-v0", "deploy", 1.0, collided=True))
