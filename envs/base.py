@@ -183,12 +183,22 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
     # ------------------------------------------------------------------ rendering
     def render_pose(self, pose_xyyaw, resolution_px: int | None = None, rig: str | Rig | Mapping | None = None,
                     time_s: float | None = None) -> np.ndarray:
-        """Render the camera view uint8 [R, R, 3] at any pose (x_m, y_m, yaw_rad) without stepping."""
+        """The camera view uint8 [R, R, 3] at any pose (x_m, y_m, yaw_rad) without stepping, made as ``step``
+        makes its frames: with ``render_resolution`` set, a frame smaller than it is the area resample of a
+        render at ``render_resolution`` (so demonstrations, encoder frames and evaluation recorded through
+        this env see what training sees), else a render at its own size."""
+        resolution_px = resolution_px or self.resolution
+        if self.render_resolution is not None and resolution_px < self.render_resolution:
+            return area_resample(self._render(pose_xyyaw, self.render_resolution, rig, time_s), resolution_px)
+        return self._render(pose_xyyaw, resolution_px, rig, time_s)
+
+    def _render(self, pose_xyyaw, resolution_px: int, rig, time_s: float | None) -> np.ndarray:
+        """One pybullet render uint8 [R, R, 3] of the rig's camera at the pose."""
         rig_obj = self.rig if rig is None else registry.get_rig(self.world_id, rig)
         x, y, yaw = (float(v) for v in pose_xyyaw)
         view = camera.view_matrix(x, y, yaw, rig_obj, time_s=self.time_s if time_s is None else time_s,
                                   motion_seed=self.motion_seed)
-        return camera.render(self.client_id, view, rig_obj, resolution_px or self.resolution, self.lighting)
+        return camera.render(self.client_id, view, rig_obj, resolution_px, self.lighting)
 
     def camera_frames(self, pose_xyyaw) -> tuple[np.ndarray, np.ndarray | None]:
         """(observation image uint8 [R, R, 3], reward frame uint8 [Rr, Rr, 3] or None) at a pose, as
@@ -198,7 +208,7 @@ class EgoCameraEnv(gymnasium.Env, abc.ABC):
         if self.render_resolution is None:
             image = self.render_pose(pose_xyyaw)
             return image, self.render_pose(pose_xyyaw, self.reward_resolution) if wants_reward else None
-        frame = self.render_pose(pose_xyyaw, self.render_resolution)
+        frame = self._render(pose_xyyaw, self.render_resolution, None, None)
         return area_resample(frame, self.resolution), area_resample(frame, self.reward_resolution) if wants_reward else None
 
     def _observe(self) -> tuple[Any, dict[str, Any]]:

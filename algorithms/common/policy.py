@@ -97,7 +97,7 @@ def make_policy_env(
     """The env a policy trains and is evaluated on.
 
     encoder: a FrozenEncoder (required for ``policy_input="latent"``); its ``resolution_px`` sets the
-        camera resolution. reward_fn: plugged in with ImitationRewardWrapper when given (training);
+        camera resolution, its ``render_px`` (when set) the one render each frame is resampled from. reward_fn: plugged in with ImitationRewardWrapper when given (training);
         evaluation leaves it out. reward_resolution_px: the reward's own camera resolution; when it
         differs from the policy camera the env renders ``info["reward_frame"]`` at it. frame_window: see
         :class:`~algorithms.common.wrappers.LatentHistoryWrapper` (latent policies only). action_slot: what the
@@ -111,6 +111,8 @@ def make_policy_env(
         raise ValueError("make_policy_env: policy_input='latent' needs an encoder (see algorithms.common.rae)")
     resolution = encoder.resolution_px if encoder is not None else DEFAULT_IMAGE_PX
     kwargs = dict(rig=rig, resolution=resolution, lidar=policy_input == "lidar", **env_kwargs)
+    if getattr(encoder, "render_px", None) is not None:  # the frames the encoder was trained on are made so
+        kwargs["render_resolution"] = encoder.render_px
     if reward_fn is not None and reward_resolution_px is not None and reward_resolution_px != resolution:
         kwargs["reward_resolution"] = reward_resolution_px
     if max_episode_steps is not None:

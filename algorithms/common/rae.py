@@ -35,7 +35,7 @@ from tqdm.auto import tqdm
 
 from algorithms.common import rae_nets
 from core.cache import cache_root, content_key, file_sha256
-from core.config import Config, require
+from core.config import Config, added_later, require
 from core.machine import cpu_description
 from core.numerics import kernel_settings
 
@@ -74,6 +74,11 @@ class RAEConfig(Config):
     """Random-affine augmentation: max translation as a fraction of the side."""
     affine_scale: float = 0.05
     """Random-affine augmentation: scale drawn from [1 - s, 1 + s]."""
+    render_px: int | None = added_later(None)
+    """None: the policy frames (what the RAE encodes) are rendered at ``resolution_px``. A size: every policy
+    frame is the area resample (cv2.INTER_AREA) of one render at this size, wherever it is made (the RAE's
+    frames, training, evaluation, GAIfO's demonstration), so one render per step serves VOILA's reward camera
+    too when this is the reward's resolution. It changes what the policy sees: another encoder, another run."""
     device: str = "auto"
     """Torch device: "auto" (CUDA when present, else CPU), "cpu", "cuda", "cuda:1", ..."""
     torch_threads: int = 1
@@ -97,6 +102,9 @@ class RAEConfig(Config):
             f"rae.resolution_px: arch {self.arch} needs a multiple of {factor}, got {self.resolution_px}",
         )
         require(self.latent_dim >= 1, f"rae.latent_dim: must be >= 1, got {self.latent_dim}")
+        require(self.render_px is None or (isinstance(self.render_px, int) and self.resolution_px <= self.render_px <= 1024),
+                f"rae.render_px: None (policy frames rendered at resolution_px) or an int from resolution_px "
+                f"({self.resolution_px}) to 1024, e.g. the reward's 128; got {self.render_px!r}")
         require(self.n_frames >= self.batch_size >= 2, "rae: need n_frames >= batch_size >= 2")
         require(self.train_steps >= 1, f"rae.train_steps: must be >= 1, got {self.train_steps}")
         require(self.rollout_max_steps >= 1, "rae.rollout_max_steps: must be >= 1")
@@ -162,6 +170,12 @@ class FrozenEncoder:
     @property
     def resolution_px(self) -> int:
         return self.config.resolution_px
+
+    @property
+    def render_px(self) -> int | None:
+        """The render its frames are area-resampled from (:attr:`RAEConfig.render_px`); None: rendered at
+        ``resolution_px``. Every env made for this encoder's policy renders this way."""
+        return self.config.render_px
 
     def encode(self, frames: np.ndarray, batch_size: int = 256) -> np.ndarray:
         frames = resize_frames(_check_frames(frames, "FrozenEncoder.encode"), self.resolution_px)
@@ -241,12 +255,13 @@ def move_aside(folder: Path, under: Path) -> Path:
 # ------------------------------------------------------------------------------------------- data
 def collect_frames(
     world_ids: list[str], rig: Any, n_frames: int, resolution_px: int, seed: int, rollout_max_steps: int = 200,
-    progress: bool = True,
+    progress: bool = True, render_px: int | None = None,
 ) -> np.ndarray:
     """uint8 [n_frames, R, R, 3] from uniform-random-action rollouts of the imitator, round-robin over worlds.
 
     Episode k runs on ``world_ids[k % len]`` with ``reset(seed=seed + k)`` and an action space seeded
-    from ``seed``, so the frame set is a pure function of the arguments.
+    from ``seed``, so the frame set is a pure function of the arguments. render_px: see
+    :attr:`RAEConfig.render_px` (the frames are made as the policy's will be).
     """
     import gymnasium
 
@@ -255,7 +270,8 @@ def collect_frames(
 
     if not world_ids:
         raise ValueError("collect_frames: world_ids is empty; pass the training worlds, e.g. ['voila/Road-01-v0']")
-    made = {w: gymnasium.make(w, rig=rig, resolution=resolution_px) for w in dict.fromkeys(world_ids)}
+    made = {w: gymnasium.make(w, rig=rig, resolution=resolution_px, render_resolution=render_px)
+            for w in dict.fromkeys(world_ids)}
     for i, env in enumerate(made.values()):
         env.action_space.seed(seed + 7919 * i)
     frames: list[np.ndarray] = []
@@ -386,7 +402,8 @@ def rae_cache_key(world_ids: list[str], rig: Any, config: RAEConfig, seed: int,
     config (device aside), seed, code version, worlds (their ids carry their versions), rig and the envs data
     code (:func:`envs.demos.code_version`; or the given frames, already at ``config.resolution_px``)."""
     payload: dict[str, Any] = {
-        "config": config.to_dict() | {"device": None},  # the device does not change what is learned
+        # the device does not change what is learned; options added later are keyed only when set
+        "config": config.hash_dict() | {"device": None},
         "seed": seed,
         "version": RAE_CODE_VERSION,
         "worlds": list(world_ids),
@@ -434,7 +451,7 @@ def load_or_train_rae(
 
     if frames is None:
         frames = collect_frames(list(world_ids), rig, config.n_frames, config.resolution_px, seed, config.rollout_max_steps,
-                                progress=progress)
+                                progress=progress, render_px=config.render_px)
     encoder, decoder, losses = train_rae(frames, config, seed, progress=progress)
 
     root.mkdir(parents=True, exist_ok=True)

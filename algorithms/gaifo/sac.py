@@ -379,7 +379,7 @@ def train_gaifo_sac(config: GaifoSacConfig, train_worlds: Sequence[str], demo_pa
     if len(limits) > 1:
         raise ValueError(f"gaifo-sac: worlds {list(train_worlds)} have different time limits {sorted(limits)}; "
                          "set voila.max_episode_steps")
-    meta_extra = {"demo_pipeline": [demo_pipeline(d, encoder.resolution_px) for d in demos],
+    meta_extra = {"demo_pipeline": [demo_pipeline(d, encoder.resolution_px, getattr(encoder, "render_px", None)) for d in demos],
                   **trainer_kwargs.pop("meta_extra", {})}
     return GaifoSacTrainer(config, train_worlds, expert, encoder, out_dir, seed, rig=rig, expert_frames=expert_frames,
                            time_limit=limits.pop(), reward_check=reward_check, demos=list(demo_paths),

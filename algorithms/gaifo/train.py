@@ -320,12 +320,13 @@ def train_gaifo_on_envs(
                         time_limits=time_limits, progress=progress).run()
 
 
-def demo_pipeline(demo: Any, policy_px: int) -> dict:
-    """How a demonstration reached D, vs the learner's frames (rendered at ``policy_px``, never coded).
+def demo_pipeline(demo: Any, policy_px: int, render_px: int | None = None) -> dict:
+    """How a demonstration reached D, vs the learner's frames (rendered at ``policy_px``, or area-resampled
+    to it from a render at ``render_px``; never coded).
 
-    ``same_as_policy``: recorded at the policy's resolution into a lossless file, so its frames took the
-    learner's path (frames that went 128 px -> mp4 -> 64 px were 7/255 per pixel off the learner's, and D
-    separated them on that alone).
+    ``same_as_policy``: recorded at the learner's render size into a lossless file (and resampled on loading
+    as the env resamples), so its frames took the learner's path (frames that went 128 px -> mp4 -> 64 px were
+    7/255 per pixel off the learner's, and D separated them on that alone).
     """
     from envs.demos import LOSSLESS_SUFFIXES
 
@@ -333,7 +334,7 @@ def demo_pipeline(demo: Any, policy_px: int) -> dict:
     lossless = Path(source).suffix.lower() in LOSSLESS_SUFFIXES
     recorded_px = demo.meta.get("resolution")
     return {"source": source, "recorded_px": recorded_px, "lossless": lossless,
-            "same_as_policy": bool(lossless and recorded_px == policy_px)}
+            "same_as_policy": bool(lossless and recorded_px == (render_px or policy_px))}
 
 
 def train_gaifo(
@@ -390,7 +391,7 @@ def train_gaifo(
                          "set gaifo.max_episode_steps or make n_envs a multiple of the number of worlds")
     time_limits = [config.max_episode_steps or get_world(train_worlds[i % len(train_worlds)]).max_episode_steps
                    for i in range(config.n_envs)]
-    pipeline = [demo_pipeline(d, encoder.resolution_px) for d in demos]
+    pipeline = [demo_pipeline(d, encoder.resolution_px, getattr(encoder, "render_px", None)) for d in demos]
     return GaifoTrainer(config, env_fns, expert, encoder.latent_dim, out_dir, seed, time_limits=time_limits,
                         selection_env_fns=[functools.partial(worlds.make, w) for w in train_worlds],
                         selection_reset_seeds=selection_seeds(seed, train_worlds),

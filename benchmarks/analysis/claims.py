@@ -392,6 +392,29 @@ def reference_claims(learners: Sequence[str], conditions: Sequence[str], splits:
 V_MATCHED_TRAIN, V_MATCHED_HELDOUT = Group("voila", "matched", "train"), Group("voila", "matched", "heldout")
 V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT = Group("voila", "mismatched", "train"), Group("voila", "mismatched", "heldout")
 
+
+def gaifo_claims(learner: str, tag: str) -> tuple[Judge, ...]:
+    """Fig. 4's GAIfO claims (4a-2, 4a-3, 4a-4, 4a-6, 4b-1, 4b-4, 4b-5) with ``learner`` as GAIfO, ids suffixed
+    by ``tag``: the paper's claims read again with its discriminator on VOILA's SAC learner, so that "VOILA
+    beats GAIfO" is also two rewards on one learner."""
+    name = f"GAIfO ({learner})"
+    return (
+        better(f"4a-2{tag}", f"Fig. 4a, no mismatch: {name} imitates on training tracks 1-2",
+               Group(learner, "matched", "train"), random_on("train")),
+        controlled(better(f"4a-3{tag}", f"Fig. 4a, no mismatch: VOILA is better than {name} on the training tracks",
+                          V_MATCHED_TRAIN, Group(learner, "matched", "train")), V_MATCHED_TRAIN),
+        imitates_on_heldout(f"4a-4{tag}", f"Fig. 4a, no mismatch: {name} fails to generalise to most held-out tracks",
+                            learner, "matched", at_least_half=False),
+        controlled(better(f"4a-6{tag}", f"Fig. 4a, no mismatch: VOILA is better than {name} on the held-out tracks",
+                          V_MATCHED_HELDOUT, Group(learner, "matched", "heldout")), V_MATCHED_HELDOUT),
+        fails(f"4b-1{tag}", f"Fig. 4b, mismatch: {name} fails even on the training tracks",
+              Group(learner, "mismatched", "train")),
+        controlled(better(f"4b-4{tag}", f"Fig. 4b, mismatch: VOILA is better than {name} on the training tracks",
+                          V_MISMATCH_TRAIN, Group(learner, "mismatched", "train")), V_MISMATCH_TRAIN),
+        controlled(better(f"4b-5{tag}", f"Fig. 4b, mismatch: VOILA is better than {name} on the held-out tracks",
+                          V_MISMATCH_HELDOUT, Group(learner, "mismatched", "heldout")), V_MISMATCH_HELDOUT),
+    )
+
 ROAD_CLAIMS: tuple[Judge, ...] = (
     controlled(better("4a-1", "Fig. 4a, no mismatch: VOILA imitates on training tracks 1-2",
                       V_MATCHED_TRAIN, random_on("train")), V_MATCHED_TRAIN),
@@ -415,8 +438,9 @@ ROAD_CLAIMS: tuple[Judge, ...] = (
                       V_MISMATCH_TRAIN, Group("gaifo", "mismatched", "train")), V_MISMATCH_TRAIN),
     controlled(better("4b-5", "Fig. 4b, mismatch: VOILA is better than GAIfO on the held-out tracks",
                       V_MISMATCH_HELDOUT, Group("gaifo", "mismatched", "heldout")), V_MISMATCH_HELDOUT),
-) + control_claims((V_MATCHED_TRAIN, V_MATCHED_HELDOUT, V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT)) + reference_claims(
-    ("voila", "gaifo"), ("matched", "mismatched"), ("train", "heldout"))
+) + gaifo_claims("gaifo-sac", "s") + control_claims(
+    (V_MATCHED_TRAIN, V_MATCHED_HELDOUT, V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT)) + reference_claims(
+    ("voila", "gaifo", "gaifo-sac"), ("matched", "mismatched"), ("train", "heldout"))
 
 HALL = "voila/Hallway-v0"
 PERTURBED, OTHER_FLOOR = "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor-v0"
@@ -473,8 +497,9 @@ def claims_for(summary: pd.DataFrame) -> tuple[Judge, ...]:
     return HALLWAY_CLAIMS if HALL in worlds else ROAD_CLAIMS
 
 
-DIFFERENCE_COMPARISONS = ("survival", "voila-shuffled", "gaifo", "straight", "random")
-"""What VOILA is set against in ``OUT_differences``: both controls, GAIfO, and the untrained references."""
+DIFFERENCE_COMPARISONS = ("survival", "voila-shuffled", "gaifo", "gaifo-sac", "straight", "random")
+"""What VOILA is set against in ``OUT_differences``: both controls, both GAIfO entries (the paper's PPO, and its
+discriminator on VOILA's SAC), and the untrained references."""
 
 
 def voila_differences(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:

@@ -92,12 +92,16 @@ def variance_parts(a: pd.DataFrame, b: pd.DataFrame, value: str = "hausdorff_m")
             "var_seed": max(var_total - var_episode, 0.0) if n >= 2 else float("nan")}
 
 
+ORACLES = ("oracle", "oracle-ppo")
+"""The oracles a suite may hold: VOILA's SAC and GAIfO's PPO, each on the world's own progress reward."""
+
+
 def oracle_separation(summary: pd.DataFrame, where: str, value: str = "hausdorff_m", seed: int = 0,
-                      min_separation: float = MIN_SEPARATION) -> dict:
-    """random minus oracle on ``where`` in half-widths of the oracle's 95% interval over seeds (the
+                      min_separation: float = MIN_SEPARATION, oracle_entry: str = "oracle") -> dict:
+    """random minus ``oracle_entry`` on ``where`` in half-widths of the oracle's 95% interval over seeds (the
     percentile bootstrap of :func:`benchmarks.analysis.metrics.score_interval`, and never narrower than the t
     interval of its per-seed means), and the seeds the bar would need at the oracle's observed variance."""
-    oracle, random = _rows(summary, "oracle", "none", where), _rows(summary, "random", "none", where)
+    oracle, random = _rows(summary, oracle_entry, "none", where), _rows(summary, "random", "none", where)
     if oracle.empty or random.empty:
         return {}
     scores = seed_scores(oracle, value)
@@ -107,7 +111,8 @@ def oracle_separation(summary: pd.DataFrame, where: str, value: str = "hausdorff
     half = float(np.fmax((high - low) / 2, t_half_width(var, len(per_seed))))  # NaN with one seed
     gap = float(score_interval(seed_scores(random, value), seed=seed)[0] - mean)
     ratio = float("nan") if not np.isfinite(half) else gap / half if half > 0 else float("inf")
-    return {"where": where, "check": "oracle separation", "against": "random", "n_seeds": scores.n_seeds,
+    check = "oracle separation" if oracle_entry == "oracle" else f"{oracle_entry} separation"
+    return {"where": where, "check": check, "against": "random", "n_seeds": scores.n_seeds,
             "value_m": mean, "gap_m": gap, "half_width_m": half, "ratio": ratio,
             "meets": bool(gap >= min_separation * half), "bar": f">= {min_separation:g} half-widths",
             "seeds_needed": seeds_for_half_width(var, gap / min_separation)}
@@ -145,12 +150,12 @@ POWER_COLUMNS = ["where", "check", "against", "n_seeds", "value_m", "gap_m", "ha
 
 def power_table(summary: pd.DataFrame, learners: Sequence[str] = ("voila",), controls: Sequence[str] = CONTROLS,
                 value: str = "hausdorff_m", seed: int = 0) -> pd.DataFrame:
-    """One row per split for the oracle's separation, then one per (split, learner, condition, control) the
-    summary holds: :data:`POWER_COLUMNS` (NaN where a column does not apply)."""
+    """One row per split for each oracle's separation (:data:`ORACLES` the summary holds), then one per
+    (split, learner, condition, control) it holds: :data:`POWER_COLUMNS` (NaN where a column does not apply)."""
     splits = [s for s in ("train", "heldout", "deploy") if s in set(summary["split"])]
     rows = []
     for where in splits:
-        rows.append(oracle_separation(summary, where, value, seed))
+        rows += [oracle_separation(summary, where, value, seed, oracle_entry=o) for o in ORACLES]
         for learner in learners:
             conditions = sorted(set(summary.loc[summary["algorithm"] == learner, "condition"]))
             for condition in conditions:

@@ -84,8 +84,9 @@ def route_pose(env: Any, pose_xyyaw: np.ndarray) -> tuple[float, float]:
 
 
 def collect_probe_frames(world_ids: Sequence[str], rig: Any, resolution_px: int, seed: int,
-                         recipe: ProbeRecipe = ProbeRecipe()) -> ProbeFrames:
-    """Random-action rollouts (seeded) of each world until ``recipe.frames_per_world`` frames each."""
+                         recipe: ProbeRecipe = ProbeRecipe(), render_px: int | None = None) -> ProbeFrames:
+    """Random-action rollouts (seeded) of each world until ``recipe.frames_per_world`` frames each; frames
+    made as the encoder's policy sees them (``render_px``: :attr:`algorithms.common.rae.RAEConfig.render_px`)."""
     import gymnasium
 
     import envs  # noqa: F401  (registers the worlds)
@@ -93,7 +94,8 @@ def collect_probe_frames(world_ids: Sequence[str], rig: Any, resolution_px: int,
     frames, targets, actions, episode, previous = [], [], [], [], []
     n_episode = 0
     for wi, world_id in enumerate(world_ids):
-        env = gymnasium.make(world_id, rig=rig, resolution=resolution_px, max_episode_steps=recipe.max_episode_steps)
+        env = gymnasium.make(world_id, rig=rig, resolution=resolution_px, render_resolution=render_px,
+                             max_episode_steps=recipe.max_episode_steps)
         env.action_space.seed(seed + PROBE_SEED_OFFSET + wi)
         try:
             taken = 0
@@ -193,7 +195,8 @@ def measure_encoder(encoder: Any, train_worlds: Sequence[str], heldout_worlds: S
     for name, worlds in (("train", train_worlds), ("heldout", heldout_worlds)):
         if not worlds:
             continue
-        data = collect_probe_frames(worlds, rig, encoder.resolution_px, seed, recipe)
+        data = collect_probe_frames(worlds, rig, encoder.resolution_px, seed, recipe,
+                                    render_px=getattr(encoder, "render_px", None))
         latents = encoder.encode(data.frames)
         record[name] = {"worlds": list(worlds), "n_frames": int(len(data.frames)),
                         "n_episodes": int(data.episode.max() + 1 - data.episode.min()),

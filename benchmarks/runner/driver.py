@@ -386,9 +386,10 @@ def prepare_tasks(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             say(f"demonstration {w} from rig {rig!r} ({condition}{', lossless at policy px' if policy_px else ''})")
             if policy_px:
                 # GAIfO's discriminator compares the demo's motion with the learner's own frames: one frame per
-                # control step, bit-exact (lossless) at the policy's resolution
-                path = str(provider.demo_path(w, rig, config.rae.resolution_px, config.demo.seed, lossless=True,
-                                              run_up_m=config.demo.run_up_m))
+                # control step, bit-exact (lossless) at the policy's resolution, or at the render the policy's
+                # frames are resampled from (rae.render_px; loading resamples it the same way)
+                path = str(provider.demo_path(w, rig, config.rae.render_px or config.rae.resolution_px, config.demo.seed,
+                                              lossless=True, run_up_m=config.demo.run_up_m))
             else:
                 path = str(provider.demo_path(w, rig, config.demo.resolution_px, config.demo.seed,
                                               frames_per_step=config.demo.frames_per_step,

@@ -140,6 +140,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--profile", default=None,
                         help="take the RAE, reward and SAC settings from this profile (e.g. paper) and estimate "
                              "one VOILA cell of it; default: VoilaConfig defaults, CPU RAE preset")
+    parser.add_argument("--render-px", type=int, default=None,
+                        help="one camera render per step at this size (rae.render_px; e.g. the reward's 128): "
+                             "the policy's frames, the encoder's and the baselines' are its area resamples")
     parser.add_argument("--json", action="store_true", help="print one JSON object (steps/s, ratios) instead")
     args = parser.parse_args(argv)
     quiet = args.json
@@ -153,6 +156,8 @@ def main(argv: list[str]) -> int:
     run_length = dict(total_steps=timed_steps, learning_starts=args.learning_starts,
                       checkpoint_every_steps=10 * timed_steps)
     rae_config = timing_rae_config(args.profile)
+    if args.render_px is not None:
+        rae_config = dataclasses.replace(rae_config, render_px=args.render_px)
     if args.profile:
         from benchmarks.experiment.profiles import resolve_config
 
@@ -174,7 +179,7 @@ def main(argv: list[str]) -> int:
 
     # -- component costs ------------------------------------------------------------------------
     env = gymnasium.make(args.world, rig=rig, resolution=encoder.resolution_px,
-                         reward_resolution=config.reward.resolution_px)
+                         reward_resolution=config.reward.resolution_px, render_resolution=encoder.render_px)
     rng = np.random.default_rng(0)
     c0 = time.process_time()
     obs, info = env.reset(seed=0)  # an env's first reset also builds its pybullet scene (once per run)
@@ -277,7 +282,7 @@ def main(argv: list[str]) -> int:
             "sac_gradient": limit,
             "voila_episodes": n_episodes + 1,
             "rae": {"arch": rae_config.arch, "resolution_px": rae_config.resolution_px,
-                    "latent_dim": rae_config.latent_dim},
+                    "latent_dim": rae_config.latent_dim, "render_px": rae_config.render_px},
             "reward": {"detector": config.reward.detector, "resolution_px": config.reward.resolution_px},
             "profile": args.profile, "profile_voila_steps": profile_steps,
             "profile_voila_cell_train_h": profile_cell_h,

@@ -183,8 +183,9 @@ def test_learners_are_judged_against_the_straight_reference_without_gating_the_p
              ("survival", "matched"): 4.0, ("voila-shuffled", "matched"): 4.0}
     table = judge_claims(_summary(means), claims.ROAD_CLAIMS).set_index("claim")
     refs = table[table.index.str.startswith("ref-")]
-    assert len(refs) == 8 and set(refs.index) == {f"ref-{a}-{c}-{w}-straight" for a in ("voila", "gaifo")
-                                                  for c in ("matched", "mismatched") for w in ("train", "heldout")}
+    assert len(refs) == 12 and set(refs.index) == {f"ref-{a}-{c}-{w}-straight" for a in ("voila", "gaifo", "gaifo-sac")
+                                                   for c in ("matched", "mismatched") for w in ("train", "heldout")}
+    assert (refs.loc[refs.index.str.startswith("ref-gaifo-sac-"), "verdict"] == claims.NO_DATA).all()  # not run
     assert refs.loc["ref-voila-matched-train-straight", "verdict"] == claims.REPRODUCED
     assert refs.loc["ref-voila-mismatched-heldout-straight", "verdict"] == claims.REVERSED
     assert refs.loc["ref-gaifo-matched-train-straight", "verdict"] == claims.NOT_REPRODUCED + claims.UNDERPOWERED
@@ -192,6 +193,19 @@ def test_learners_are_judged_against_the_straight_reference_without_gating_the_p
     without = judge_claims(_summary({k: v for k, v in means.items() if k[0] != "straight"}),
                            claims.ROAD_CLAIMS).set_index("claim")
     assert (without.loc[refs.index, "verdict"] == claims.NO_DATA).all()
+
+
+def test_gaifo_claims_are_read_again_for_gaifo_on_sac():
+    means = {("voila", "matched"): 1.0, ("voila", "mismatched"): 2.0, ("gaifo-sac", "matched"): 4.0,
+             ("gaifo-sac", "mismatched"): 9.0, ("random", "none"): 8.0,
+             ("survival", "matched"): 6.0, ("voila-shuffled", "matched"): 6.0,
+             ("survival", "mismatched"): 6.0, ("voila-shuffled", "mismatched"): 6.0}
+    table = judge_claims(_summary(means), claims.ROAD_CLAIMS).set_index("claim")
+    assert table.loc["4a-2s", "verdict"] == claims.REPRODUCED  # gaifo-sac beats random matched
+    assert table.loc["4a-3s", "verdict"] == claims.REPRODUCED  # VOILA beats it
+    assert table.loc["4b-1s", "verdict"].startswith(claims.REPRODUCED)  # it fails under mismatch (worse than random)
+    assert "GAIfO (gaifo-sac)" in table.loc["4b-5s", "paper"]
+    assert table.loc["4a-2", "verdict"] == claims.NO_DATA  # the PPO entry was not run
 
 
 def test_cli_writes_md_and_csv_and_names_a_missing_summary(tmp_path, capsys):

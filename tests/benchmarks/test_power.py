@@ -93,6 +93,15 @@ def test_power_table_has_a_row_per_split_check_and_control_present():
     assert "Can this suite decide?" in power.power_markdown(table)
 
 
+def test_the_ppo_oracle_gets_its_own_separation_row():
+    summary = _suite([3.0] * 5)
+    ppo = summary[summary["algorithm"] == "oracle"].assign(algorithm="oracle-ppo",
+                                                             hausdorff_m=lambda d: d["hausdorff_m"] + 20.0)
+    table = power.power_table(pd.concat([summary, ppo], ignore_index=True))
+    rows = table.set_index("check").loc[["oracle separation", "oracle-ppo separation"]]
+    assert rows["gap_m"].iloc[0] == pytest.approx(rows["gap_m"].iloc[1] + 20.0)
+
+
 def test_one_seed_gives_no_half_width_and_does_not_meet_the_bar():
     row = power.oracle_separation(_suite([3.0]), "train")
     assert np.isnan(row["half_width_m"]) and np.isnan(row["ratio"]) and not row["meets"]

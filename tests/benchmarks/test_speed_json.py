@@ -46,7 +46,7 @@ def test_train_profile_takes_the_profiles_encoder_and_reward_and_estimates_its_c
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     smoke = resolve_config("smoke")
     assert out["rae"] == {"arch": smoke.rae.arch, "resolution_px": smoke.rae.resolution_px,
-                          "latent_dim": smoke.rae.latent_dim}
+                          "latent_dim": smoke.rae.latent_dim, "render_px": smoke.rae.render_px}
     assert out["reward"] == {"detector": smoke.voila.reward.detector,
                              "resolution_px": smoke.voila.reward.resolution_px}
     assert out["profile_voila_steps"] == smoke.voila.total_steps

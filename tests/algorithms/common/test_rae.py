@@ -88,7 +88,8 @@ def test_resnet18_shapes():
 
 @pytest.mark.parametrize(
     "changes, needle",
-    [({"arch": "vgg"}, "rae.arch"), ({"resolution_px": 40}, "rae.resolution_px"), ({"latent_dim": 0}, "latent_dim")],
+    [({"arch": "vgg"}, "rae.arch"), ({"resolution_px": 40}, "rae.resolution_px"), ({"latent_dim": 0}, "latent_dim"),
+     ({"render_px": 16}, "rae.render_px"), ({"render_px": 64.0}, "rae.render_px")],
 )
 def test_bad_config_is_named(changes, needle):
     with pytest.raises(ConfigError, match=needle):
@@ -144,3 +145,13 @@ def test_a_damaged_cached_rae_is_named_moved_aside_and_retrained(frames32, tmp_p
     np.testing.assert_array_equal(again.encode(frames32[:4]), z)  # the same seeded training, rebuilt
     (kept,) = (tmp_path / "rae" / ".corrupt").iterdir()
     assert kept.name.startswith(folder.name)
+
+
+def test_render_px_keys_a_new_encoder_only_when_set():
+    from algorithms.common.rae import rae_cache_key
+
+    # the option did not exist when the committed encoders were trained: unset, their keys are unchanged
+    assert "render_px" not in tiny_config().hash_dict()
+    before = {k: v for k, v in tiny_config().to_dict().items() if k != "render_px"}
+    assert rae_cache_key(["w"], "car", tiny_config(), 0) == rae_cache_key(["w"], "car", RAEConfig.from_dict(before), 0)
+    assert rae_cache_key(["w"], "car", tiny_config(render_px=64), 0) != rae_cache_key(["w"], "car", tiny_config(), 0)
