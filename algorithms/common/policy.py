@@ -97,9 +97,10 @@ def make_policy_env(
     """The env a policy trains and is evaluated on.
 
     encoder: a FrozenEncoder (required for ``policy_input="latent"``); its ``resolution_px`` sets the
-        camera resolution, its ``render_px`` (when set) the one render each frame is resampled from. reward_fn: plugged in with ImitationRewardWrapper when given (training);
-        evaluation leaves it out. reward_resolution_px: the reward's own camera resolution; when it
-        differs from the policy camera the env renders ``info["reward_frame"]`` at it. frame_window: see
+        camera resolution, its ``render_px`` (when set) the one render each frame is resampled from.
+        reward_fn: plugged in with ImitationRewardWrapper when given (training); evaluation leaves it out.
+        reward_resolution_px: the reward's own camera resolution; when it differs from the policy camera
+        the env renders ``info["reward_frame"]`` at it. frame_window: see
         :class:`~algorithms.common.wrappers.LatentHistoryWrapper` (latent policies only). action_slot: what the
         observation's last slot holds (:class:`~algorithms.common.wrappers.HistoryWrapper`).
     """

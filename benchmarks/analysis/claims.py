@@ -393,11 +393,12 @@ V_MATCHED_TRAIN, V_MATCHED_HELDOUT = Group("voila", "matched", "train"), Group("
 V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT = Group("voila", "mismatched", "train"), Group("voila", "mismatched", "heldout")
 
 
-def gaifo_claims(learner: str, tag: str) -> tuple[Judge, ...]:
+def gaifo_claims(learner: str, tag: str = "", name: str | None = None) -> tuple[Judge, ...]:
     """Fig. 4's GAIfO claims (4a-2, 4a-3, 4a-4, 4a-6, 4b-1, 4b-4, 4b-5) with ``learner`` as GAIfO, ids suffixed
-    by ``tag``: the paper's claims read again with its discriminator on VOILA's SAC learner, so that "VOILA
-    beats GAIfO" is also two rewards on one learner."""
-    name = f"GAIfO ({learner})"
+    by ``tag`` and GAIfO called ``name`` (default ``GAIfO (learner)``): the paper's own (``gaifo``, PPO), and the
+    same claims read again with its discriminator on VOILA's SAC learner, so that "VOILA beats GAIfO" is also
+    two rewards on one learner."""
+    name = name or f"GAIfO ({learner})"
     return (
         better(f"4a-2{tag}", f"Fig. 4a, no mismatch: {name} imitates on training tracks 1-2",
                Group(learner, "matched", "train"), random_on("train")),
@@ -418,29 +419,17 @@ def gaifo_claims(learner: str, tag: str) -> tuple[Judge, ...]:
 ROAD_CLAIMS: tuple[Judge, ...] = (
     controlled(better("4a-1", "Fig. 4a, no mismatch: VOILA imitates on training tracks 1-2",
                       V_MATCHED_TRAIN, random_on("train")), V_MATCHED_TRAIN),
-    better("4a-2", "Fig. 4a, no mismatch: GAIfO imitates on training tracks 1-2",
-           Group("gaifo", "matched", "train"), random_on("train")),
-    controlled(better("4a-3", "Fig. 4a, no mismatch: VOILA is better than GAIfO on the training tracks",
-                      V_MATCHED_TRAIN, Group("gaifo", "matched", "train")), V_MATCHED_TRAIN),
-    imitates_on_heldout("4a-4", "Fig. 4a, no mismatch: GAIfO fails to generalise to most held-out tracks",
-                        "gaifo", "matched", at_least_half=False),
     controlled(imitates_on_heldout("4a-5", "Fig. 4a, no mismatch: VOILA generalises to the held-out tracks",
                                    "voila", "matched", at_least_half=True), V_MATCHED_HELDOUT),
-    controlled(better("4a-6", "Fig. 4a, no mismatch: VOILA is better than GAIfO on the held-out tracks",
-                      V_MATCHED_HELDOUT, Group("gaifo", "matched", "heldout")), V_MATCHED_HELDOUT),
-    fails("4b-1", "Fig. 4b, mismatch: GAIfO fails even on the training tracks",
-          Group("gaifo", "mismatched", "train")),
     controlled(better("4b-2", "Fig. 4b, mismatch: VOILA imitates on training tracks 1-2",
                       V_MISMATCH_TRAIN, random_on("train")), V_MISMATCH_TRAIN),
     controlled(imitates_on_heldout("4b-3", "Fig. 4b, mismatch: VOILA imitates on the 10 held-out tracks",
                                    "voila", "mismatched", at_least_half=True), V_MISMATCH_HELDOUT),
-    controlled(better("4b-4", "Fig. 4b, mismatch: VOILA is better than GAIfO on the training tracks",
-                      V_MISMATCH_TRAIN, Group("gaifo", "mismatched", "train")), V_MISMATCH_TRAIN),
-    controlled(better("4b-5", "Fig. 4b, mismatch: VOILA is better than GAIfO on the held-out tracks",
-                      V_MISMATCH_HELDOUT, Group("gaifo", "mismatched", "heldout")), V_MISMATCH_HELDOUT),
-) + gaifo_claims("gaifo-sac", "s") + control_claims(
+) + gaifo_claims("gaifo", name="GAIfO") + gaifo_claims("gaifo-sac", "s") + control_claims(
     (V_MATCHED_TRAIN, V_MATCHED_HELDOUT, V_MISMATCH_TRAIN, V_MISMATCH_HELDOUT)) + reference_claims(
     ("voila", "gaifo", "gaifo-sac"), ("matched", "mismatched"), ("train", "heldout"))
+"""The road claims: VOILA's four (Fig. 4a/4b), then GAIfO's seven for the paper's PPO entry and again for
+``gaifo-sac``, VOILA against its controls, and every learner against holding the controls."""
 
 HALL = "voila/Hallway-v0"
 PERTURBED, OTHER_FLOOR = "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor-v0"

@@ -85,7 +85,7 @@ def test_policy_frames_follow_the_encoder_render_everywhere():
     finally:
         ref.close()
 
-    class Encoder:  # the two attributes make_policy_env reads, and an encode that keeps the frame
+    class Encoder:  # what make_policy_env and its latent wrapper read of a FrozenEncoder
         resolution_px, render_px, latent_dim = 32, 64, 4
 
         def encode_one(self, frame):
