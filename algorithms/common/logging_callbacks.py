@@ -60,13 +60,18 @@ class EpisodeTermsCallback(BaseCallback):
 
     world_names: optional per-env-index callable/list giving the world of that env's current episode
     (e.g. from a world-switching env); otherwise ``info["world_id"]`` when present.
+
+    learner_return: False when the rewards seen at step time are not the learner's (GAIfO's discriminator
+    rewrites them after the step): the ``return`` column is then left empty rather than filled with the env's
+    reward under the learner's name; ``env_return`` is written either way.
     """
 
     BASE = ("step", "env", "world_id", "return", "env_return", "length", "collided")
 
-    def __init__(self, csv_path: str | os.PathLike, verbose: int = 0):
+    def __init__(self, csv_path: str | os.PathLike, verbose: int = 0, learner_return: bool = True):
         super().__init__(verbose)
         self.csv_path = Path(csv_path)
+        self.learner_return = learner_return
         self._file = None
         self._writer: csv.DictWriter | None = None
         self._acc: list[dict[str, Any]] = []
@@ -117,7 +122,7 @@ class EpisodeTermsCallback(BaseCallback):
             "step": self.num_timesteps,
             "env": env_index,
             "world_id": acc["world_id"],
-            "return": acc["return"],
+            "return": acc["return"] if self.learner_return else "",
             "env_return": acc["env_return"],
             "length": acc["length"],
             "collided": int(acc["collided"]),
@@ -129,7 +134,7 @@ class EpisodeTermsCallback(BaseCallback):
             self._open(sorted(acc["terms"]))
         self._writer.writerow(row)
         self._file.flush()
-        for key in ("return", "length", "collided"):
+        for key in ("return", "length", "collided") if self.learner_return else ("length", "collided"):
             self.logger.record_mean(f"episode/{key}", float(row[key]))
         if acc["replaced"]:
             self.logger.record_mean("returns/imitation_return", acc["return"])

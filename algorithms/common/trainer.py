@@ -155,6 +155,12 @@ class Trainer:
         """The algorithm's own callbacks; they run before the common ones (checkpoints, episode terms)."""
         return []
 
+    @property
+    def rewards_relabelled(self) -> bool:
+        """True when the learner's rewards are written after the env step (a discriminator's), so the
+        step-time reward is the env's and the episode log must not call it the learner's return."""
+        return False
+
     def extra_state(self) -> dict[str, Any] | None:
         """Plain data its checkpoints carry beyond SB3's state (None: nothing)."""
         return None
@@ -270,7 +276,8 @@ class Trainer:
                     ResumableCheckpointCallback(self.out_dir / "checkpoints", self.config.checkpoint_every_steps,
                                                 name_prefix=self.checkpoint_prefix, extra_state=self.extra_state,
                                                 ledger=self.ledger),
-                    EpisodeTermsCallback(self.out_dir / "logs" / "episodes.csv"),
+                    EpisodeTermsCallback(self.out_dir / "logs" / "episodes.csv",
+                                         learner_return=not self.rewards_relabelled),
                     TqdmCallback(self.config.total_steps, desc=f"{self.algorithm} seed {self.seed}",
                                  disable=not self.progress),
                 ]

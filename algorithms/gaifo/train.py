@@ -171,6 +171,12 @@ class GaifoTrainer(Trainer):
 
     checkpoint_prefix = "gaifo"
 
+    @property
+    def rewards_relabelled(self) -> bool:
+        """Each round's rollout rewards are the discriminator's, written after the rollout (the PPO oracle's
+        ground-truth reward is the env's own, known at the step)."""
+        return self.config.reward_source != "ground_truth"
+
     def __init__(self, config: GaifoConfig, env_fns: Sequence[Callable[[], gym.Env]], expert: Transitions | None,
                  latent_dim: int, out_dir: str | Path, seed: int, ppo_class: type[PPO] = PPO,
                  time_limits: Sequence[int] | None = None,

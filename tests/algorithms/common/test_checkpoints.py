@@ -245,3 +245,16 @@ def test_a_quoted_library_message_is_one_line_cut_at_a_sentence():
     assert "\n" not in text and "\t" not in text and text.startswith("RuntimeError: Weights only load failed.")
     assert text.endswith(". [...]") and len(text) <= MESSAGE_CHARS + len("RuntimeError: ") + len(" [...]")
     assert _first_line(ValueError("short")) == "ValueError: short"
+
+
+@pytest.mark.parametrize("learner_return", [True, False])
+def test_episode_log_leaves_the_return_empty_when_rewards_are_relabelled(tmp_path, learner_return):
+    """A learner whose rewards are rewritten after the step (GAIfO) gets an empty ``return`` column, not the
+    env's reward under the learner's name; ``env_return`` and the length are written either way."""
+    model = tiny_sac(make_env())
+    model.set_logger(configure_logger(tmp_path / "log", tensorboard=False))
+    model.learn(40, callback=[EpisodeTermsCallback(tmp_path / "log" / "episodes.csv", learner_return=learner_return)])
+    with open(tmp_path / "log" / "episodes.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows and all(r["env_return"] != "" and int(r["length"]) > 0 for r in rows)
+    assert all((r["return"] != "") == learner_return for r in rows)

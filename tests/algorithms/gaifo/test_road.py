@@ -1,5 +1,6 @@
 """train_gaifo on the real road world (tiny budgets): demos encoded, worlds assigned, policy evaluable."""
 
+import csv
 import json
 
 import numpy as np
@@ -43,8 +44,12 @@ def test_train_on_road_then_evaluate(tiny_road_encoder, demos, tmp_path, n_envs)
     assert meta["expert_transitions"] == n_frames - len(demos)  # pairs never cross two videos
     assert json.loads((out / "meta.json").read_text())["best_by"] == "deterministic_return"
     assert GaifoConfig.from_dict(json.loads((out / "config.json").read_text())).n_envs == n_envs
-    episode_rows = (out / "logs" / "episodes.csv").read_text().splitlines()[1:]
+    with open(out / "logs" / "episodes.csv") as f:
+        episode_rows = list(csv.DictReader(f))
     assert len(episode_rows) >= 96 // 20  # 20-step episodes finished and were logged
+    # D rewrites the rewards after the rollout: the step-time reward is the env's, so it is not logged as
+    # the learner's return; the env's progress is
+    assert all(r["return"] == "" and r["env_return"] != "" for r in episode_rows)
     trajs = evaluate_policy_on_world(trained.policy_fn, "voila/Road-03-v0", "car", n_episodes=1, seed=0,
                                      make_env=trained.make_eval_env, max_steps=5)
     assert trajs[0].xy.shape == (trajs[0].length_steps + 1, 2) and np.isfinite(trajs[0].xy).all()
