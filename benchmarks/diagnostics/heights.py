@@ -12,7 +12,9 @@ frames per step, run-up, seed) recorded from ``envs.road.sweep_rig(height)`` and
 camera; each result is saved as ``DIR/diagnostics/<condition>__<world>.json`` (computed once, reused) and
 all of them in ``DIR/diagnostics.csv``. Then ``DIR/height_sweep.csv`` (held-out Hausdorff per learner and
 height, seed-level 95% intervals), ``DIR/height_differences.{csv,md}`` (each learner minus each control and
-reference per height, with its interval and verdict: :func:`height_differences`) and ``DIR/figures/height_sweep.png``
+reference per height, with its interval and verdict: :func:`height_differences`), ``DIR/height_gap_effects.{csv,md}``
+(each learner and control at each height minus itself at 1.2 m, paired by seed: :func:`height_gap_effects`) and
+``DIR/figures/height_sweep.png``
 (:func:`benchmarks.analysis.figures.height_sweep`). A folder with no sweep run yet (no experiment.json) and
 ``--profile``: the reward diagnostics alone, with that profile's config, and
 ``DIR/figures/reward_by_height.png`` (:func:`benchmarks.analysis.figures.reward_by_height`): the reward measured before
@@ -126,10 +128,14 @@ def height_scores(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) 
     return table
 
 
-SWEEP_LEARNERS = ("voila", "gaifo")
-SWEEP_COMPARISONS = ("survival", "voila-shuffled", "straight", "random")
-"""What each learner is judged against at every height: the controls (same height's demonstration) and the
-references (condition ``none``, the same cells at every height)."""
+SWEEP_LEARNERS = ("voila", "gaifo", "gaifo-sac")
+SWEEP_COMPARISONS = ("gaifo", "gaifo-sac", "survival", "voila-shuffled", "straight", "random")
+"""What each learner is judged against at every height: VOILA against both GAIfO entries (the paper's
+comparison, same height's demonstration), the controls (same height's demonstration) and the references
+(condition ``none``, the same cells at every height). A learner is never compared with itself."""
+GAP_LEARNERS = ("voila", "gaifo", "gaifo-sac", "survival", "voila-shuffled")
+"""Entries whose change with the camera-height gap :func:`height_gap_effects` measures (the controls too: a
+learner that degrades with the gap no more than its shuffled control does has not lost what it imitated)."""
 
 
 def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
@@ -141,7 +147,7 @@ def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int 
     unpaired_ci_low_m, unpaired_ci_high_m, unpaired_verdict, mdd_m, seeds_needed``."""
     table = learner_differences(summary, SWEEP_LEARNERS, SWEEP_COMPARISONS, [split], seed=seed)
     heights = {height_condition(h): h for h in HEIGHT_SWEEP_M}
-    table = table[table["condition"].isin(list(heights))].copy()  # the sweep's conditions only
+    table = table[table["condition"].isin(list(heights)) & (table["learner"] != table["against"])].copy()
     table["height_m"] = table["condition"].map(heights)
     table["height_gap_m"] = (table["height_m"] - IMITATOR_HEIGHT_M).round(6)
     order = {"learner": {name: i for i, name in enumerate(SWEEP_LEARNERS)},
@@ -151,6 +157,55 @@ def height_differences(summary: pd.DataFrame, split: str = "heldout", seed: int 
     return table[["height_m", "height_gap_m", "learner", "against", "diff_m", "ci_low_m", "ci_high_m",
                   "verdict", "paired", "unpaired_ci_low_m", "unpaired_ci_high_m", "unpaired_verdict", "mdd_m",
                   "seeds_needed"]].reset_index(drop=True)
+
+
+GAP_COLUMNS = ["learner", "height_m", "height_gap_m", "diff_m", "ci_low_m", "ci_high_m", "n_seeds", "verdict",
+               "paired", "mdd_m", "seeds_needed"]
+
+
+def height_gap_effects(summary: pd.DataFrame, split: str = "heldout", seed: int = 0) -> pd.DataFrame:
+    """What the height gap costs each entry of :data:`GAP_LEARNERS`: its mean Hausdorff on ``split`` from the
+    demonstration at each height above the imitator's minus its own from the 1.2 m one, with the 95% interval
+    paired by seed (seed s of every height trains on the same encoder draw and meets the same evaluation
+    spawns) and the verdict of :func:`benchmarks.analysis.differences.powered_verdict` (*worse*: the gap
+    lengthens the distance). Columns :data:`GAP_COLUMNS`; entries without a 1.2 m cell are left out."""
+    from benchmarks.analysis.differences import powered_verdict
+    from benchmarks.analysis.metrics import compare, seed_scores
+
+    rows = summary[summary["split"] == split]
+    base_condition = height_condition(IMITATOR_HEIGHT_M)
+    out = []
+    for learner in GAP_LEARNERS:
+        mine = rows[rows["algorithm"] == learner]
+        base = mine[mine["condition"] == base_condition]
+        if base.empty:
+            continue
+        base_scores = seed_scores(base, "hausdorff_m")
+        for height in HEIGHT_SWEEP_M:
+            other = mine[mine["condition"] == height_condition(height)]
+            if height == IMITATOR_HEIGHT_M or other.empty:
+                continue
+            d = compare(seed_scores(other, "hausdorff_m"), base_scores, seed=seed)
+            out.append({"learner": learner, "height_m": height, "height_gap_m": round(height - IMITATOR_HEIGHT_M, 6),
+                        "diff_m": d.diff, "ci_low_m": d.low, "ci_high_m": d.high, "n_seeds": d.n_seeds,
+                        "verdict": powered_verdict(d), "paired": d.paired, "mdd_m": d.mdd,
+                        "seeds_needed": d.seeds_needed})
+    return pd.DataFrame(out, columns=GAP_COLUMNS)
+
+
+def gap_effects_markdown(effects: pd.DataFrame) -> str:
+    """One row per entry, one column per height above 1.2 m: ``diff [low, high] (n)`` in metres (positive: the
+    gap lengthens the distance), bold where the interval excludes 0."""
+    heights = [h for h in HEIGHT_SWEEP_M if h != IMITATOR_HEIGHT_M]
+    lines = ["| entry | " + " | ".join(f"{h:.1f} m - 1.2 m" for h in heights) + " |",
+             "| --- | " + " | ".join("---" for _ in heights) + " |"]
+    for learner in [g for g in GAP_LEARNERS if g in set(effects["learner"])]:
+        texts = {}
+        for r in effects[effects["learner"] == learner].itertuples():
+            text = f"{r.diff_m:+.1f} [{r.ci_low_m:+.1f}, {r.ci_high_m:+.1f}] ({r.n_seeds})"
+            texts[r.height_m] = f"**{text}**" if r.verdict in ("better", "worse") else text
+        lines.append(f"| {learner} | " + " | ".join(texts.get(h, "") for h in heights) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def differences_markdown(differences: pd.DataFrame) -> str:
@@ -192,9 +247,12 @@ def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True,
     differences = height_differences(summary)
     atomic_write_text(root / "height_differences.csv", differences.to_csv(index=False))
     atomic_write_text(root / "height_differences.md", differences_markdown(differences))
+    effects = height_gap_effects(summary)
+    atomic_write_text(root / "height_gap_effects.csv", effects.to_csv(index=False))
+    atomic_write_text(root / "height_gap_effects.md", gap_effects_markdown(effects))
     figure = save_figure(height_sweep(scores, diagnostics_by_height(diagnostics)), root / "figures" / "height_sweep.png")
     return [root / "diagnostics.csv", root / "height_sweep.csv", root / "height_differences.csv",
-            root / "height_differences.md", figure]
+            root / "height_differences.md", root / "height_gap_effects.csv", root / "height_gap_effects.md", figure]
 
 
 def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:

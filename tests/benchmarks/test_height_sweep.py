@@ -172,7 +172,40 @@ def test_height_differences_judge_each_learner_against_controls_and_references_p
     assert table.loc[(2.8, "gaifo", "straight"), "diff_m"] == pytest.approx(76.0 - 70.0)
     assert (2.8, "voila", "voila-shuffled") not in table.index  # no shuffled cells at 2.8 m: left out
     text = heights.differences_markdown(table.reset_index())
-    assert "| 1.2 | voila | -10.5 [-29.6, +8.6] |" in text and "- voila-shuffled [m]" in text
+    # voila's first column is gaifo (the paper's comparison), then the controls
+    assert "| 1.2 | voila | **-30.0 [-30.0, -30.0]** | -10.5 [-29.6, +8.6] |" in text
+    assert "- voila-shuffled [m]" in text and "- gaifo-sac [m]" not in text  # no gaifo-sac cells: no column
+
+
+def test_height_gap_effects_pair_each_entry_with_its_own_1_2_m_cells():
+    summary = _summary()
+    effects = heights.height_gap_effects(summary).set_index(["learner", "height_m"])
+    # voila: 44 / 48 m at 2.8 m against 28 / 32 m at 1.2 m, seed by seed +16 and +16
+    row = effects.loc[("voila", 2.8)]
+    assert row["diff_m"] == pytest.approx(16.0) and row["paired"] and row["n_seeds"] == 2
+    assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([16.0, 16.0]) and row["verdict"] == "worse"
+    assert effects.loc[("gaifo", 2.8), "height_gap_m"] == pytest.approx(1.6)
+    assert effects.loc[("survival", 2.8), "diff_m"] == pytest.approx(0.0)  # 40 / 41 m at both heights
+    assert effects.loc[("survival", 2.8), "verdict"] != "worse"
+    assert "voila-shuffled" not in effects.index.get_level_values("learner")  # no cell above 1.2 m
+    assert (("voila", 1.2)) not in effects.index  # nothing is compared with itself
+    # one seed at 2.8 m against two at 1.2 m: the unpaired interval decides, and the table says so
+    unequal = heights.height_gap_effects(summary[~((summary["algorithm"] == "voila") & (summary["seed"] == 1)
+                                                   & (summary["condition"] == "height-2.8m"))])
+    assert not unequal.set_index(["learner", "height_m"]).loc[("voila", 2.8), "paired"]
+    text = heights.gap_effects_markdown(heights.height_gap_effects(summary))
+    assert "| voila | " in text and "**+16.0 [+16.0, +16.0] (2)**" in text and "2.8 m - 1.2 m" in text
+
+
+def test_height_differences_compare_voila_with_both_gaifo_entries_never_itself():
+    summary = _summary()
+    sac = summary[summary["algorithm"] == "gaifo"].assign(algorithm="gaifo-sac", hausdorff_m=lambda f: f["hausdorff_m"] - 5)
+    table = heights.height_differences(pd.concat([summary, sac], ignore_index=True))
+    assert not (table["learner"] == table["against"]).any()
+    pick = table.set_index(["height_m", "learner", "against"])
+    assert pick.loc[(1.2, "voila", "gaifo"), "diff_m"] == pytest.approx(30.0 - 60.0)
+    assert pick.loc[(1.2, "voila", "gaifo-sac"), "diff_m"] == pytest.approx(30.0 - 55.0)
+    assert pick.loc[(2.8, "gaifo-sac", "survival"), "diff_m"] == pytest.approx(71.0 - 40.5)
 
 
 def test_height_sweep_figure_from_a_synthetic_summary():
