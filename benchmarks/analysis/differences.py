@@ -9,8 +9,9 @@ sweep's ``height_differences`` is this table per height.
 A difference is mean(learner) - mean(other) over seeds [m] (negative: closer to the expert path), with a
 95% seed-bootstrap interval (:func:`benchmarks.analysis.metrics.compare`): paired by seed when both sides have the
 same seeds (every entry of a suite does: seed s of each meets the same evaluation spawns and encoder, so
-their difference is the unit of evidence), else the two sides' seeds resampled independently; the unpaired
-interval and its verdict are kept beside it. *better* where the whole interval is below 0, *worse* where
+their difference is the unit of evidence), else the two sides' seeds resampled independently (widened to
+Welch's t interval where that is wider, as the paired one is to the paired t); the unpaired interval and
+its verdict are kept beside it. *better* where the whole interval is below 0, *worse* where
 above, else *not distinguishable*, and *not distinguishable (underpowered)* when the observed difference is
 also below the minimum detectable difference at 80% power (``mdd_m``, paired t-test on the per-seed
 differences; ``seeds_needed``: the seeds the observed difference would need). A control is the one

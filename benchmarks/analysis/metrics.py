@@ -375,10 +375,17 @@ class Difference:
 def compare(a: SeedScores, b: SeedScores, statistic: str = "mean", seed: int = 0, confidence: float = 0.95,
             n_resamples: int = N_RESAMPLES, resample: str = "seeds") -> Difference:
     """:class:`Difference` of A and B: the paired interval decides when both have the same seeds (two or
-    more), the unpaired one otherwise; both are kept. ``n_seeds``: the common seeds (paired) or the smaller
+    more), the unpaired one otherwise; both are kept. Each is the envelope of its percentile bootstrap and
+    its t interval (paired t; Welch's t for the unpaired one), for the mean. ``n_seeds``: the common seeds (paired) or the smaller
     group's (unpaired)."""
     kwargs = dict(statistic=statistic, seed=seed, confidence=confidence, n_resamples=n_resamples, resample=resample)
-    diff, unpaired_low, unpaired_high = difference_interval(a, b, **kwargs)
+    diff, boot_unpaired_low, boot_unpaired_high = difference_interval(a, b, **kwargs)
+    # the same envelope as the paired side's below, with Welch's t: a learner with six seeds against a
+    # reference that has five identical ones is otherwise read by the narrower percentile bootstrap alone,
+    # and its verdict would flip with one seed more or less
+    welch_low, welch_high = (welch_t_interval(a, b, confidence) if statistic == "mean"
+                             else (float("nan"), float("nan")))
+    unpaired_low, unpaired_high = float(np.fmin(boot_unpaired_low, welch_low)), float(np.fmax(boot_unpaired_high, welch_high))
     _, boot_low, boot_high = paired_difference_interval(a, b, **kwargs)
     gaps = paired_seed_differences(a, b)
     gaps = gaps[np.isfinite(gaps)]
@@ -407,6 +414,31 @@ def paired_t_interval(gaps: np.ndarray, confidence: float = 0.95) -> tuple[float
     if np.all(gaps == gaps[0]):
         return float(gaps[0]), float(gaps[0])
     ci = ttest_1samp(gaps, 0.0).confidence_interval(confidence)
+    return float(ci.low), float(ci.high)
+
+
+def welch_t_interval(a: SeedScores, b: SeedScores, confidence: float = 0.95) -> tuple[float, float]:
+    """Welch's t interval of mean(A) - mean(B) over seeds, each seed scored by its mean over the worlds both
+    groups have (scipy's unequal-variance two-sample t test); NaN when either has fewer than two seeds or
+    no world is shared; the point itself when neither varies. Against a group that does not vary (a
+    reference whose episodes do not depend on the seed) it is the one-sample t interval of A's seeds."""
+    from scipy.stats import ttest_ind
+
+    a, b = _common_worlds(a, b)
+    if not a.worlds or a.n_seeds < 2 or b.n_seeds < 2:
+        return float("nan"), float("nan")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        xa, xb = np.nanmean(a.values, axis=0), np.nanmean(b.values, axis=0)
+    xa, xb = xa[np.isfinite(xa)], xb[np.isfinite(xb)]
+    if xa.size < 2 or xb.size < 2:
+        return float("nan"), float("nan")
+    if np.all(xa == xa[0]) and np.all(xb == xb[0]):
+        point = float(xa[0] - xb[0])
+        return point, point
+    with warnings.catch_warnings():  # scipy warns on nearly constant samples; the interval is still right
+        warnings.simplefilter("ignore", RuntimeWarning)
+        ci = ttest_ind(xa, xb, equal_var=False).confidence_interval(confidence)
     return float(ci.low), float(ci.high)
 
 

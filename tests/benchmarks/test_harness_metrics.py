@@ -19,6 +19,7 @@ from benchmarks.analysis.metrics import (
     seed_scores,
     seeds_for_power,
     summarise,
+    welch_t_interval,
 )
 
 
@@ -228,8 +229,27 @@ def test_paired_interval_uses_the_common_seeds_and_compare_falls_back_when_seeds
     assert (result.low, result.high) == (result.unpaired_low, result.unpaired_high)
     shared = compare(_one_world([0.0, 2.0]), _one_world([10.0, 12.0]))
     assert shared.paired and (shared.low, shared.high) == pytest.approx((-10.0, -10.0))
-    assert (shared.unpaired_low, shared.unpaired_high) == pytest.approx((-12.0, -8.0))
+    # unpaired: the two-group bootstrap's [-12, -8] widened to Welch's t, -10 +- t(0.975, df 2) * sqrt(2)
+    assert (shared.unpaired_low, shared.unpaired_high) == pytest.approx((-10.0 - 4.3027 * 2**0.5,
+                                                                         -10.0 + 4.3027 * 2**0.5), abs=1e-3)
     assert shared.mdd == 0.0 and shared.seeds_needed == 2 and not shared.underpowered
+
+
+def test_unpaired_interval_against_a_constant_reference_is_the_one_sample_t_of_the_learner():
+    """A reference whose episodes do not depend on the seed has one value for every seed; a learner with a
+    seed more than it is compared unpaired, and the interval must not be the percentile bootstrap's alone
+    (narrower than the t interval at a handful of seeds), or one extra seed flips the verdict."""
+    from scipy.stats import ttest_1samp
+
+    learner = [40.0, 60.0, 75.0, 50.0, 48.0, 70.0]
+    a, b = _one_world(learner, seeds=list(range(6))), _one_world([80.0] * 5, seeds=list(range(5)))
+    result = compare(a, b)
+    t = ttest_1samp(np.asarray(learner) - 80.0, 0.0).confidence_interval(0.95)
+    assert not result.paired and result.diff == pytest.approx(np.mean(learner) - 80.0)
+    assert result.low <= t.low + 1e-9 and result.high >= t.high - 1e-9
+    assert welch_t_interval(a, b) == pytest.approx((t.low, t.high))
+    boot = difference_interval(a, b)
+    assert boot[2] - boot[1] < t.high - t.low  # the bootstrap alone is the narrower one here
 
 
 def test_compare_calls_a_small_noisy_difference_underpowered():

@@ -165,8 +165,12 @@ def test_height_differences_judge_each_learner_against_controls_and_references_p
     assert row["diff_m"] == pytest.approx(-10.5) and row["verdict"] == "not distinguishable (underpowered)"
     assert [row["ci_low_m"], row["ci_high_m"]] == pytest.approx([-10.5 - 12.7062 * 1.5, -10.5 + 12.7062 * 1.5],
                                                                 abs=1e-3)
-    assert [row["unpaired_ci_low_m"], row["unpaired_ci_high_m"]] == pytest.approx([-13.0, -8.0])
-    assert row["unpaired_verdict"] == "better"
+    # unpaired: the two-group bootstrap's [-13, -8] widened to Welch's t on the same per-seed scores
+    from scipy.stats import ttest_ind
+
+    welch = ttest_ind([28.0, 32.0], [40.0, 41.0], equal_var=False).confidence_interval(0.95)
+    assert [row["unpaired_ci_low_m"], row["unpaired_ci_high_m"]] == pytest.approx([welch.low, welch.high])
+    assert welch.low < -13.0 and welch.high > -8.0 and row["unpaired_verdict"] == "not distinguishable"
     assert table.loc[(2.8, "voila", "survival"), "diff_m"] == pytest.approx(5.5)  # 46 m against 40.5 m
     assert table.loc[(1.2, "voila", "random"), "diff_m"] == pytest.approx(-50.0)  # references: condition none
     assert table.loc[(2.8, "gaifo", "straight"), "diff_m"] == pytest.approx(76.0 - 70.0)
