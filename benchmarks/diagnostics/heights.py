@@ -31,7 +31,7 @@ from typing import Any
 
 import pandas as pd
 
-from benchmarks.analysis.differences import learner_differences
+from benchmarks.analysis.differences import BETTER, WORSE, learner_differences
 from benchmarks.analysis.metrics import summarise
 from benchmarks.experiment.config import ExperimentConfig
 from benchmarks.experiment.store import Layout, StoreError, read_json
@@ -167,9 +167,9 @@ def height_gap_effects(summary: pd.DataFrame, split: str = "heldout", seed: int 
     """What the height gap costs each entry of :data:`GAP_LEARNERS`: its mean Hausdorff on ``split`` from the
     demonstration at each height above the imitator's minus its own from the 1.2 m one, with the 95% interval
     paired by seed (seed s of every height trains on the same encoder draw and meets the same evaluation
-    spawns) and the verdict of :func:`benchmarks.analysis.differences.powered_verdict` (*worse*: the gap
-    lengthens the distance). Columns :data:`GAP_COLUMNS`; entries without a 1.2 m cell are left out."""
-    from benchmarks.analysis.differences import powered_verdict
+    spawns) and its verdict, as :func:`benchmarks.analysis.differences.difference_row` gives them (*worse*: the
+    gap lengthens the distance). Columns :data:`GAP_COLUMNS`; entries without a 1.2 m cell are left out."""
+    from benchmarks.analysis.differences import difference_row
     from benchmarks.analysis.metrics import compare, seed_scores
 
     rows = summary[summary["split"] == split]
@@ -185,12 +185,10 @@ def height_gap_effects(summary: pd.DataFrame, split: str = "heldout", seed: int 
             other = mine[mine["condition"] == height_condition(height)]
             if height == IMITATOR_HEIGHT_M or other.empty:
                 continue
-            d = compare(seed_scores(other, "hausdorff_m"), base_scores, seed=seed)
+            difference = compare(seed_scores(other, "hausdorff_m"), base_scores, seed=seed)
             out.append({"learner": learner, "height_m": height, "height_gap_m": round(height - IMITATOR_HEIGHT_M, 6),
-                        "diff_m": d.diff, "ci_low_m": d.low, "ci_high_m": d.high, "n_seeds": d.n_seeds,
-                        "verdict": powered_verdict(d), "paired": d.paired, "mdd_m": d.mdd,
-                        "seeds_needed": d.seeds_needed})
-    return pd.DataFrame(out, columns=GAP_COLUMNS)
+                        **difference_row(difference)})
+    return pd.DataFrame(out, columns=GAP_COLUMNS)  # difference_row's unpaired columns are left out
 
 
 def gap_effects_markdown(effects: pd.DataFrame) -> str:
@@ -203,7 +201,7 @@ def gap_effects_markdown(effects: pd.DataFrame) -> str:
         texts = {}
         for r in effects[effects["learner"] == learner].itertuples():
             text = f"{r.diff_m:+.1f} [{r.ci_low_m:+.1f}, {r.ci_high_m:+.1f}] ({r.n_seeds})"
-            texts[r.height_m] = f"**{text}**" if r.verdict in ("better", "worse") else text
+            texts[r.height_m] = f"**{text}**" if r.verdict in (BETTER, WORSE) else text
         lines.append(f"| {learner} | " + " | ".join(texts.get(h, "") for h in heights) + " |")
     return "\n".join(lines) + "\n"
 
