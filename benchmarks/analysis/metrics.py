@@ -97,6 +97,13 @@ class SeedScores:
         return SeedScores(self.worlds, tuple(seeds), self.values[:, index], self.n_episodes)
 
 
+    def per_seed(self) -> np.ndarray:
+        """float [S]: each seed's mean over the worlds it has (NaN for a seed with none), the sample the
+        t intervals are taken over."""
+        with warnings.catch_warnings():  # a seed with no world: NaN, dropped by the caller
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.nanmean(self.values, axis=0)
+
     def pooled(self, name: str = "pooled") -> SeedScores:
         """[1, S]: each seed's mean over this group's worlds, as one pseudo-world (to compare groups that
         share no world, e.g. a policy at home against the same policy on a new floor)."""
@@ -277,9 +284,7 @@ def paired_seed_differences(a: SeedScores, b: SeedScores) -> np.ndarray:
     a, b = _common_seeds(*_common_worlds(a, b))
     if not a.worlds:
         return np.zeros(0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmean(a.values, axis=0) - np.nanmean(b.values, axis=0)
+    return a.per_seed() - b.per_seed()
 
 
 # -- power of a paired comparison (two-sided paired t-test) -------------------------------------------
@@ -427,9 +432,7 @@ def welch_t_interval(a: SeedScores, b: SeedScores, confidence: float = 0.95) -> 
     a, b = _common_worlds(a, b)
     if not a.worlds or a.n_seeds < 2 or b.n_seeds < 2:
         return float("nan"), float("nan")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        xa, xb = np.nanmean(a.values, axis=0), np.nanmean(b.values, axis=0)
+    xa, xb = a.per_seed(), b.per_seed()
     xa, xb = xa[np.isfinite(xa)], xb[np.isfinite(xb)]
     if xa.size < 2 or xb.size < 2:
         return float("nan"), float("nan")

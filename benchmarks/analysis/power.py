@@ -106,7 +106,7 @@ def oracle_separation(summary: pd.DataFrame, where: str, value: str = "hausdorff
         return {}
     scores = seed_scores(oracle, value)
     mean, low, high = score_interval(scores, seed=seed)
-    per_seed = np.nanmean(scores.values, axis=0)  # [S] each seed's mean over the split's worlds
+    per_seed = scores.per_seed()  # [S] each seed's mean over the split's worlds
     var = float(np.var(per_seed, ddof=1)) if len(per_seed) >= 2 else float("nan")
     half = float(np.fmax((high - low) / 2, t_half_width(var, len(per_seed))))  # NaN with one seed
     gap = float(score_interval(seed_scores(random, value), seed=seed)[0] - mean)

@@ -141,6 +141,12 @@ def test_split_mean_weighs_worlds_equally():
     assert score_interval(scores)[0] == pytest.approx((2.0 + 10.0) / 2)
 
 
+def test_per_seed_is_each_seeds_mean_over_the_worlds_it_has():
+    # seed 1 is missing on w2 (its mean is w1's alone); seed 2 has no world at all (NaN, not a warning)
+    scores = SeedScores(("w1", "w2"), (0, 1, 2), np.array([[1.0, 2.0, np.nan], [3.0, np.nan, np.nan]]), 3)
+    np.testing.assert_array_equal(scores.per_seed(), [2.0, 2.0, np.nan])
+
+
 def test_difference_interval_brackets_the_true_difference_and_is_seeded():
     rng = np.random.default_rng(1)
     a = SeedScores(("w",), tuple(range(30)), rng.normal(2.0, 1.0, (1, 30)), 30)
