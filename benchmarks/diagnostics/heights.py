@@ -191,6 +191,12 @@ def height_gap_effects(summary: pd.DataFrame, split: str = "heldout", seed: int 
     return pd.DataFrame(out, columns=GAP_COLUMNS)  # difference_row's unpaired columns are left out
 
 
+def interval_text(row) -> str:
+    """``diff [low, high]`` in metres with signs, bold where the verdict is decided either way."""
+    text = f"{row.diff_m:+.1f} [{row.ci_low_m:+.1f}, {row.ci_high_m:+.1f}]"
+    return f"**{text}**" if row.verdict in (BETTER, WORSE) else text
+
+
 def gap_effects_markdown(effects: pd.DataFrame) -> str:
     """One row per entry, one column per height above 1.2 m: ``diff [low, high] (n)`` in metres (positive: the
     gap lengthens the distance), bold where the interval excludes 0."""
@@ -200,24 +206,19 @@ def gap_effects_markdown(effects: pd.DataFrame) -> str:
     for learner in [g for g in GAP_LEARNERS if g in set(effects["learner"])]:
         texts = {}
         for r in effects[effects["learner"] == learner].itertuples():
-            text = f"{r.diff_m:+.1f} [{r.ci_low_m:+.1f}, {r.ci_high_m:+.1f}] ({r.n_seeds})"
-            texts[r.height_m] = f"**{text}**" if r.verdict in (BETTER, WORSE) else text
+            texts[r.height_m] = f"{interval_text(r)} ({r.n_seeds})"
         lines.append(f"| {learner} | " + " | ".join(texts.get(h, "") for h in heights) + " |")
     return "\n".join(lines) + "\n"
 
 
 def differences_markdown(differences: pd.DataFrame) -> str:
-    """One row per (height, learner), one column per comparison: ``diff [low, high]`` in metres, bold where the
-    learner is decisively better (negative: closer to the expert path)."""
-    def cell(r) -> str:
-        text = f"{r.diff_m:+.1f} [{r.ci_low_m:+.1f}, {r.ci_high_m:+.1f}]"
-        return f"**{text}**" if r.verdict == "better" else text
-
-    frame = differences.assign(text=differences.apply(cell, axis=1) if len(differences) else [])
+    """One row per (height, learner), one column per comparison: ``diff [low, high]`` in metres, bold where it
+    is decided (negative: the learner is closer to the expert path; positive: further)."""
+    frame = differences.assign(text=differences.apply(interval_text, axis=1) if len(differences) else [])
     against = [a for a in SWEEP_COMPARISONS if a in set(frame["against"])]
     lines = ["| height [m] | learner | " + " | ".join(f"- {a} [m]" for a in against) + " |",
              "| --- | --- | " + " | ".join("---" for _ in against) + " |"]
-    for (height, learner), group in frame.groupby(["height_m", "learner"], sort=True):
+    for (height, learner), group in frame.groupby(["height_m", "learner"], sort=False):  # height_differences' order
         texts = dict(zip(group["against"], group["text"], strict=True))
         lines.append(f"| {height:.1f} | {learner} | " + " | ".join(texts.get(a, "") for a in against) + " |")
     return "\n".join(lines) + "\n"

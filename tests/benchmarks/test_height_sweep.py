@@ -178,6 +178,9 @@ def test_height_differences_judge_each_learner_against_controls_and_references_p
     text = heights.differences_markdown(table.reset_index())
     # voila's first column is gaifo (the paper's comparison), then the controls
     assert "| 1.2 | voila | **-30.0 [-30.0, -30.0]** | -10.5 [-29.6, +8.6] |" in text
+    # a decided difference is bold either way: gaifo further from the path than survival at 1.2 m
+    assert "| 1.2 | gaifo |  | **+19.5 [+0.4, +38.6]** |" in text
+    assert text.index("| 1.2 | voila |") < text.index("| 1.2 | gaifo |")  # SWEEP_LEARNERS' order, not a-z
     assert "- voila-shuffled [m]" in text and "- gaifo-sac [m]" not in text  # no gaifo-sac cells: no column
 
 
@@ -198,7 +201,7 @@ def test_height_gap_effects_pair_each_entry_with_its_own_1_2_m_cells():
                                                    & (summary["condition"] == "height-2.8m"))])
     assert not unequal.set_index(["learner", "height_m"]).loc[("voila", 2.8), "paired"]
     text = heights.gap_effects_markdown(heights.height_gap_effects(summary))
-    assert "| voila | " in text and "**+16.0 [+16.0, +16.0] (2)**" in text and "2.8 m - 1.2 m" in text
+    assert "| voila | " in text and "**+16.0 [+16.0, +16.0]** (2)" in text and "2.8 m - 1.2 m" in text
 
 
 def test_height_differences_compare_voila_with_both_gaifo_entries_never_itself():
