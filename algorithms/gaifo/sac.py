@@ -271,7 +271,11 @@ class GaifoSacTrainer(Trainer):
 
     checkpoint_prefix = "gaifo_sac"
     log_interval = 10
-    rewards_relabelled = True  # the replay buffer scores every sampled transition with the current D
+
+    @property
+    def rewards_relabelled(self) -> bool:
+        """Always: the replay buffer scores every sampled transition with the current D."""
+        return True
 
     def __init__(self, config: GaifoSacConfig, train_worlds: Sequence[str], expert: Transitions, encoder: Any,
                  out_dir: str | os.PathLike, seed: int, rig: Any = None, expert_frames: FrameWindows | None = None,

@@ -9,6 +9,7 @@ below half the random policy's on the same spawns. Measured at 4000 SAC steps: s
 """
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
@@ -33,6 +34,9 @@ def test_gaifo_sac_imitates_better_than_random(tmp_path, seed):
                               time_limit=EPISODE_STEPS, progress=False)
     model, meta = trainer.run()
     assert meta["disc_rounds"] == (4000 - 200) // 100 + 1
+    # D scores the replay buffer's samples, so the episode log keeps the env's return only
+    episodes = pd.read_csv(tmp_path / "logs" / "episodes.csv", keep_default_na=False)
+    assert trainer.rewards_relabelled and (episodes["return"] == "").all() and len(episodes) > 0
     sac_m = mean_hausdorff_m(sb3_policy_fn(model), EPISODE_STEPS)
     rng = np.random.default_rng(seed)
     random_m = mean_hausdorff_m(lambda obs: rng.uniform(-1, 1, 2).astype(np.float32), EPISODE_STEPS)
