@@ -4,6 +4,8 @@
     python -m benchmarks.diagnostics.heights results/height-sweep/standard            # diagnostics + figure
     python -m benchmarks.diagnostics.heights results/height-sweep/standard --no-diagnostics   # figure from saved ones
     python -m benchmarks.diagnostics.heights results/height-sweep/standard --profile standard  # before the run: reward only
+    python -m benchmarks.diagnostics.heights results/height-sweep/standard --no-diagnostics \
+        --borrow results/mismatch/standard      # the road suite's cells stand for the 1.2 / 2.8 m ones not run
 
 For every height of :data:`benchmarks.experiment.suites.HEIGHT_SWEEP_M` and every training world, VOILA's reward is
 diagnosed (``algorithms.voila.diagnose.diagnose_world``: retrieval, tracking, alive margin, ...) with
@@ -224,8 +226,31 @@ def differences_markdown(differences: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True, say=print) -> list[Path]:
-    """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``."""
+def borrowed_markdown(borrowed, source: Path) -> str:
+    """What the sweep's tables read from the road suite (``borrowed.csv``'s reading): the cells borrowed per
+    entry, and the cells both folders have with the largest per-episode difference."""
+    lines = [f"# Cells read from {source}", "",
+             "The sweep's 1.2 m and 2.8 m cameras are the road suite's car and truck rigs, so those cells are the "
+             "same runs (same config, demonstration and encoder draw; checked by `benchmarks.analysis.borrow`). "
+             "Where the sweep has no cell of its own, its tables use the road suite's on the same held-out "
+             "tracks; where it has one, the two are compared episode by episode.", "",
+             "| entry | condition | seeds borrowed | cells |", "| --- | --- | --- | --- |"]
+    for (algorithm, condition), group in borrowed.rows.groupby(["algorithm", "condition"], sort=True):
+        seeds = ", ".join(str(s) for s in sorted(set(group["seed"])))
+        lines.append(f"| {algorithm} | {condition} | {seeds} | {group['borrowed_from'].nunique()} |")
+    checks = borrowed.checks
+    compared = (f"Compared where both have the cell: {len(checks)} cells, {int(checks['n_episodes'].sum())} episodes, "
+                f"largest |Hausdorff difference| {checks['max_abs_diff_m'].max():.1e} m." if len(checks)
+                else "No cell is in both folders.")
+    return "\n".join([*lines, "", compared, ""])
+
+
+def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True, say=print,
+                       borrow: Path | None = None) -> list[Path]:
+    """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``.
+    borrow: the road suite's folder to read the 1.2 m / 2.8 m cells the sweep lacks from
+    (:func:`benchmarks.analysis.borrow.borrow_rows`; ``borrowed.{csv,md}`` say which, and how the cells both
+    have compare)."""
     from benchmarks.analysis.figures import height_sweep, save_figure
     from benchmarks.analysis.tables import collect_summary, read_summary
 
@@ -238,10 +263,28 @@ def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True,
         read_summary(layout) if layout.summary_csv.is_file() else pd.DataFrame())
     if summary.empty:
         raise StoreError(f"{root}: no finished cells and no summary.csv; run the suite first")
+    written = []
+    if borrow is not None:
+        from benchmarks.analysis.borrow import borrow_rows
+
+        borrowed = borrow_rows(root, Path(borrow), summary)
+        summary = pd.concat([summary.assign(borrowed_from=""), borrowed.rows], ignore_index=True)
+        atomic_write_text(root / "borrowed.csv", borrowed.table().to_csv(index=False))
+        atomic_write_text(root / "borrowed.md", borrowed_markdown(borrowed, Path(borrow)))
+        apart = borrowed.checks[borrowed.checks["max_abs_diff_m"] > 1e-9]
+        if len(apart):  # same inputs, other arithmetic (another CPU kind): the borrowed cells are other draws
+            say(f"note: {len(apart)} cell(s) in both folders differ (up to {apart['max_abs_diff_m'].max():.3g} m); "
+                f"borrowed.csv lists them")
+        written += [root / "borrowed.csv", root / "borrowed.md"]
     diagnostics = run_diagnostics(root, config, progress=progress, say=say) if diagnose else load_diagnostics(root)
     if diagnostics.empty:
         raise StoreError(f"{root}: no diagnostics under {root / 'diagnostics'}; run without --no-diagnostics")
     scores = height_scores(summary)
+    if "borrowed_from" in summary.columns:  # how many of each row's cells are the road suite's
+        counts = (summary[summary["borrowed_from"] != ""].groupby(["algorithm", "condition"])["borrowed_from"]
+                  .nunique().rename("borrowed_cells"))
+        scores = scores.join(counts, on=["algorithm", "condition"]).fillna({"borrowed_cells": 0})
+        scores["borrowed_cells"] = scores["borrowed_cells"].astype(int)
     atomic_write_text(root / "height_sweep.csv", scores.to_csv(index=False))
     differences = height_differences(summary)
     atomic_write_text(root / "height_differences.csv", differences.to_csv(index=False))
@@ -250,8 +293,9 @@ def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True,
     atomic_write_text(root / "height_gap_effects.csv", effects.to_csv(index=False))
     atomic_write_text(root / "height_gap_effects.md", gap_effects_markdown(effects))
     figure = save_figure(height_sweep(scores, diagnostics_by_height(diagnostics)), root / "figures" / "height_sweep.png")
-    return [root / "diagnostics.csv", root / "height_sweep.csv", root / "height_differences.csv",
-            root / "height_differences.md", root / "height_gap_effects.csv", root / "height_gap_effects.md", figure]
+    return written + [root / "diagnostics.csv", root / "height_sweep.csv", root / "height_differences.csv",
+                      root / "height_differences.md", root / "height_gap_effects.csv", root / "height_gap_effects.md",
+                      figure]
 
 
 def diagnose_only(root: Path, profile: str, progress: bool = True, say=print) -> list[Path]:
@@ -271,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-diagnostics", action="store_true", help="draw from saved diagnostics only")
     parser.add_argument("--profile", default=None,
                         help="for a folder with no sweep run yet: diagnose the reward with this profile's config")
+    parser.add_argument("--borrow", type=Path, default=None, metavar="ROAD_DIR",
+                        help="the road suite's folder (e.g. results/mismatch/standard): its matched / mismatched "
+                             "cells stand for the sweep's 1.2 m / 2.8 m cells it has not run (checked the same runs)")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
     before_run = args.profile is not None and not Layout(args.dir).experiment_json.is_file()
@@ -282,7 +329,12 @@ def main(argv: list[str] | None = None) -> int:
         if before_run:
             written = diagnose_only(args.dir, args.profile, progress=not args.quiet)
         else:
-            written = draw_height_report(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet)
+            if args.borrow is not None and not args.borrow.is_dir():
+                print(f"error: --borrow {args.borrow} is not a results folder; pass RESULTS/mismatch/<profile>",
+                      file=sys.stderr)
+                return 2
+            written = draw_height_report(args.dir, diagnose=not args.no_diagnostics, progress=not args.quiet,
+                                         borrow=args.borrow)
     except (StoreError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

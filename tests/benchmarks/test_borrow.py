@@ -1,0 +1,117 @@
+"""The height sweep reads the road suite's matched / mismatched cells as its 1.2 m / 2.8 m cells only when they
+are the same runs, names where each row came from, and compares the cells both folders have."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks.analysis.borrow import borrow_rows, config_differences, same_camera
+from benchmarks.diagnostics import heights
+from benchmarks.experiment.config import ExperimentConfig
+from benchmarks.experiment.store import StoreError
+
+HELDOUT = ("voila/Road-03-v0", "voila/Road-04-v0")
+ENCODERS = {0: "a" * 64, 1: "b" * 64}
+
+
+def _episodes(suite, algorithm, condition, seed, worlds, base_m):
+    return [{"suite": suite, "profile": "standard", "algorithm": algorithm, "condition": condition, "world": w,
+             "split": "train" if w.endswith(("01-v0", "02-v0")) else "heldout", "seed": seed, "episode": e,
+             "hausdorff_m": base_m + int(w[-5:-3]) + e + seed} for w in worlds for e in range(2)]
+
+
+def _folder(root, suite, eval_worlds, cells, config=None, encoders=ENCODERS):
+    """A results folder with experiment.json, summary.csv (no runs/, so it is read as it is) and encoders.csv.
+    cells: (algorithm, condition, seed, base_m)."""
+    root.mkdir(parents=True)
+    (root / "experiment.json").write_text(json.dumps({
+        "config": (config or ExperimentConfig()).to_dict(), "suite": suite, "profile": "standard",
+        "eval_worlds": list(eval_worlds), "world_versions": {w: 0 for w in eval_worlds}}))
+    rows = [r for a, c, s, base in cells for r in _episodes(suite, a, c, s, eval_worlds, base)]
+    pd.DataFrame(rows).to_csv(root / "summary.csv", index=False)
+    pd.DataFrame([{"cell": f"{a}__{c}__seed{s}", "rae_seed": s, "rae_sha256": encoders[s]} for a, c, s, _ in cells
+                  if a != "random"]).to_csv(root / "encoders.csv", index=False)
+    return pd.DataFrame(rows)
+
+
+@pytest.fixture()
+def folders(tmp_path):
+    road = tmp_path / "mismatch" / "standard"
+    _folder(road, "mismatch", ("voila/Road-01-v0", "voila/Road-02-v0", *HELDOUT),
+            [(a, c, s, base) for s in (0, 1) for a, c, base in
+             (("voila", "matched", 30.0), ("voila", "mismatched", 40.0), ("survival", "matched", 70.0),
+              ("survival", "mismatched", 75.0), ("random", "none", 80.0))])
+    sweep = tmp_path / "height-sweep" / "standard"
+    own = _folder(sweep, "height-sweep", HELDOUT,
+                  [("voila", "height-1.2m", s, 30.0) for s in (0, 1)]
+                  + [("voila", "height-2.0m", s, 50.0) for s in (0, 1)])
+    return road, sweep, own
+
+
+def test_the_cells_the_sweep_lacks_are_borrowed_relabelled_on_its_worlds_only(folders):
+    road, sweep, own = folders
+    borrowed = borrow_rows(sweep, road, own)
+    rows = borrowed.rows
+    # survival at both heights (the sweep has none), never VOILA at 1.2 m (it has its own) nor a reference
+    assert set(zip(rows["algorithm"], rows["condition"], strict=True)) == {("voila", "height-2.8m"), ("survival", "height-1.2m"),
+                                                             ("survival", "height-2.8m")}
+    assert set(rows["world"]) == set(HELDOUT) and set(rows["split"]) == {"heldout"}  # not the training tracks
+    assert set(rows.loc[rows["condition"] == "height-2.8m", "borrowed_from"]) >= {
+        "mismatch/standard/survival__mismatched__seed0", "mismatch/standard/voila__mismatched__seed1"}
+    survival = rows[(rows["algorithm"] == "survival") & (rows["condition"] == "height-1.2m") & (rows["seed"] == 1)]
+    # seed 1 of survival matched on Road-03: 70 + 3 + episode + 1
+    assert sorted(survival.loc[survival["world"] == "voila/Road-03-v0", "hausdorff_m"]) == [74.0, 75.0]
+    # VOILA at 1.2 m is in both: compared episode by episode, equal
+    checks = borrowed.checks.set_index(["algorithm", "condition", "seed"])
+    assert list(checks.index) == [("voila", "height-1.2m", 0), ("voila", "height-1.2m", 1)]
+    assert (checks["n_episodes"] == 4).all() and (checks["max_abs_diff_m"] == 0).all()
+    table = borrowed.table()
+    assert list(table["kind"].value_counts().sort_index()) == [6, 2]  # 6 borrowed cells, 2 compared
+
+
+def test_a_difference_in_the_cells_both_have_is_measured_not_hidden(folders):
+    road, sweep, own = folders
+    shifted = own.assign(hausdorff_m=own["hausdorff_m"] + np.where(own["seed"] == 1, 0.5, 0.0))
+    checks = borrow_rows(sweep, road, shifted).checks.set_index("seed")
+    assert checks.loc[0, "max_abs_diff_m"] == 0 and checks.loc[1, "max_abs_diff_m"] == pytest.approx(0.5)
+
+
+def test_another_config_or_encoder_is_refused_in_one_line(tmp_path, folders):
+    road, sweep, own = folders
+    other = tmp_path / "other" / "standard"
+    config = ExperimentConfig.from_dict({**ExperimentConfig().to_dict(),
+                                         "voila": {**ExperimentConfig().to_dict()["voila"], "total_steps": 123}})
+    _folder(other, "mismatch", HELDOUT, [("survival", "matched", 0, 70.0)], config=config)
+    with pytest.raises(StoreError, match=r"config differs .* in voila\.total_steps"):
+        borrow_rows(sweep, other, own)
+    drawn = tmp_path / "drawn" / "standard"
+    _folder(drawn, "mismatch", HELDOUT, [("survival", "matched", 0, 70.0)], encoders={0: "c" * 64})
+    with pytest.raises(StoreError, match="survival__matched__seed0: its encoder .* seed-0"):
+        borrow_rows(sweep, drawn, own)
+
+
+def test_the_config_check_ignores_defaults_and_names_real_differences():
+    base = ExperimentConfig().to_dict()
+    assert config_differences(base, ExperimentConfig.from_dict(base).to_dict()) == []
+    changed = {**base, "seeds": base["seeds"] + 1}
+    assert config_differences(base, changed) == ["seeds"]
+
+
+def test_the_road_cameras_are_the_sweeps_at_1_2_and_2_8_m_only():
+    assert same_camera("matched", 1.2) and same_camera("mismatched", 2.8)
+    assert not same_camera("matched", 2.0) and not same_camera("mismatched", 1.2)
+
+
+def test_borrowed_markdown_says_what_was_read_and_how_the_shared_cells_compare(folders):
+    road, sweep, own = folders
+    text = heights.borrowed_markdown(borrow_rows(sweep, road, own), road)
+    assert "| survival | height-1.2m | 0, 1 | 2 |" in text and "| voila | height-2.8m | 0, 1 | 2 |" in text
+    assert "2 cells, 8 episodes, largest |Hausdorff difference| 0.0e+00 m" in text
+
+
+def test_the_command_names_a_missing_borrow_folder(folders, tmp_path, capsys):
+    _road, sweep, _own = folders
+    assert heights.main([str(sweep), "--no-diagnostics", "--borrow", str(tmp_path / "nowhere")]) == 2
+    assert "--borrow" in capsys.readouterr().err and (sweep / "height_sweep.csv").exists() is False
