@@ -3,7 +3,8 @@
 The sweep films its 1.2 m and 2.8 m demonstrations from cameras equal to the road worlds' car and truck rigs
 (``envs.road.sweep_rig``), so a sweep cell at those heights trains on the same demonstration, config and
 encoder draw as the road suite's ``matched`` / ``mismatched`` cell of the same algorithm and seed, and meets
-the same common evaluation spawns on the held-out tracks: it is the same run. :func:`borrow_rows` lets the
+the same common evaluation spawns on the held-out tracks: it is the same run. So is every ``none`` cell (the
+oracles and the references use no demonstration). :func:`borrow_rows` lets the
 sweep's tables use the road suite's cells where the sweep has not run its own, each row naming the cell it
 came from (``borrowed_from``), after checking what makes them the same run (one-line :class:`StoreError`
 naming the difference otherwise):
@@ -12,7 +13,7 @@ naming the difference otherwise):
 - the source condition's rig equals the sweep rig at that height in every field but its name, on every
   training world;
 - each borrowed cell's encoder (``encoders.csv``: ``rae_sha256``) is the draw the sweep's cells of that seed
-  read.
+  read (references without an encoder: nothing to check).
 
 Where both folders have a cell, nothing is borrowed and the two are compared episode by episode
 (:attr:`Borrowed.checks`): the measured evidence that borrowing is exact.
@@ -34,6 +35,8 @@ from benchmarks.experiment.worlds import EnvsProvider, demo_rig
 
 ROAD_CONDITION_HEIGHT_M = {"matched": 1.2, "mismatched": 2.8}
 """The road suite's conditions whose demonstrator cameras the sweep films at these heights [m]."""
+SWEEP_CONDITION = {**{c: height_condition(h) for c, h in ROAD_CONDITION_HEIGHT_M.items()}, "none": "none"}
+"""Road suite condition -> the sweep's condition of the same runs."""
 CHECK_COLUMNS = ["algorithm", "condition", "seed", "source_cell", "n_episodes", "max_abs_diff_m"]
 
 
@@ -111,6 +114,7 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     whose episodes are ``target_summary``) lacks, relabelled to ``height-1.2m`` / ``height-2.8m``, on the
     sweep's eval worlds; :class:`StoreError` in one line when the two folders' runs would not be the same."""
     from benchmarks.analysis.tables import read_summary
+    from benchmarks.runner.entries import get_algorithm
 
     target_root, source_root = Path(target_root), Path(source_root)
     target, source = Layout(target_root), Layout(source_root)
@@ -132,30 +136,28 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
                              f"{height:.1f} m camera")
 
     rows = read_summary(source, say=lambda _line: None)
-    rows = rows[rows["condition"].isin(list(ROAD_CONDITION_HEIGHT_M))
-                & rows["world"].isin(target_exp["eval_worlds"])].copy()
-    rows["condition"] = rows["condition"].map(lambda c: height_condition(ROAD_CONDITION_HEIGHT_M[c]))
+    rows = rows[rows["condition"].isin(list(SWEEP_CONDITION)) & rows["world"].isin(target_exp["eval_worlds"])].copy()
     label = f"{source_exp['suite']}/{source_exp['profile']}"
     rows["borrowed_from"] = [f"{label}/{a}__{c}__seed{s}" for a, c, s in
-                             zip(rows["algorithm"], rows["condition"].map(_road_condition), rows["seed"], strict=True)]
+                             zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)]
+    rows["condition"] = rows["condition"].map(SWEEP_CONDITION)
     own = set(zip(target_summary["algorithm"], target_summary["condition"], target_summary["seed"], strict=True))
     key = list(zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True))
     both = rows[[k in own for k in key]]
     borrowed = rows[[k not in own for k in key]]
 
     target_draws, source_cells = _encoder_by_seed(target_root), _encoder_of_cell(source_root)
+    needs_encoder = {a: get_algorithm(a).needs_encoder for a in set(borrowed["algorithm"])}
     for cell in sorted(set(borrowed["borrowed_from"])):
         name = cell.rsplit("/", 1)[1]
-        seed = int(name.rsplit("seed", 1)[1])
+        algorithm, seed = name.split("__", 1)[0], int(name.rsplit("seed", 1)[1])
+        if not needs_encoder[algorithm]:
+            continue
         sha = source_cells.get(name)
         if sha is None or seed not in target_draws or target_draws[seed] != {sha}:
             raise StoreError(f"cannot borrow {cell}: its encoder ({(sha or 'unrecorded')[:12]}) is not the draw the "
                              f"sweep's seed-{seed} cells read; rerun it in the sweep")
     return Borrowed(borrowed.reset_index(drop=True), _checks(both, target_summary))
-
-
-def _road_condition(sweep_condition: str) -> str:
-    return next(c for c, h in ROAD_CONDITION_HEIGHT_M.items() if height_condition(h) == sweep_condition)
 
 
 def _checks(both: pd.DataFrame, target_summary: pd.DataFrame) -> pd.DataFrame:

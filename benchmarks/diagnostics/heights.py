@@ -230,8 +230,9 @@ def borrowed_markdown(borrowed, source: Path) -> str:
     """What the sweep's tables read from the road suite (``borrowed.csv``'s reading): the cells borrowed per
     entry, and the cells both folders have with the largest per-episode difference."""
     lines = [f"# Cells read from {source}", "",
-             "The sweep's 1.2 m and 2.8 m cameras are the road suite's car and truck rigs, so those cells are the "
-             "same runs (same config, demonstration and encoder draw; checked by `benchmarks.analysis.borrow`). "
+             "The sweep's 1.2 m and 2.8 m cameras are the road suite's car and truck rigs, so those cells, and the "
+             "oracles and references (no demonstration), are the same runs (same config, demonstration and "
+             "encoder draw; checked by `benchmarks.analysis.borrow`). "
              "Where the sweep has no cell of its own, its tables use the road suite's on the same held-out "
              "tracks; where it has one, the two are compared episode by episode.", "",
              "| entry | condition | seeds borrowed | cells |", "| --- | --- | --- | --- |"]
@@ -248,7 +249,7 @@ def borrowed_markdown(borrowed, source: Path) -> str:
 def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True, say=print,
                        borrow: Path | None = None) -> list[Path]:
     """Diagnostics (unless ``diagnose`` is False), ``height_sweep.csv`` and ``figures/height_sweep.png``.
-    borrow: the road suite's folder to read the 1.2 m / 2.8 m cells the sweep lacks from
+    borrow: the road suite's folder to read the 1.2 m / 2.8 m and ``none`` cells the sweep lacks from
     (:func:`benchmarks.analysis.borrow.borrow_rows`; ``borrowed.{csv,md}`` say which, and how the cells both
     have compare)."""
     from benchmarks.analysis.figures import height_sweep, save_figure
@@ -317,7 +318,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="for a folder with no sweep run yet: diagnose the reward with this profile's config")
     parser.add_argument("--borrow", type=Path, default=None, metavar="ROAD_DIR",
                         help="the road suite's folder (e.g. results/mismatch/standard): its matched / mismatched "
-                             "cells stand for the sweep's 1.2 m / 2.8 m cells it has not run (checked the same runs)")
+                             "and none cells stand for the sweep's 1.2 m / 2.8 m and none cells it has not run "
+                             "(checked to be the same runs)")
     parser.add_argument("--quiet", action="store_true")
     args = parser.parse_args(argv)
     before_run = args.profile is not None and not Layout(args.dir).experiment_json.is_file()

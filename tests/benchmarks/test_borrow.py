@@ -1,5 +1,5 @@
-"""The height sweep reads the road suite's matched / mismatched cells as its 1.2 m / 2.8 m cells only when they
-are the same runs, names where each row came from, and compares the cells both folders have."""
+"""The height sweep reads the road suite's matched / mismatched (and none) cells as its 1.2 m / 2.8 m (and none)
+cells only when they are the same runs, names where each row came from, and compares the cells both folders have."""
 
 import json
 
@@ -42,11 +42,11 @@ def folders(tmp_path):
     _folder(road, "mismatch", ("voila/Road-01-v0", "voila/Road-02-v0", *HELDOUT),
             [(a, c, s, base) for s in (0, 1) for a, c, base in
              (("voila", "matched", 30.0), ("voila", "mismatched", 40.0), ("survival", "matched", 70.0),
-              ("survival", "mismatched", 75.0), ("random", "none", 80.0))])
+              ("survival", "mismatched", 75.0), ("random", "none", 80.0), ("oracle", "none", 10.0))])
     sweep = tmp_path / "height-sweep" / "standard"
     own = _folder(sweep, "height-sweep", HELDOUT,
                   [("voila", "height-1.2m", s, 30.0) for s in (0, 1)]
-                  + [("voila", "height-2.0m", s, 50.0) for s in (0, 1)])
+                  + [("voila", "height-2.0m", s, 50.0) for s in (0, 1)] + [("oracle", "none", 0, 10.0)])
     return road, sweep, own
 
 
@@ -54,28 +54,31 @@ def test_the_cells_the_sweep_lacks_are_borrowed_relabelled_on_its_worlds_only(fo
     road, sweep, own = folders
     borrowed = borrow_rows(sweep, road, own)
     rows = borrowed.rows
-    # survival at both heights (the sweep has none), never VOILA at 1.2 m (it has its own) nor a reference
-    assert set(zip(rows["algorithm"], rows["condition"], strict=True)) == {("voila", "height-2.8m"), ("survival", "height-1.2m"),
-                                                             ("survival", "height-2.8m")}
+    # survival at both heights (the sweep has none) and the reference, never VOILA at 1.2 m (it has its own)
+    assert set(zip(rows["algorithm"], rows["condition"], strict=True)) == {
+        ("voila", "height-2.8m"), ("survival", "height-1.2m"), ("survival", "height-2.8m"), ("random", "none"),
+        ("oracle", "none")}
+    assert sorted(set(rows.loc[rows["algorithm"] == "oracle", "seed"])) == [1]  # the sweep has its own seed 0
     assert set(rows["world"]) == set(HELDOUT) and set(rows["split"]) == {"heldout"}  # not the training tracks
     assert set(rows.loc[rows["condition"] == "height-2.8m", "borrowed_from"]) >= {
         "mismatch/standard/survival__mismatched__seed0", "mismatch/standard/voila__mismatched__seed1"}
     survival = rows[(rows["algorithm"] == "survival") & (rows["condition"] == "height-1.2m") & (rows["seed"] == 1)]
     # seed 1 of survival matched on Road-03: 70 + 3 + episode + 1
     assert sorted(survival.loc[survival["world"] == "voila/Road-03-v0", "hausdorff_m"]) == [74.0, 75.0]
-    # VOILA at 1.2 m is in both: compared episode by episode, equal
+    # VOILA at 1.2 m and the oracle's seed 0 are in both: compared episode by episode, equal
     checks = borrowed.checks.set_index(["algorithm", "condition", "seed"])
-    assert list(checks.index) == [("voila", "height-1.2m", 0), ("voila", "height-1.2m", 1)]
+    assert list(checks.index) == [("oracle", "none", 0), ("voila", "height-1.2m", 0), ("voila", "height-1.2m", 1)]
     assert (checks["n_episodes"] == 4).all() and (checks["max_abs_diff_m"] == 0).all()
     table = borrowed.table()
-    assert list(table["kind"].value_counts().sort_index()) == [6, 2]  # 6 borrowed cells, 2 compared
+    assert list(table["kind"].value_counts().sort_index()) == [9, 3]  # 9 borrowed cells, 3 compared
 
 
 def test_a_difference_in_the_cells_both_have_is_measured_not_hidden(folders):
     road, sweep, own = folders
     shifted = own.assign(hausdorff_m=own["hausdorff_m"] + np.where(own["seed"] == 1, 0.5, 0.0))
-    checks = borrow_rows(sweep, road, shifted).checks.set_index("seed")
-    assert checks.loc[0, "max_abs_diff_m"] == 0 and checks.loc[1, "max_abs_diff_m"] == pytest.approx(0.5)
+    checks = borrow_rows(sweep, road, shifted).checks.set_index(["algorithm", "seed"])
+    assert checks.loc[("voila", 0), "max_abs_diff_m"] == 0
+    assert checks.loc[("voila", 1), "max_abs_diff_m"] == pytest.approx(0.5)
 
 
 def test_another_config_or_encoder_is_refused_in_one_line(tmp_path, folders):
@@ -108,7 +111,8 @@ def test_borrowed_markdown_says_what_was_read_and_how_the_shared_cells_compare(f
     road, sweep, own = folders
     text = heights.borrowed_markdown(borrow_rows(sweep, road, own), road)
     assert "| survival | height-1.2m | 0, 1 | 2 |" in text and "| voila | height-2.8m | 0, 1 | 2 |" in text
-    assert "2 cells, 8 episodes, largest |Hausdorff difference| 0.0e+00 m" in text
+    assert "| random | none | 0, 1 | 2 |" in text and "| oracle | none | 1 | 1 |" in text
+    assert "3 cells, 12 episodes, largest |Hausdorff difference| 0.0e+00 m" in text
 
 
 def test_the_command_names_a_missing_borrow_folder(folders, tmp_path, capsys):
