@@ -54,7 +54,7 @@ from core.atomic import atomic_path  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
-          "oracle": "tab:cyan", "oracle-ppo": "tab:pink"}
+          "oracle": "tab:cyan", "oracle-ppo": "tab:pink", "gaifo-sac": "tab:purple"}
 CONDITION_STYLE = {"mismatched": "-", "matched": "--", "none": ":"}
 
 
@@ -275,13 +275,14 @@ def budget_curves(table: pd.DataFrame, flatten_steps: int | None = None) -> Figu
 
 def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     """The camera-height sweep: against the demonstrator's height gap [m] above the
-    imitator's camera, (left) Hausdorff distance on the held-out tracks per learner with 95% intervals over
-    seeds, the ``survival`` control as a band (its interval, per height or one for all), ``voila-shuffled``
-    as a dotted line, ``random`` as a dash and ``straight`` as a dash-dot; (right) the reward's
+    imitator's camera, (left) Hausdorff distance on the held-out tracks per learner (VOILA, GAIfO, ``gaifo-sac``,
+    side by side at each height) with 95% intervals over seeds, the ``survival`` control as a band (its
+    interval, per height or one for all), ``voila-shuffled`` as a dotted line, ``random`` as a dash,
+    ``straight`` as a dash-dot and the oracles (the ceiling: no demonstration) as dotted lines; (right) the reward's
     tracking and retrieval accuracy and its alive margin (F on path minus F unrelated), mean over the
     training worlds.
 
-    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (random, straight: one row, any gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
+    scores: rows ``algorithm, height_gap_m, mean_m, ci_low_m, ci_high_m`` (random, straight, oracles: one row, any gap). diagnostics: rows ``height_gap_m, tracking_accuracy, retrieval_accuracy, alive_margin``.
     """
     if scores.empty:
         raise ValueError("height_sweep: no scores")
@@ -289,15 +290,15 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     gaps = np.sort(np.unique(np.concatenate([scores["height_gap_m"].dropna().to_numpy(float),
                                              diagnostics["height_gap_m"].to_numpy(float)])))
     span = (gaps.min() - 0.2, gaps.max() + 0.2) if len(gaps) else (0.0, 1.0)
-    for algorithm in ("voila", "gaifo"):
+    for algorithm, offset_m in (("voila", -0.05), ("gaifo", 0.0), ("gaifo-sac", 0.05)):  # side by side
         sel = scores[scores["algorithm"] == algorithm].sort_values("height_gap_m")
         if sel.empty:
             continue
         mean = sel["mean_m"].to_numpy(float)
         yerr = np.nan_to_num(np.vstack([mean - sel["ci_low_m"].to_numpy(float),
                                         sel["ci_high_m"].to_numpy(float) - mean]).clip(0), nan=0.0)
-        left.errorbar(sel["height_gap_m"], mean, yerr=yerr, marker="o", capsize=3, color=_color(algorithm),
-                      label=algorithm)
+        left.errorbar(sel["height_gap_m"] + offset_m, mean, yerr=yerr, marker="o", capsize=3,
+                      color=_color(algorithm), label=algorithm)
     survival = scores[scores["algorithm"] == "survival"].sort_values("height_gap_m")
     if len(survival):
         # one row (any gap): a band across the plot; one per height: a band along the heights
@@ -314,9 +315,13 @@ def height_sweep(scores: pd.DataFrame, diagnostics: pd.DataFrame) -> Figure:
     for reference, style in (("random", "--"), ("straight", "-.")):  # untrained references: one row each
         for row in scores[scores["algorithm"] == reference].itertuples(index=False):
             left.axhline(row.mean_m, color="black", linestyle=style, lw=1.0, label=reference)
+    for oracle in ("oracle", "oracle-ppo"):  # the same learners on the true progress reward: the ceiling
+        for row in scores[scores["algorithm"] == oracle].itertuples(index=False):
+            left.axhline(row.mean_m, color=_color(oracle), linestyle=":", lw=1.2, label=f"{oracle} (progress reward)")
     left.set(xlim=span, xlabel="demonstrator camera height above the imitator's [m]",
              ylabel="Hausdorff to expert, held-out tracks [m]", title="policies (lower is better)")
-    left.legend(fontsize=8)
+    left.set_ylim(bottom=0.0)
+    left.legend(fontsize=7, ncol=2)
     reward_by_height(diagnostics, right, span)
     fig.tight_layout()
     return fig

@@ -228,6 +228,13 @@ def test_height_sweep_figure_from_a_synthetic_summary():
     labels = [t.get_text() for t in left.get_legend().get_texts()]
     assert {"voila", "gaifo", "survival control (95%)", "voila-shuffled control", "random", "straight"} <= set(labels)
     assert sorted(line.get_ydata()[0] for line in left.get_lines() if line.get_linestyle() in ("--", "-.")) == [70.0, 80.0]
+    # the oracles, one row each (condition none): a dotted line at their distance, the ceiling
+    with_oracle = pd.concat([scores, pd.DataFrame([{"algorithm": "oracle", "condition": "none", "mean_m": 9.0,
+                                                    "ci_low_m": 7.0, "ci_high_m": 12.0}])], ignore_index=True)
+    left = height_sweep(with_oracle, diagnostics).axes[0]
+    dotted = [line for line in left.get_lines() if line.get_linestyle() == ":" and line.get_marker() == "None"]
+    assert [line.get_ydata()[0] for line in dotted] == [9.0] and left.get_ylim()[0] == 0.0
+    assert "oracle (progress reward)" in [t.get_text() for t in left.get_legend().get_texts()]
     one_band = scores[~((scores["algorithm"] == "survival") & (scores["height_m"] > 2.0))]
     assert isinstance(height_sweep(one_band, diagnostics), Figure)  # survival at one height: a band for all
     assert "tracking accuracy" in [t.get_text() for t in right.get_legend().get_texts()]
