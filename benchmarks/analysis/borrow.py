@@ -13,7 +13,7 @@ naming the difference otherwise):
 - the source condition's rig equals the sweep rig at that height in every field but its name, on every
   training world;
 - each borrowed cell's encoder (``encoders.csv``: ``rae_sha256``) is the draw the sweep's cells of that seed
-  read (references without an encoder: nothing to check).
+  read (an algorithm none of whose cells ``encoders.csv`` lists, a reference, reads none: nothing to check).
 
 Where both folders have a cell, nothing is borrowed and the two are compared episode by episode
 (:attr:`Borrowed.checks`): the measured evidence that borrowing is exact.
@@ -114,7 +114,6 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     whose episodes are ``target_summary``) lacks, relabelled to ``height-1.2m`` / ``height-2.8m``, on the
     sweep's eval worlds; :class:`StoreError` in one line when the two folders' runs would not be the same."""
     from benchmarks.analysis.tables import read_summary
-    from benchmarks.runner.entries import get_algorithm
 
     target_root, source_root = Path(target_root), Path(source_root)
     target, source = Layout(target_root), Layout(source_root)
@@ -147,11 +146,12 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     borrowed = rows[[k not in own for k in key]]
 
     target_draws, source_cells = _encoder_by_seed(target_root), _encoder_of_cell(source_root)
-    needs_encoder = {a: get_algorithm(a).needs_encoder for a in set(borrowed["algorithm"])}
+    # an algorithm none of whose cells the source's encoders.csv lists reads no encoder (the references)
+    with_encoder = {cell.split("__", 1)[0] for cell in source_cells}
     for cell in sorted(set(borrowed["borrowed_from"])):
         name = cell.rsplit("/", 1)[1]
         algorithm, seed = name.split("__", 1)[0], int(name.rsplit("seed", 1)[1])
-        if not needs_encoder[algorithm]:
+        if algorithm not in with_encoder:
             continue
         sha = source_cells.get(name)
         if sha is None or seed not in target_draws or target_draws[seed] != {sha}:

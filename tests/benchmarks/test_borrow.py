@@ -119,3 +119,13 @@ def test_the_command_names_a_missing_borrow_folder(folders, tmp_path, capsys):
     _road, sweep, _own = folders
     assert heights.main([str(sweep), "--no-diagnostics", "--borrow", str(tmp_path / "nowhere")]) == 2
     assert "--borrow" in capsys.readouterr().err and (sweep / "height_sweep.csv").exists() is False
+
+
+def test_a_cell_whose_encoder_is_not_recorded_is_refused(tmp_path, folders):
+    _road, sweep, own = folders
+    partial = tmp_path / "partial" / "standard"
+    _folder(partial, "mismatch", HELDOUT, [("survival", "matched", s, 70.0) for s in (0, 1)])
+    table = pd.read_csv(partial / "encoders.csv")
+    table[table["rae_seed"] == 0].to_csv(partial / "encoders.csv", index=False)  # seed 1's row lost
+    with pytest.raises(StoreError, match=r"survival__matched__seed1: its encoder \(unrecorded\)"):
+        borrow_rows(sweep, partial, own)
