@@ -96,17 +96,10 @@ def same_camera(source_condition: str, height_m: float, worlds=ROAD_TRAIN) -> bo
     return True
 
 
-def _encoder_by_seed(root: Path) -> dict[int, set[str]]:
+def _encoders(root: Path) -> pd.DataFrame:
+    """The folder's ``encoders.csv`` (``cell, rae_seed, rae_sha256, ...``); empty when no cell read an encoder."""
     path = root / "encoders.csv"
-    if not path.is_file():
-        return {}
-    table = pd.read_csv(path)
-    return {int(s): set(g["rae_sha256"]) for s, g in table.groupby("rae_seed")}
-
-
-def _encoder_of_cell(root: Path) -> dict[str, str]:
-    path = root / "encoders.csv"
-    return dict(zip(*(pd.read_csv(path)[c] for c in ("cell", "rae_sha256")), strict=True)) if path.is_file() else {}
+    return pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=["cell", "rae_seed", "rae_sha256"])
 
 
 def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFrame) -> Borrowed:
@@ -145,15 +138,16 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     both = rows[[k in own for k in key]]
     borrowed = rows[[k not in own for k in key]]
 
-    target_draws, source_cells = _encoder_by_seed(target_root), _encoder_of_cell(source_root)
+    target_encoders, source_encoders = _encoders(target_root), _encoders(source_root)
+    target_draws = {int(s): set(g["rae_sha256"]) for s, g in target_encoders.groupby("rae_seed")}
+    source_cells = dict(zip(source_encoders["cell"], source_encoders["rae_sha256"], strict=True))
     # an algorithm none of whose cells the source's encoders.csv lists reads no encoder (the references)
     with_encoder = {cell.split("__", 1)[0] for cell in source_cells}
-    for cell in sorted(set(borrowed["borrowed_from"])):
-        name = cell.rsplit("/", 1)[1]
-        algorithm, seed = name.split("__", 1)[0], int(name.rsplit("seed", 1)[1])
+    cells = borrowed[["algorithm", "seed", "borrowed_from"]].drop_duplicates().sort_values("borrowed_from")
+    for algorithm, seed, cell in cells.itertuples(index=False):
         if algorithm not in with_encoder:
             continue
-        sha = source_cells.get(name)
+        sha = source_cells.get(cell.rsplit("/", 1)[1])
         if sha is None or seed not in target_draws or target_draws[seed] != {sha}:
             raise StoreError(f"cannot borrow {cell}: its encoder ({(sha or 'unrecorded')[:12]}) is not the draw the "
                              f"sweep's seed-{seed} cells read; rerun it in the sweep")
