@@ -115,18 +115,29 @@ STANDARD_V1 = Profile("standard-v1", "the first rerun protocol: VOILA's road cur
 # from one spawn list per world, whatever the training seed) and seed s of every encoder-using entry reads
 # the RAE draw s, so differences between entries pair by seed and seed intervals include the encoder's
 # variance. Budgets per domain: see STANDARD_BUDGET_RULE.
-STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": 5000}
+STANDARD_VOILA_STEPS = {"road": STANDARD_FLATTENS_AT_STEPS, "hallway": 8000}
 """VOILA's (SAC) budget per domain in ``standard``; GAIfO's is ten times."""
 STANDARD_BUDGET_RULE = (
     "the SAC oracle's curves with the controls in its input (`python -m benchmarks.runner.budget --profile standard "
     "--only oracle,random --steps 1000,2000,4000,8000 --seeds 2`, results/budget-curves/standard/): road, the oracle's "
     "90% budget, 4000 (46.8 / 35.1 / 3.2 / 2.9 m from the expert on tracks 1-2 at 1000-8000 steps, random 81.2 m); "
     "the road's wall bound could not apply: at the measured step costs the `mismatch` suite's evaluation alone (75 "
-    "cells x 12 worlds x 10 episodes) is over its 2-hour bound at any budget. Hallway, the wall bound, 5000 (below "
-    "the oracle's 90% budget, 16,000), but the oracle never gets round the 50 m loop (16.2 / 16.1 / 15.7 / 15.5 / 12.1 m "
-    "at 1000-16,000 steps, random 16.7 m: it stops at the first corner, 7-9 m along the loop, until 16,000 steps, where "
-    "one seed of two turns it and parks at 19 m), so no budget these machines afford decides the full-loop hallway task")
+    "cells x 12 worlds x 10 episodes) is over its 2-hour bound at any budget. Hallway (with its entropy start, "
+    "STANDARD_SAC_ENT_COEF), the oracle's 90% budget, 8000 (15.5 / 11.5 / 4.4 m at 2000 / 4000 / 8000 steps, random "
+    "16.7 m; one seed of two patrols the whole loop at 8000), over the wall bound, which no suite of this size meets "
+    "on 2 cores: the hallway is sized to decide its task, not to fit a session")
 """Which rule set :data:`STANDARD_VOILA_STEPS` (the oracle's 90% budget, or the suite's wall bound)."""
+# SAC's entropy coefficient starts at 1.0 under SB3's "auto" whatever the reward's scale. The hallway's task
+# reward is 0.3 m a step (1.2 m/s x 0.25 s; the road's 1.05), so at alpha ~1 the entropy term a living step earns
+# (-alpha log pi, about 0.8 nats for the first policy) outweighs its progress, and a policy that stops before the
+# first corner and lives to the time limit is worth more than one that drives on into it; alpha falls by about
+# the learning rate per gradient step, so the progress takes over only after ~10^4 steps. Measured on the SAC
+# oracle (2 seeds, results/budget-curves/standard/): from 1.0, 15.5 / 12.1 m from the loop at 8000 / 16,000
+# steps, parked at the first corner, no lap (results/archive/budget-curves-hallway-alpha1/); from 0.05, 11.5 /
+# 4.4 m at 4000 / 8000 and one seed patrols the loop. Every SAC learner on the hallway (VOILA, its controls,
+# the oracle, VOILA-lidar) starts there: the same learner. The road keeps 1.0 (its oracle learns by 4000 steps).
+STANDARD_SAC_ENT_COEF = {"hallway": "auto_0.05"}
+"""``voila.ent_coef`` per domain in ``standard`` where it is not SB3's ``auto`` (which starts at 1.0)."""
 # The policy input's last slot is the controls c_t (steering, throttle) the last action left, not that action
 # a_{t-1}: actions are changes of the controls, so with a_{t-1} the policy cannot see where its wheel and
 # throttle stand (the latent holds no speed: R^2 ~0 in the encoder probes). Measured on the SAC oracle
@@ -137,13 +148,15 @@ STANDARD_BUDGET_RULE = (
 STANDARD_POLICY_ACTION = "controls"
 STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episodes per world, an encoder draw per "
                    "seed, the controls in the policy input, budgets per domain (road/hallway "
-                   + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values()) + " SAC steps)", {
+                   + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values()) + " SAC steps), the hallway's SAC entropy "
+                   "coefficient from 0.05", {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
     "eval.episodes_per_world": 10, "eval.spawns": "common", "encoder_per_seed": True, "encoder_probe_frames": 300,
     "voila.policy_action": STANDARD_POLICY_ACTION, "gaifo.policy_action": STANDARD_POLICY_ACTION,
     "voila.total_steps": STANDARD_VOILA_STEPS["road"],
     "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS["road"],
-}, domain_settings={d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps}
+}, domain_settings={d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps,
+                        **({"voila.ent_coef": STANDARD_SAC_ENT_COEF[d]} if d in STANDARD_SAC_ENT_COEF else {})}
                     for d, steps in STANDARD_VOILA_STEPS.items()})
 
 PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, STANDARD_V1, STANDARD, PAPER)}

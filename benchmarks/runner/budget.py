@@ -169,6 +169,13 @@ def stage_config(base: ExperimentConfig, budget_steps: int, checkpoint_every_ste
     return config
 
 
+def curve_configs(profile: Any, overrides: dict[str, Any], seeds: int,
+                  entries: Sequence[CurveEntry]) -> dict[str, ExperimentConfig]:
+    """Domain -> the config its curves train with: the profile with that domain's settings (the hallway's
+    SAC entropy start, for one), as its suite trains; the stages then set the budgets."""
+    return {d: resolve_config(profile, overrides, seeds=seeds, domain=d) for d in dict.fromkeys(e.domain for e in entries)}
+
+
 def checkpoint_every(budgets: Sequence[int]) -> int:
     """VOILA's checkpoint period for a budget list: a quarter of the smallest budget, at most 500 steps."""
     return max(1, min(500, min(budgets) // 4))
@@ -438,6 +445,7 @@ def main(argv: list[str] | None = None) -> int:
         profile = get_profile(args.profile)
         config = resolve_config(profile, overrides, seeds=args.seeds)
         entries = select_curves(args.only, args.domains)
+        domain_configs = curve_configs(profile, overrides, args.seeds, entries)
         if args.list:
             print(plan_text(entries, budgets, config))
             return 0
@@ -448,8 +456,8 @@ def main(argv: list[str] | None = None) -> int:
         check_results_dir(root)
         suites = {d: curve_suite(d, entries) for d in dict.fromkeys(e.domain for e in entries)}
         for domain, suite in suites.items():
-            validate_suite(suite, config)
-            check_same_experiment(Layout(root / domain), experiment_record(suite, profile.name, config))
+            validate_suite(suite, domain_configs[domain])
+            check_same_experiment(Layout(root / domain), experiment_record(suite, profile.name, domain_configs[domain]))
         old = read_json(root / "budget.json") if (root / "budget.json").is_file() else {}
         every = int(old.get("checkpoint_every_steps", checkpoint_every(budgets)))
     except (ConfigError, UnknownProfileError, UnknownSuiteError, StoreError, KeyError, ValueError) as err:
@@ -465,12 +473,14 @@ def main(argv: list[str] | None = None) -> int:
         "checkpoint_every_steps": every, "profile": profile.name, "seeds": config.seeds,
         "entries": sorted({*map(tuple, old.get("entries", [])),
                            *((e.domain, e.algorithm, e.condition) for e in entries)}),
-        "config": config.to_dict(), "note": "each cell's config.json holds its stage's total_steps"})
+        "config": config.to_dict(), "domain_settings": {d: profile.domain_settings.get(d, {}) for d in domain_configs},
+        "note": "each domain applies its domain_settings over config; each cell's config.json holds its stage's "
+                "total_steps"})
     tasks: list[CurveTask] = []
     for domain, suite in suites.items():
         layout = Layout(root / domain)
-        write_experiment_record(layout, experiment_record(suite, profile.name, config))
-        for ct in prepare_tasks(suite, profile.name, config, layout, workers, not args.quiet, say):
+        write_experiment_record(layout, experiment_record(suite, profile.name, domain_configs[domain]))
+        for ct in prepare_tasks(suite, profile.name, domain_configs[domain], layout, workers, not args.quiet, say):
             tasks.append(CurveTask(ct, domain, budgets, every))
     # longest runs first, so the last worker is not left alone with a long one
     tasks.sort(key=lambda t: -run_core_s(CurveEntry(t.domain, t.cell.context.algorithm, t.cell.context.condition),

@@ -158,6 +158,24 @@ def test_standard_profile_is_the_paired_protocol_with_a_budget_per_domain():
     assert resolve_config("standard").to_dict()["rae"] == quick["rae"]  # the same encoder recipe, drawn per seed
 
 
+def test_the_hallway_sac_starts_its_entropy_coefficient_low_and_the_road_keeps_sb3s_start():
+    # at SB3's 1.0 the entropy term a living step earns outweighs the hallway's 0.3 m of progress a step
+    hallway, road = resolve_config("standard", domain="hallway"), resolve_config("standard", domain="road")
+    assert hallway.voila.ent_coef == "auto_0.05" and road.voila.ent_coef == "auto"
+    # the road's config is the domain-free one: the committed road folders keep their hash and resume
+    assert road.content_hash() == resolve_config("standard").content_hash()
+
+
+def test_each_domains_curves_train_with_that_domains_profile_settings():
+    entries = budget.select_curves("oracle", None)
+    configs = budget.curve_configs(get_profile("standard"), {}, 2, entries)
+    assert set(configs) == {"road", "hallway"} and all(c.seeds == 2 for c in configs.values())
+    assert configs["hallway"].voila.ent_coef == "auto_0.05" and configs["road"].voila.ent_coef == "auto"
+    # a --set still wins over a domain's settings
+    assert budget.curve_configs(get_profile("standard"), {"voila.ent_coef": "auto_0.2"}, 2,
+                                entries)["hallway"].voila.ent_coef == "auto_0.2"
+
+
 def test_oracle_budget_is_where_the_oracle_reaches_90_percent_of_its_best_gain_over_random():
     # gains over random (80 m): 20, 50, 58, 60 m -> 90% of the best (54 m) first reached at 8000
     assert curves.oracle_budget([2000, 4000, 8000, 16000], [60.0, 30.0, 22.0, 20.0], 80.0) == 8000
