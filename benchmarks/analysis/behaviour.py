@@ -45,6 +45,12 @@ a car whose path keeps within a lane of the expert's is following it) and one co
 the same route. A path whose points stay d_th from the expert's, in order, scores exp(-1) = 0.37."""
 ORACLE, RANDOM = "oracle", "random"
 """The entries :func:`normalised_score` spans: the SAC oracle (1) and the random reference (0)."""
+MIN_ORACLE_GAIN_SHARE = 0.1
+"""Smallest gain of the oracle over random on a world, as a share of the larger of their two means, for which
+:func:`normalised_score` is defined there; below it the world's score is NaN. A span within the seeds' noise
+divides every other entry's distance by almost nothing: on the hallway's other floor the oracle (13.8 m) and
+random (14.0 m) nearly tie, and the suboptimal reference's 0.6 m would score 58. Every road world clears it by far
+(the smallest share on the committed road suites: 0.60, Road-06)."""
 BEHAVIOUR_COLUMNS = ("progress_m", "completed", "parked", "cross_track_m", "ndtw")
 """Per-episode columns of :func:`episode_behaviour`; ``completed`` and ``parked`` are 1.0 / 0.0 (NaN where
 unknown) so their seed means are shares."""
@@ -211,14 +217,25 @@ def normalised_score(summary: pd.DataFrame, value: str = "hausdorff_m", low: str
     """Per episode row, ``(low - x) / (low - high)`` of column ``value``, with ``low`` / ``high`` the world's
     mean over every episode of entry ``(low, "none")`` / ``(high, "none")`` (0 = random, 1 = the oracle;
     the sign works for metrics where lower is better and where higher is). NaN on worlds without both
-    entries, or where they tie. summary: rows with ``algorithm, condition, world`` and ``value``."""
+    entries, or where the oracle's gain over random is under :data:`MIN_ORACLE_GAIN_SHARE` of the larger
+    mean (a tie, or nearly). summary: rows with ``algorithm, condition, world`` and ``value``."""
     def world_means(entry: str) -> pd.Series:
         rows = summary[(summary["algorithm"] == entry) & (summary["condition"] == "none")]
         return rows.groupby("world")[value].mean()
 
     lo, hi = summary["world"].map(world_means(low)), summary["world"].map(world_means(high))
-    span = (lo - hi).where(lambda d: d != 0)
+    larger = np.maximum(lo.abs(), hi.abs())
+    span = (lo - hi).where(lambda d: (d != 0) & (d.abs() >= MIN_ORACLE_GAIN_SHARE * larger))
     return ((lo - summary[value]) / span).astype(np.float64).rename(normalised_column(value))
+
+
+def unscored_worlds(summary: pd.DataFrame, value: str = "hausdorff_m") -> list[str]:
+    """Worlds with both the random and the oracle rows whose :func:`normalised_score` is NaN all the same
+    (the oracle hardly beats random there), sorted."""
+    worlds = summary.loc[summary["condition"] == "none"].groupby("world")["algorithm"].agg(set)
+    both = [w for w, entries in worlds.items() if {RANDOM, ORACLE} <= entries]
+    score = normalised_score(summary, value)
+    return sorted(w for w in both if score[summary["world"] == w].isna().all())
 
 
 def has_entry(summary: pd.DataFrame, entry: str = ORACLE) -> bool:

@@ -21,12 +21,14 @@ import pandas as pd
 
 from benchmarks.analysis.behaviour import (
     BEHAVIOUR_COLUMNS,
+    MIN_ORACLE_GAIN_SHARE,
     PARKED_PATH_M,
     PARKED_WINDOW_STEPS,
     behaviour_frame,
     has_entry,
     normalised_column,
     normalised_score,
+    unscored_worlds,
 )
 from benchmarks.analysis.metrics import SUMMARY_COLUMNS, summarise
 from benchmarks.experiment.store import EPISODE_COLUMNS, Layout, StoreError, verify_cell
@@ -393,7 +395,12 @@ def write_behaviour(behaviour: pd.DataFrame, root: Path, note: str = "") -> list
 
 
 def oracle_note(summary: pd.DataFrame) -> str:
-    """The one-line note a folder without ``oracle`` rows gets: its normalised scores are NaN."""
-    if has_entry(summary):
+    """The one-line note a folder without ``oracle`` rows gets (its normalised scores are NaN), or one naming
+    the worlds where the oracle hardly beats random (NaN there); empty otherwise."""
+    if not has_entry(summary):
+        return "No `oracle` entry in this folder: the normalised score is NaN (it needs the oracle's distance)."
+    worlds = unscored_worlds(summary)
+    if not worlds:
         return ""
-    return "No `oracle` entry in this folder: the normalised score is NaN (it needs the oracle's distance)."
+    return (f"The normalised score is NaN on {', '.join(w.split('/')[-1] for w in worlds)}: the oracle's distance "
+            f"there is within {MIN_ORACLE_GAIN_SHARE:.0%} of random's, so there is no scale to score against.")

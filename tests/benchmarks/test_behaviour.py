@@ -169,6 +169,24 @@ def test_normalised_score_is_nan_without_oracle_rows_and_works_on_any_column():
     assert normalised_score(progress, "progress_m").tolist() == pytest.approx([0.0, 1.0, 0.5])
 
 
+def test_normalised_score_is_nan_on_a_world_where_the_oracle_hardly_beats_random():
+    # the hallway's other floor: the oracle 13.8 m, random 14.0 m (a 1.4% gain): no scale to score against
+    summary = _scored([("random", "none", "other", 14.0), ("oracle", "none", "other", 13.8),
+                       ("suboptimal", "none", "other", 0.6),
+                       ("random", "none", "train", 16.7), ("oracle", "none", "train", 3.8),
+                       ("suboptimal", "none", "train", 0.6)])
+    score = normalised_score(summary)
+    assert score[summary["world"] == "other"].isna().all()
+    assert score[summary["world"] == "train"].tolist() == pytest.approx([0.0, 1.0, 16.1 / 12.9])
+    assert behaviour.unscored_worlds(summary) == ["other"]
+    from benchmarks.analysis.tables import oracle_note
+
+    assert "NaN on other" in oracle_note(summary)
+    # a gain of exactly the threshold's share still scores
+    edge = _scored([("random", "none", "a", 10.0), ("oracle", "none", "a", 9.0), ("x", "m", "a", 9.5)])
+    assert normalised_score(edge).tolist() == pytest.approx([0.0, 1.0, 0.5])
+
+
 # -- the summary's columns ---------------------------------------------------------------------------
 def test_with_behaviour_adds_the_columns_from_stored_trajectories(tmp_path):
     from envs.road import tracks
