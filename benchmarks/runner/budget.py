@@ -51,6 +51,7 @@ from benchmarks.experiment.config import ExperimentConfig
 from benchmarks.experiment.profiles import (
     GAIFO_STEPS_PER_VOILA_STEP,
     PROFILES,
+    Profile,
     UnknownProfileError,
     get_profile,
     parse_set,
@@ -169,7 +170,7 @@ def stage_config(base: ExperimentConfig, budget_steps: int, checkpoint_every_ste
     return config
 
 
-def curve_configs(profile: Any, overrides: dict[str, Any], seeds: int,
+def curve_configs(profile: Profile, overrides: dict[str, Any], seeds: int,
                   entries: Sequence[CurveEntry]) -> dict[str, ExperimentConfig]:
     """Domain -> the config its curves train with: the profile with that domain's settings (the hallway's
     SAC entropy start, for one), as its suite trains; the stages then set the budgets."""
