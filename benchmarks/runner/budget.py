@@ -455,7 +455,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--workers must be >= 1, got {workers}")
         root = args.results_dir / SUITE_DIR / profile.name
         check_results_dir(root)
-        suites = {d: curve_suite(d, entries) for d in dict.fromkeys(e.domain for e in entries)}
+        suites = {d: curve_suite(d, entries) for d in domain_configs}
         for domain, suite in suites.items():
             validate_suite(suite, domain_configs[domain])
             check_same_experiment(Layout(root / domain), experiment_record(suite, profile.name, domain_configs[domain]))
