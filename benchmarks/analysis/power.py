@@ -36,9 +36,13 @@ from core.atomic import atomic_write_text
 
 MIN_SEPARATION = 5.0
 """Fewest oracle half-widths between random and the oracle for a suite to place learners between them."""
-MAX_CONTROL_HALF_WIDTH_M = 8.0
-"""Widest paired interval (half-width [m] of Hausdorff) against a control at which the road's effects of
-10-25 m over its controls can be decided."""
+CONTROL_HALF_WIDTH_BAR_M = {"road": 8.0, "hallway": 1.3}
+"""Widest paired interval (half-width [m] of Hausdorff) against a control at which a domain's effects can be
+decided. The road's effects over its controls are 10-25 m, decided at 8 m: about a tenth of the gap between random
+and the SAC oracle on its training tracks (81 vs 3.8 m). The hallway's whole range is 16 m and its effects 0.2-2.5 m,
+so the road's 8 m would pass any interval there; the same tenth of its gap (16.7 vs 3.8 m) is 1.3 m."""
+MAX_CONTROL_HALF_WIDTH_M = CONTROL_HALF_WIDTH_BAR_M["road"]
+"""The bar where the summary's domain is not known (worlds the registry does not hold: test stand-ins)."""
 CONTROLS = ("survival", "voila-shuffled")
 MAX_SEEDS = 1000
 """Projections stop here: beyond it the answer is "more seeds than any budget", reported as NaN."""
@@ -143,6 +147,19 @@ def control_resolution(summary: pd.DataFrame, learner: str, condition: str, cont
                                                              max_half_width_m)}
 
 
+def control_bar_m(summary: pd.DataFrame) -> float:
+    """:data:`CONTROL_HALF_WIDTH_BAR_M` of the summary's domain (its first world the registry knows), else
+    :data:`MAX_CONTROL_HALF_WIDTH_M`."""
+    from envs.registry import UnknownWorldError, get_world
+
+    for world in dict.fromkeys(summary["world"]):
+        try:
+            return CONTROL_HALF_WIDTH_BAR_M.get(get_world(world).domain, MAX_CONTROL_HALF_WIDTH_M)
+        except UnknownWorldError:
+            continue
+    return MAX_CONTROL_HALF_WIDTH_M
+
+
 POWER_COLUMNS = ["where", "check", "against", "n_seeds", "value_m", "gap_m", "half_width_m", "ratio", "meets",
                  "bar", "seeds_needed", "n_episodes", "sd_seed_m", "sd_episode_m", "half_width_4x_episodes_m",
                  "half_width_no_episode_noise_m", "seeds_needed_4x_episodes"]
@@ -151,15 +168,17 @@ POWER_COLUMNS = ["where", "check", "against", "n_seeds", "value_m", "gap_m", "ha
 def power_table(summary: pd.DataFrame, learners: Sequence[str] = ("voila",), controls: Sequence[str] = CONTROLS,
                 value: str = "hausdorff_m", seed: int = 0) -> pd.DataFrame:
     """One row per split for each oracle's separation (:data:`ORACLES` the summary holds), then one per
-    (split, learner, condition, control) it holds: :data:`POWER_COLUMNS` (NaN where a column does not apply)."""
+    (split, learner, condition, control) it holds: :data:`POWER_COLUMNS` (NaN where a column does not apply).
+    The control rows' bar is the domain's (:func:`control_bar_m`)."""
     splits = [s for s in ("train", "heldout", "deploy") if s in set(summary["split"])]
+    bar_m = control_bar_m(summary)
     rows = []
     for where in splits:
         rows += [oracle_separation(summary, where, value, seed, oracle_entry=o) for o in ORACLES]
         for learner in learners:
             conditions = sorted(set(summary.loc[summary["algorithm"] == learner, "condition"]))
             for condition in conditions:
-                rows += [control_resolution(summary, learner, condition, control, where, value, seed)
+                rows += [control_resolution(summary, learner, condition, control, where, value, seed, bar_m)
                          for control in controls]
     return pd.DataFrame([r for r in rows if r], columns=POWER_COLUMNS)
 

@@ -105,3 +105,19 @@ def test_the_ppo_oracle_gets_its_own_separation_row():
 def test_one_seed_gives_no_half_width_and_does_not_meet_the_bar():
     row = power.oracle_separation(_suite([3.0]), "train")
     assert np.isnan(row["half_width_m"]) and np.isnan(row["ratio"]) and not row["meets"]
+
+
+def test_the_control_bar_is_the_domains():
+    road = _suite([3.0] * 5, voila_means=[30, 34, 27, 33, 29], survival_means=[31] * 5)
+    hallway = road.assign(world="voila/Hallway-v0")
+    unknown = road.assign(world="voila/Nowhere-v0")
+    assert power.control_bar_m(road) == power.CONTROL_HALF_WIDTH_BAR_M["road"]
+    assert power.control_bar_m(hallway) == power.CONTROL_HALF_WIDTH_BAR_M["hallway"]
+    assert power.control_bar_m(unknown) == power.MAX_CONTROL_HALF_WIDTH_M
+    # the same paired interval (per-seed differences -1, 3, -4, 2, -2 m) meets the road's bar, not the hallway's
+    rows = {name: power.power_table(s).set_index("check").loc["voila (matched) - control"]
+            for name, s in (("road", road), ("hallway", hallway))}
+    assert rows["road"]["half_width_m"] == pytest.approx(rows["hallway"]["half_width_m"])
+    assert 1.3 < rows["road"]["half_width_m"] < 8.0
+    assert rows["road"]["bar"] == "half-width <= 8 m" and rows["hallway"]["bar"] == "half-width <= 1.3 m"
+    assert rows["road"]["meets"] and not rows["hallway"]["meets"]
