@@ -55,18 +55,19 @@ def probe_differences(changed: pd.DataFrame, baseline: pd.DataFrame, values: Seq
 
     changed, baseline: episode rows (``algorithm, condition, world, split, seed`` and each of ``values``)."""
     baseline = baseline[baseline["world"].isin(set(changed["world"]))]
+    groups = dict(list(baseline.groupby(["split", "algorithm", "condition"], sort=False)))
+    pairs = []  # (split, algorithm, condition), changed rows, baseline rows: each on the seeds both hold
+    for key, rows in changed.groupby(["split", "algorithm", "condition"], sort=True):
+        other = groups.get(key)
+        seeds = set(rows["seed"]) & set(other["seed"]) if other is not None else set()
+        if seeds:
+            pairs.append((key, rows[rows["seed"].isin(seeds)], other[other["seed"].isin(seeds)]))
     out = []
     for value in values:
         if value not in changed.columns or value not in baseline.columns:
             continue
-        for (split, algorithm, condition), rows in changed.groupby(["split", "algorithm", "condition"], sort=True):
-            other = baseline[(baseline["split"] == split) & (baseline["algorithm"] == algorithm)
-                             & (baseline["condition"] == condition)]
-            seeds = set(rows["seed"]) & set(other["seed"])
-            if not seeds:
-                continue
-            a = seed_scores(rows[rows["seed"].isin(seeds)], value)
-            b = seed_scores(other[other["seed"].isin(seeds)], value)
+        for (split, algorithm, condition), rows, other in pairs:
+            a, b = seed_scores(rows, value), seed_scores(other, value)
             out.append({"value": value, "changed_mean": float(np.nanmean(a.per_seed())),
                         "baseline_mean": float(np.nanmean(b.per_seed())), "where": split, "learner": algorithm,
                         "condition": condition, "against": "baseline",
