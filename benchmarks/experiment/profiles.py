@@ -1,5 +1,6 @@
 """Profiles scale budgets and the evaluation protocol, never the method: ``smoke``, ``quick``, ``standard``
-(the paired protocol), ``standard-v1`` (the protocol of the first reruns) and ``paper``.
+(the paired protocol), ``standard-v2`` (the paired protocol with the road's SAC entropy start at 1.0),
+``standard-v1`` (the protocol of the first reruns) and ``paper``.
 
 Profiles that make claims (``quick``, ``paper``) run at least 5 seeds (:data:`benchmarks.analysis.claims.MIN_SEEDS`);
 ``smoke`` runs 1 and its claims say "too few seeds". The controls (``survival``, ``voila-shuffled``) use
@@ -134,10 +135,15 @@ STANDARD_BUDGET_RULE = (
 # the learning rate per gradient step, so the progress takes over only after ~10^4 steps. Measured on the SAC
 # oracle (2 seeds, results/budget-curves/standard/): from 1.0, 15.5 / 12.1 m from the loop at 8000 / 16,000
 # steps, parked at the first corner, no lap (results/archive/budget-curves-hallway-alpha1/); from 0.05, 11.5 /
-# 4.4 m at 4000 / 8000 and one seed patrols the loop. Every SAC learner on the hallway (VOILA, its controls,
-# the oracle, VOILA-lidar) starts there: the same learner. The road keeps 1.0 (its oracle learns by 4000 steps).
-STANDARD_SAC_ENT_COEF = {"hallway": "auto_0.05"}
+# 4.4 m at 4000 / 8000 and one seed patrols the loop. The road's VOILA reward pays about 0.7 a step (the
+# expert's return over its steps, results/reward-bank/), so the same bonus weighs on it: from 1.0 VOILA from the
+# car's video parked in 94% of its tracks 1-2 episodes (52.4 m from the expert path), from 0.05 in 25% (11.9 m),
+# the oracle unchanged (3.8 / 3.9 m; results/entropy-probe-road/). Every SAC learner of both domains starts
+# there (VOILA, its controls, the oracle, VOILA-lidar, `gaifo-sac`): the same learner everywhere.
+STANDARD_SAC_ENT_COEF = {"road": "auto_0.05", "hallway": "auto_0.05"}
 """``voila.ent_coef`` per domain in ``standard`` where it is not SB3's ``auto`` (which starts at 1.0)."""
+STANDARD_V2_SAC_ENT_COEF = {d: c for d, c in STANDARD_SAC_ENT_COEF.items() if d != "road"}
+"""``standard-v2``: the road's SAC learners from SB3's 1.0, the hallway's as in ``standard``."""
 # The policy input's last slot is the controls c_t (steering, throttle) the last action left, not that action
 # a_{t-1}: actions are changes of the controls, so with a_{t-1} the policy cannot see where its wheel and
 # throttle stand (the latent holds no speed: R^2 ~0 in the encoder probes). Measured on the SAC oracle
@@ -146,20 +152,39 @@ STANDARD_SAC_ENT_COEF = {"hallway": "auto_0.05"}
 # 1.7), 95% of episodes complete the route, none park. Every learner gets it (VOILA, its controls, the
 # oracles, both GAIfO entries): equal representations.
 STANDARD_POLICY_ACTION = "controls"
-STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episodes per world, an encoder draw per "
-                   "seed, the controls in the policy input, budgets per domain (road/hallway "
-                   + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values()) + " SAC steps), the hallway's SAC entropy "
-                   "coefficient from 0.05", {
+PAIRED_PROTOCOL_SETTINGS = {
     **{k: v for k, v in QUICK.settings.items() if not k.endswith("total_steps")},
     "eval.episodes_per_world": 10, "eval.spawns": "common", "encoder_per_seed": True, "encoder_probe_frames": 300,
     "voila.policy_action": STANDARD_POLICY_ACTION, "gaifo.policy_action": STANDARD_POLICY_ACTION,
     "voila.total_steps": STANDARD_VOILA_STEPS["road"],
     "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * STANDARD_VOILA_STEPS["road"],
-}, domain_settings={d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps,
-                        **({"voila.ent_coef": STANDARD_SAC_ENT_COEF[d]} if d in STANDARD_SAC_ENT_COEF else {})}
-                    for d, steps in STANDARD_VOILA_STEPS.items()})
+}
+"""The paired protocol's settings shared by ``standard`` and ``standard-v2`` (they differ in the entropy start)."""
 
-PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, STANDARD_V1, STANDARD, PAPER)}
+
+def paired_protocol_domains(sac_ent_coef: dict[str, str]) -> dict[str, dict[str, Any]]:
+    """Per-domain keys of the paired protocol: each domain's budget and, where given, SAC's entropy start."""
+    return {d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps,
+                **({"voila.ent_coef": sac_ent_coef[d]} if d in sac_ent_coef else {})}
+            for d, steps in STANDARD_VOILA_STEPS.items()}
+
+
+STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episodes per world, an encoder draw per "
+                   "seed, the controls in the policy input, budgets per domain (road/hallway "
+                   + "/".join(str(v) for v in STANDARD_VOILA_STEPS.values()) + " SAC steps), every SAC learner's "
+                   "entropy coefficient from 0.05",
+                   # the same start in both domains, so it is a domain-free setting: the road's config is the
+                   # domain-free one (what a curve or a tool that names no domain resolves)
+                   {**PAIRED_PROTOCOL_SETTINGS, "voila.ent_coef": STANDARD_SAC_ENT_COEF["road"]},
+                   domain_settings=paired_protocol_domains(STANDARD_SAC_ENT_COEF))
+
+# `standard-v2`: the paired protocol as first run, the road's SAC learners from SB3's entropy start of 1.0 (kept so
+# the folders made at it, results/height-sweep/standard/ and the archived road run, still resume and redraw).
+STANDARD_V2 = Profile("standard-v2", "the paired protocol as first run: as `standard`, but the road's SAC learners "
+                      "start their entropy coefficient at SB3's 1.0", PAIRED_PROTOCOL_SETTINGS,
+                      domain_settings=paired_protocol_domains(STANDARD_V2_SAC_ENT_COEF))
+
+PROFILES: dict[str, Profile] = {p.name: p for p in (SMOKE, QUICK, STANDARD_V1, STANDARD_V2, STANDARD, PAPER)}
 
 
 def get_profile(name: str) -> Profile:

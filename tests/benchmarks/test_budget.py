@@ -2,6 +2,7 @@
 end-to-end curve run (smoke profile: real worlds, RAE, VOILA and the random reference) with resume."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -13,6 +14,8 @@ from benchmarks.analysis.figures import budget_curves
 from benchmarks.experiment.profiles import get_profile, resolve_config
 from benchmarks.experiment.suites import Entry, Suite, get_suite
 from benchmarks.runner import budget, sizing
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def test_parse_steps_and_select_curves():
@@ -158,19 +161,31 @@ def test_standard_profile_is_the_paired_protocol_with_a_budget_per_domain():
     assert resolve_config("standard").to_dict()["rae"] == quick["rae"]  # the same encoder recipe, drawn per seed
 
 
-def test_the_hallway_sac_starts_its_entropy_coefficient_low_and_the_road_keeps_sb3s_start():
-    # at SB3's 1.0 the entropy term a living step earns outweighs the hallway's 0.3 m of progress a step
+def test_every_sac_learner_starts_its_entropy_coefficient_low_and_standard_v2_keeps_the_roads_old_start():
+    # at SB3's 1.0 the entropy term a living step earns outweighs the hallway's 0.3 m of progress a step, and
+    # made the road's VOILA park (its reward pays ~0.7 a step)
     hallway, road = resolve_config("standard", domain="hallway"), resolve_config("standard", domain="road")
-    assert hallway.voila.ent_coef == "auto_0.05" and road.voila.ent_coef == "auto"
-    # the road's config is the domain-free one: the committed road folders keep their hash and resume
+    assert hallway.voila.ent_coef == road.voila.ent_coef == "auto_0.05"
+    # the road's config is the domain-free one: a tool that names no domain resolves the road's
     assert road.content_hash() == resolve_config("standard").content_hash()
+    # standard-v2 is standard but for the road's entropy start: the hallway's config (and hash) is shared
+    v2_road, v2_hallway = resolve_config("standard-v2", domain="road"), resolve_config("standard-v2", domain="hallway")
+    assert v2_road.voila.ent_coef == "auto" and v2_hallway.content_hash() == hallway.content_hash()
+    differing = {k for k, v in road.to_dict()["voila"].items() if v2_road.to_dict()["voila"][k] != v}
+    assert differing == {"ent_coef"} and road.to_dict()["gaifo"] == v2_road.to_dict()["gaifo"]
+    # the committed folders made at each protocol hold its hash, so they resume and redraw under it
+    for folder, profile, domain in (("results/mismatch/standard-v2", "standard-v2", "road"),
+                                    ("results/height-sweep/standard-v2", "standard-v2", "road"),
+                                    ("results/hallway/standard", "standard", "hallway")):
+        record = json.loads((REPO / folder / "experiment.json").read_text())
+        assert record["config_hash"] == resolve_config(profile, domain=domain).content_hash(), folder
 
 
 def test_each_domains_curves_train_with_that_domains_profile_settings():
     entries = budget.select_curves("oracle", None)
     configs = budget.curve_configs(get_profile("standard"), {}, 2, entries)
     assert set(configs) == {"road", "hallway"} and all(c.seeds == 2 for c in configs.values())
-    assert configs["hallway"].voila.ent_coef == "auto_0.05" and configs["road"].voila.ent_coef == "auto"
+    assert configs["hallway"].voila.ent_coef == configs["road"].voila.ent_coef == "auto_0.05"
     # a --set still wins over a domain's settings
     assert budget.curve_configs(get_profile("standard"), {"voila.ent_coef": "auto_0.2"}, 2,
                                 entries)["hallway"].voila.ent_coef == "auto_0.2"
