@@ -17,11 +17,23 @@ naming the difference otherwise):
 
 Where both folders have a cell, nothing is borrowed and the two are compared episode by episode
 (:attr:`Borrowed.checks`): the measured evidence that borrowing is exact.
+
+The same holds between two folders of one suite whose configs differ only in keys a learner never reads: a
+PPO learner (``gaifo``, ``oracle-ppo``) reads no key of SAC's (:data:`SAC_LEARNER_KEYS`), so its cells are
+the same runs under ``standard`` and ``standard-v2``, which differ in SAC's entropy start. A folder's
+``borrowed.json`` (written by ``python -m benchmarks.analysis.borrow TARGET --from SOURCE --only ALGOS``) names
+such a source and the algorithms; :func:`with_borrowed` adds the source's rows of those algorithms' cells the
+folder lacks to every table, figure and claim drawn from it (``summary.csv`` keeps the folder's own cells), after
+the same checks plus: every config difference is a key none of them reads, and every cell both folders ran is
+equal episode by episode (a difference is a :class:`StoreError`, not a warning).
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,8 +42,9 @@ import pandas as pd
 
 from benchmarks.experiment.config import ExperimentConfig
 from benchmarks.experiment.store import Layout, StoreError, read_json
-from benchmarks.experiment.suites import ROAD_TRAIN, height_condition
+from benchmarks.experiment.suites import PPO_LEARNERS, ROAD_TRAIN, height_condition
 from benchmarks.experiment.worlds import EnvsProvider, demo_rig
+from core.atomic import atomic_write_text, write_json
 
 ROAD_CONDITION_HEIGHT_M = {"matched": 1.2, "mismatched": 2.8}
 """The road suite's conditions whose demonstrator cameras the sweep films at these heights [m]."""
@@ -168,3 +181,172 @@ def _checks(both: pd.DataFrame, target_summary: pd.DataFrame) -> pd.DataFrame:
                     "source_cell": source["borrowed_from"].iloc[0], "n_episodes": int(len(joined)),
                     "max_abs_diff_m": float(diff.max()) if len(diff) else float("nan")})
     return pd.DataFrame(out, columns=CHECK_COLUMNS)
+
+
+# -- cells of learners a config difference does not reach -------------------------------------------------
+SAC_LEARNER_KEYS = frozenset(f"voila.{k}" for k in (
+    "total_steps", "learning_starts", "batch_size", "buffer_size", "gamma", "learning_rate", "net_arch",
+    "train_freq", "gradient_steps", "ent_coef", "checkpoint_every_steps", "max_episode_steps", "device"))
+"""The ``voila.*`` keys only SAC's learner reads (VOILA, its controls, ``gaifo-sac``, the SAC oracle). A PPO
+learner reads ``gaifo.*`` for its learner and discriminator and, of ``voila.*``, only ``voila.reward.*`` (the
+rollout-bank check of its reward)."""
+BORROW_RECORD = "borrowed.json"
+"""A results folder's declaration of the source folder and algorithms :func:`with_borrowed` reads."""
+BORROWED_TABLE = "borrowed.csv"
+
+
+def unread_by(algorithm: str) -> frozenset[str]:
+    """Config keys ``algorithm``'s cells never read: :data:`SAC_LEARNER_KEYS` for a PPO learner
+    (:data:`benchmarks.experiment.suites.PPO_LEARNERS`), none for any other (the conservative answer)."""
+    return SAC_LEARNER_KEYS if algorithm in PPO_LEARNERS else frozenset()
+
+
+@dataclass(frozen=True)
+class BorrowPlan:
+    """What a folder borrows: ``source`` (absolute), ``algorithms``, and the config keys the two differ in."""
+
+    source: Path
+    algorithms: tuple[str, ...]
+    differing_keys: tuple[str, ...]
+
+
+def check_unread(target_root: Path, source_root: Path, algorithms: tuple[str, ...]) -> BorrowPlan:
+    """Why ``algorithms``' cells of ``source_root`` are runs of ``target_root``'s experiment, or a one-line
+    :class:`StoreError`: the same suite, worlds and world versions, demonstrations, and config but for keys none
+    of ``algorithms`` reads (:func:`unread_by`)."""
+    target, source = Layout(Path(target_root)), Layout(Path(source_root))
+    for layout in (target, source):
+        if not layout.experiment_json.is_file():
+            raise StoreError(f"{layout.root}: no experiment.json; pass a results folder of a finished run")
+    if not algorithms:
+        raise StoreError("borrow: no algorithms given; pass --only ALGO[,ALGO...] (e.g. gaifo,oracle-ppo)")
+    mine, theirs = read_json(target.experiment_json), read_json(source.experiment_json)
+    for key in ("suite", "train_worlds", "eval_worlds"):
+        if mine.get(key) != theirs.get(key):
+            raise StoreError(f"cannot borrow from {source.root}: its {key.replace('_', ' ')} differs from "
+                             f"{target.root}'s; borrow only from a folder of the same suite and worlds")
+    versions_t, versions_s = mine.get("world_versions", {}), theirs.get("world_versions", {})
+    changed = sorted(w for w in set(versions_t) & set(versions_s) if versions_t[w] != versions_s[w])
+    if changed:
+        raise StoreError(f"cannot borrow from {source.root}: world versions differ on {', '.join(changed)}")
+    demos = [{w: d.get("sha256") for w, d in (r.get("user_demos") or {}).items()} for r in (mine, theirs)]
+    if demos[0] != demos[1]:
+        raise StoreError(f"cannot borrow from {source.root}: it trained on other demonstrations (--demo)")
+    differ = tuple(config_differences(mine["config"], theirs["config"]))
+    for algorithm in algorithms:
+        read = [k for k in differ if k not in unread_by(algorithm) and k != "seeds"]
+        if read:
+            raise StoreError(f"cannot borrow {algorithm} from {source.root}: its cells read {', '.join(read[:3])}, "
+                             f"where the folders' configs differ; rerun {algorithm} in {target.root}")
+    return BorrowPlan(source.root.resolve(), tuple(algorithms), differ)
+
+
+def record_borrow(target_root: Path, source_root: Path, algorithms: tuple[str, ...]) -> Path:
+    """Check (:func:`check_unread`) and write ``target_root/borrowed.json`` (the source as a path relative to
+    the target, so the pair moves together in git)."""
+    plan = check_unread(target_root, source_root, algorithms)
+    path = Path(target_root) / BORROW_RECORD
+    write_json(path, {"source": os.path.relpath(plan.source, Path(target_root).resolve()),
+                      "algorithms": list(plan.algorithms), "differing_keys": list(plan.differing_keys),
+                      "why": "these algorithms read none of the differing keys: their cells are the same runs"})
+    return path
+
+
+def borrow_plan(layout: Layout) -> BorrowPlan | None:
+    """The folder's ``borrowed.json`` re-checked against both folders as they are now; None without one."""
+    path = layout.root / BORROW_RECORD
+    if not path.is_file():
+        return None
+    record = read_json(path, fix="delete it, or rewrite it with python -m benchmarks.analysis.borrow")
+    source = (layout.root / record["source"]).resolve()
+    if not source.is_dir():
+        raise StoreError(f"{path} borrows from {source}, which is not there; restore it from git or delete {path}")
+    return check_unread(layout.root, source, tuple(record["algorithms"]))
+
+
+def with_borrowed(layout: Layout, summary: pd.DataFrame) -> tuple[pd.DataFrame, Borrowed | None]:
+    """``summary`` (the folder's own episode rows) plus, per its ``borrowed.json``, the source's rows of the
+    borrowed algorithms' cells it lacks, with ``borrowed_from`` (``<suite>/<folder>/<cell>``) and the normalised
+    score recomputed over the merged rows. Cells both folders hold are compared episode by episode; any
+    difference, or a borrowed cell on another encoder draw than the folder's cells of that seed, is a
+    one-line :class:`StoreError`. Returns the rows and what was borrowed (None without ``borrowed.json``)."""
+    from benchmarks.analysis.behaviour import normalised_column, normalised_score
+    from benchmarks.analysis.tables import read_summary
+
+    plan = borrow_plan(layout)
+    if plan is None:
+        return summary, None
+    source = Layout(plan.source)
+    rows = read_summary(source, say=lambda _line: None)
+    rows = rows[rows["algorithm"].isin(list(plan.algorithms))].copy()
+    label = f"{source.root.parent.name}/{source.root.name}"
+    rows["borrowed_from"] = [f"{label}/{a}__{c}__seed{s}" for a, c, s in
+                             zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)]
+    own = set(zip(summary["algorithm"], summary["condition"], summary["seed"], strict=True))
+    key = list(zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True))
+    both, borrowed = rows[[k in own for k in key]], rows[[k not in own for k in key]]
+    checks = _checks(both, summary)
+    unequal = checks[~(checks["max_abs_diff_m"] <= EXACT_M)]
+    if len(unequal):
+        first = unequal.iloc[0]
+        raise StoreError(f"{layout.root}: cell {first['source_cell']} differs from this folder's own run of it "
+                         f"(largest |Hausdorff difference| {first['max_abs_diff_m']:.3g} m over "
+                         f"{first['n_episodes']} episodes), so its entry's cells are not the same runs; delete "
+                         f"{layout.root / BORROW_RECORD} and rerun {first['algorithm']} here")
+    _check_draws(layout.root, source.root, borrowed)
+    merged = pd.concat([summary, borrowed], ignore_index=True)
+    column = normalised_column("hausdorff_m")
+    if column in merged.columns:
+        merged[column] = normalised_score(merged)
+    return merged, Borrowed(borrowed.reset_index(drop=True), checks)
+
+
+EXACT_M = 1e-9
+"""Largest |Hausdorff difference| [m] between two runs of one cell that still counts as the same run."""
+
+
+def _check_draws(target_root: Path, source_root: Path, borrowed: pd.DataFrame) -> None:
+    """Each borrowed cell's encoder is recorded and is the draw the target's cells of that seed read (a PPO
+    learner always reads one; one-line StoreError)."""
+    target_draws = {int(s): set(g["rae_sha256"]) for s, g in _encoders(target_root).groupby("rae_seed")}
+    source_cells = dict(zip(_encoders(source_root)["cell"], _encoders(source_root)["rae_sha256"], strict=True))
+    for cell in sorted(set(borrowed["borrowed_from"])):
+        name = cell.rsplit("/", 1)[1]
+        seed = int(name.rsplit("seed", 1)[1])
+        sha = source_cells.get(name)
+        if sha is None or target_draws.get(seed, {sha}) != {sha}:
+            raise StoreError(f"cannot borrow {cell}: its encoder ({(sha or 'unrecorded')[:12]}) is not the draw "
+                             f"this folder's seed-{seed} cells read; rerun it here")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.analysis.borrow",
+        description="Let a results folder's tables, figures and claims read another folder's cells of learners "
+                    "the two configs' differences do not reach (e.g. PPO cells across SAC's entropy start).")
+    parser.add_argument("target", type=Path, help="the folder that borrows, e.g. results/mismatch/standard")
+    parser.add_argument("--from", dest="source", type=Path, required=True,
+                        help="the folder whose cells it reads, e.g. results/mismatch/standard-v2")
+    parser.add_argument("--only", required=True, help="algorithms to borrow, e.g. gaifo,oracle-ppo")
+    args = parser.parse_args(argv)
+    from benchmarks.analysis.tables import read_summary
+
+    algorithms = tuple(a.strip() for a in args.only.split(",") if a.strip())
+    try:
+        path = record_borrow(args.target, args.source, algorithms)
+        layout = Layout(args.target)
+        _, borrowed = with_borrowed(layout, read_summary(layout, say=lambda _line: None))
+    except (StoreError, KeyError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    table = borrowed.table()
+    atomic_write_text(args.target / BORROWED_TABLE, table.to_csv(index=False))
+    print(path)
+    print(args.target / BORROWED_TABLE)
+    print(f"{int((table['kind'] == 'borrowed').sum())} cells borrowed, {int((table['kind'] == 'compared').sum())} "
+          f"compared (largest |difference| {table['max_abs_diff_m'].max():.3g} m)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

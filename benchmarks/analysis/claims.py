@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.analysis.borrow import with_borrowed
 from benchmarks.analysis.differences import learner_differences
 from benchmarks.analysis.metrics import (
     Difference,
@@ -515,7 +516,7 @@ def main(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
             return 2
         try:
-            summary = read_summary(Layout(folder))
+            summary, _ = with_borrowed(Layout(folder), read_summary(Layout(folder)))
         except StoreError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2

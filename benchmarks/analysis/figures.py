@@ -28,6 +28,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from benchmarks.analysis.borrow import BORROWED_TABLE, with_borrowed  # noqa: E402
 from benchmarks.analysis.power import power_table, write_power  # noqa: E402
 from benchmarks.analysis.tables import (  # noqa: E402
     BEHAVIOUR_LABELS,
@@ -50,7 +51,7 @@ from benchmarks.analysis.tables import (  # noqa: E402
 from benchmarks.experiment.encoders import cell_encoders, write_encoders  # noqa: E402
 from benchmarks.experiment.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.experiment.suites import Cell  # noqa: E402
-from core.atomic import atomic_path  # noqa: E402
+from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
@@ -559,6 +560,10 @@ def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None
     written = []
     if not from_summary:
         written += write_summary(layout, summary)
+    summary, borrowed = with_borrowed(layout, summary)  # summary.csv keeps the folder's own cells
+    if borrowed is not None:
+        atomic_write_text(layout.root / BORROWED_TABLE, borrowed.table().to_csv(index=False))
+        written.append(layout.root / BORROWED_TABLE)
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
     record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}

@@ -133,6 +133,10 @@ ORACLES = (Entry("oracle", "none"), Entry("oracle-ppo", "none"))
 """The learned references: VOILA's SAC and GAIfO's PPO on the world's own task reward (progress), no
 demonstration, each at its learner's budget: the ceiling each learner can reach when the reward is right."""
 
+PPO_LEARNERS = ("gaifo", "oracle-ppo")
+"""The entries trained with PPO (GAIfO's learner; ``budget="gaifo"`` in benchmarks.runner.entries): they read
+``gaifo.*``, never SAC's ``voila.*`` learner keys."""
+
 ROAD_REFERENCES = (Entry("expert", "none"), Entry("random", "none"), Entry("straight", "none"), *ORACLES)
 """The road's references: untrained ones (the demonstrator, a random network, and the zero action: driving
 straight ahead, which the road's spawns make fail) and the two oracles; a learner must beat all but the

@@ -1,5 +1,7 @@
 """The height sweep reads the road suite's matched / mismatched (and none) cells as its 1.2 m / 2.8 m (and none)
-cells only when they are the same runs, names where each row came from, and compares the cells both folders have."""
+cells only when they are the same runs, names where each row came from, and compares the cells both folders have;
+a suite's folder reads another protocol's cells of learners the difference does not reach (PPO across SAC's
+entropy start) on the same terms."""
 
 import json
 
@@ -7,10 +9,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from benchmarks.analysis.borrow import borrow_rows, config_differences, same_camera
+from benchmarks.analysis import borrow
+from benchmarks.analysis.borrow import (
+    BORROW_RECORD,
+    BORROWED_TABLE,
+    borrow_rows,
+    config_differences,
+    record_borrow,
+    same_camera,
+    with_borrowed,
+)
 from benchmarks.diagnostics import heights
 from benchmarks.experiment.config import ExperimentConfig
-from benchmarks.experiment.store import StoreError
+from benchmarks.experiment.store import Layout, StoreError
 
 HELDOUT = ("voila/Road-03-v0", "voila/Road-04-v0")
 ENCODERS = {0: "a" * 64, 1: "b" * 64}
@@ -129,3 +140,104 @@ def test_a_cell_whose_encoder_is_not_recorded_is_refused(tmp_path, folders):
     table[table["rae_seed"] == 0].to_csv(partial / "encoders.csv", index=False)  # seed 1's row lost
     with pytest.raises(StoreError, match=r"survival__matched__seed1: its encoder \(unrecorded\)"):
         borrow_rows(sweep, partial, own)
+
+
+# -- one suite's cells across a config difference their learner does not read ------------------------------
+def _entropy_config(start: str) -> ExperimentConfig:
+    config = ExperimentConfig()
+    config.override("voila.ent_coef", start)
+    return config
+
+
+@pytest.fixture()
+def protocols(tmp_path):
+    """A road folder at SAC's entropy start 0.05 (VOILA, the references, one own PPO cell) and its predecessor
+    at 1.0 (every entry, PPO's seed 0 identical)."""
+    worlds = ("voila/Road-01-v0", "voila/Road-02-v0", *HELDOUT)
+    new, old = tmp_path / "mismatch" / "standard", tmp_path / "mismatch" / "standard-v2"
+    own = _folder(new, "mismatch", worlds,
+                  [(a, c, s, base) for s in (0, 1) for a, c, base in
+                   (("voila", "matched", 12.0), ("random", "none", 80.0), ("oracle", "none", 4.0))]
+                  + [("gaifo", "matched", 0, 50.0)], config=_entropy_config("auto_0.05"))
+    _folder(old, "mismatch", worlds,
+            [(a, c, s, base) for s in (0, 1) for a, c, base in
+             (("voila", "matched", 52.0), ("gaifo", "matched", 50.0), ("oracle-ppo", "none", 6.0),
+              ("random", "none", 80.0), ("oracle", "none", 4.0))], config=_entropy_config("auto"))
+    return new, old, own
+
+
+def test_ppo_cells_are_read_across_sacs_entropy_start_and_a_shared_cell_is_compared(protocols):
+    new, old, own = protocols
+    record_borrow(new, old, ("gaifo", "oracle-ppo"))
+    record = json.loads((new / BORROW_RECORD).read_text())
+    assert record["source"] == "../standard-v2" and record["differing_keys"] == ["voila.ent_coef"]
+    merged, borrowed = with_borrowed(Layout(new), own)
+    rows = borrowed.rows
+    # the PPO cells the folder lacks, never its own gaifo seed 0, never a SAC entry (VOILA at 1.0 stays out)
+    assert set(zip(rows["algorithm"], rows["seed"], strict=True)) == {("gaifo", 1), ("oracle-ppo", 0), ("oracle-ppo", 1)}
+    assert set(rows["borrowed_from"]) == {"mismatch/standard-v2/gaifo__matched__seed1",
+                                          "mismatch/standard-v2/oracle-ppo__none__seed0",
+                                          "mismatch/standard-v2/oracle-ppo__none__seed1"}
+    assert len(merged) == len(own) + len(rows) and merged["borrowed_from"].isna().sum() == len(own)
+    assert merged.loc[merged["algorithm"] == "voila", "hausdorff_m"].min() == 12.0 + 1  # the folder's own VOILA
+    checks = borrowed.checks
+    assert list(checks["algorithm"]) == ["gaifo"] and checks["max_abs_diff_m"].iloc[0] == 0
+    # a folder without borrowed.json reads as it is
+    assert with_borrowed(Layout(old), own) == (own, None)
+
+
+def test_the_normalised_score_of_borrowed_rows_is_this_folders(protocols):
+    new, old, own = protocols
+    own = own.assign(normalised_hausdorff=np.nan)
+    record_borrow(new, old, ("oracle-ppo",))
+    merged, _ = with_borrowed(Layout(new), own)
+    ppo = merged[(merged["algorithm"] == "oracle-ppo") & (merged["world"] == "voila/Road-03-v0")
+                 & (merged["seed"] == 0) & (merged["episode"] == 0)]
+    # (random - x) / (random - oracle) with this folder's means on Road-03: random 80+3+0.5+0.5, oracle 4+3+1
+    random_m, oracle_m, x = 84.0, 8.0, 6.0 + 3
+    assert ppo["normalised_hausdorff"].iloc[0] == pytest.approx((random_m - x) / (random_m - oracle_m))
+
+
+def test_a_learner_that_reads_a_differing_key_is_refused_in_one_line(protocols):
+    new, old, _own = protocols
+    with pytest.raises(StoreError, match=r"cannot borrow voila .* read voila\.ent_coef"):
+        record_borrow(new, old, ("voila",))
+    assert not (new / BORROW_RECORD).exists()
+    other = new.parent / "gaifo-changed"
+    config = _entropy_config("auto")
+    config.override("gaifo.n_epochs", 3)
+    _folder(other, "mismatch", ("voila/Road-01-v0", "voila/Road-02-v0", *HELDOUT), [("gaifo", "matched", 1, 50.0)],
+            config=config)
+    with pytest.raises(StoreError, match=r"cannot borrow gaifo .* read gaifo\.n_epochs"):
+        record_borrow(new, other, ("gaifo",))
+
+
+def test_a_shared_cell_that_differs_or_another_draw_is_a_refusal_not_a_row(protocols):
+    new, old, own = protocols
+    record_borrow(new, old, ("gaifo",))
+    shifted = own.assign(hausdorff_m=own["hausdorff_m"] + np.where(own["algorithm"] == "gaifo", 0.25, 0.0))
+    with pytest.raises(StoreError, match=r"gaifo__matched__seed0 differs .* 0\.25 m"):
+        with_borrowed(Layout(new), shifted)
+    table = pd.read_csv(old / "encoders.csv")
+    table.loc[table["cell"] == "gaifo__matched__seed1", "rae_sha256"] = "c" * 64
+    table.to_csv(old / "encoders.csv", index=False)
+    with pytest.raises(StoreError, match=r"gaifo__matched__seed1: its encoder \(cccccccccccc\) .* seed-1"):
+        with_borrowed(Layout(new), own)
+
+
+def test_the_borrow_command_writes_the_record_and_table_and_refuses_bad_input(protocols, capsys):
+    new, old, _own = protocols
+    assert borrow.main([str(new), "--from", str(old), "--only", "gaifo,oracle-ppo"]) == 0
+    table = pd.read_csv(new / BORROWED_TABLE)
+    assert sorted(table["kind"]) == ["borrowed", "borrowed", "borrowed", "compared"]
+    assert "3 cells borrowed, 1 compared" in capsys.readouterr().out
+    assert borrow.main([str(new), "--from", str(new.parent / "nowhere"), "--only", "gaifo"]) == 2
+    assert "no experiment.json" in capsys.readouterr().err
+    assert borrow.main([str(new), "--from", str(old), "--only", "no-such-algo"]) == 2
+
+
+def test_the_ppo_learners_are_the_registrys_entries_on_gaifos_budget():
+    from benchmarks.experiment.suites import PPO_LEARNERS
+    from benchmarks.runner.entries import ALGORITHMS
+
+    assert set(PPO_LEARNERS) == {name for name, entry in ALGORITHMS.items() if entry.budget == "gaifo"}
