@@ -241,3 +241,19 @@ def test_the_ppo_learners_are_the_registrys_entries_on_gaifos_budget():
     from benchmarks.runner.entries import ALGORITHMS
 
     assert set(PPO_LEARNERS) == {name for name, entry in ALGORITHMS.items() if entry.budget == "gaifo"}
+
+
+def test_the_claims_read_the_borrowed_cells_beside_the_folders_own(protocols, tmp_path):
+    from benchmarks.analysis import claims
+
+    new, old, _own = protocols
+    out = tmp_path / "claims"
+    assert claims.main([str(new), "--out", str(out)]) == 0
+    before = pd.read_csv(out.with_name("claims_differences.csv"))
+    record_borrow(new, old, ("gaifo", "oracle-ppo"))
+    assert claims.main([str(new), "--out", str(out)]) == 0
+    after = pd.read_csv(out.with_name("claims_differences.csv"))
+    # VOILA minus GAIfO: on the folder's one own GAIfO seed before, paired over both seeds with the borrowed one
+    assert set(before.loc[before["against"] == "gaifo", "n_seeds"]) <= {1}
+    versus = after[after["against"] == "gaifo"]
+    assert len(versus) == 2 and set(versus["n_seeds"]) == {2} and set(versus["diff_m"]) == {12.0 - 50.0}
