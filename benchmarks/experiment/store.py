@@ -15,6 +15,7 @@ Layout under ``RESULTS/<suite>/<profile>/``::
     failures/<cell>.txt    the traceback of the last failed attempt (removed when the cell succeeds)
     summary.csv, tables.{md,csv,tex}, endings.{md,csv}, figures/*.png
     encoders.csv           the shared RAE (key, sha256) each finished cell trained on (benchmarks.experiment.encoders)
+    borrowed.json          optional: another folder whose cells of some learners the analyses read (benchmarks.analysis.borrow)
     invocations.jsonl      one line per run of the suite on this folder (start, end, wall time, workers,
                            cores, host, commit, cells run): the cost of a run stopped and resumed
 
