@@ -68,15 +68,18 @@ def _per_seed(rows: pd.DataFrame, value: str) -> tuple[tuple[int, ...], np.ndarr
 
 
 def predict(summary: pd.DataFrame, algorithms: Sequence[str], value: str = "hausdorff_m",
-            exclude_seeds: Sequence[int] = ()) -> pd.DataFrame:
+            exclude_seeds: Sequence[int] = (), floor: float | None = 0.0) -> pd.DataFrame:
     """Per (algorithm, condition, split) of ``algorithms`` in ``summary`` (episode rows): the
-    :data:`PREDICTION_COLUMNS` from its seeds (without ``exclude_seeds``)."""
+    :data:`PREDICTION_COLUMNS` from its seeds (without ``exclude_seeds``). ``floor``: the least value the metric
+    can take (a distance: 0), where the t model's intervals are cut; None leaves them as they are."""
     rows = summary[summary["algorithm"].isin(list(algorithms)) & ~summary["seed"].isin(list(exclude_seeds))]
     out = []
     for (algorithm, condition, split), group in rows.groupby(["algorithm", "condition", "split"], sort=False):
         seeds, per_seed = _per_seed(group, value)
         mean_low, mean_high = mean_interval(per_seed)
         predict_low, predict_high = prediction_interval(per_seed)
+        if floor is not None:
+            mean_low, predict_low = max(mean_low, floor), max(predict_low, floor)
         out.append({"algorithm": algorithm, "condition": condition, "split": split, "value": value,
                     "seeds": " ".join(map(str, seeds)), "per_seed": " ".join(f"{v:.6g}" for v in per_seed),
                     "mean": float(np.nanmean(per_seed)), "mean_low": mean_low, "mean_high": mean_high,

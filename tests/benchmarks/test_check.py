@@ -22,6 +22,13 @@ def test_the_prediction_interval_is_the_t_interval_for_one_new_draw():
     assert all(np.isnan(check.prediction_interval([3.0])))
 
 
+def test_a_distances_prediction_is_cut_at_zero():
+    spread = {0: 15.3, 1: 1.5, 2: 8.5, 3: 15.8, 4: 18.2}  # the t model alone reaches below 0 m
+    assert check.prediction_interval(list(spread.values()))[0] < 0
+    assert check.predict(_summary(spread), ["voila"])["predict_low"].iloc[0] == 0.0
+    assert check.predict(_summary(spread), ["voila"], floor=None)["predict_low"].iloc[0] < 0
+
+
 def _summary(per_seed_m: dict[int, float]) -> pd.DataFrame:
     """Episode rows of VOILA matched on two training worlds: world 1 at the seed's value - 1, world 2 at + 1."""
     return pd.DataFrame([{"algorithm": "voila", "condition": "matched", "split": "train", "world": w, "seed": s,
