@@ -115,6 +115,22 @@ def _encoders(root: Path) -> pd.DataFrame:
     return pd.read_csv(path) if path.is_file() else pd.DataFrame(columns=["cell", "rae_seed", "rae_sha256"])
 
 
+def _experiments(target_root: Path, source_root: Path) -> tuple[dict, dict]:
+    """Both folders' ``experiment.json`` records, after checking that both exist and that the worlds they share
+    have the same versions (one-line :class:`StoreError` otherwise)."""
+    records = []
+    for root in (target_root, source_root):
+        layout = Layout(Path(root))
+        if not layout.experiment_json.is_file():
+            raise StoreError(f"{layout.root}: no experiment.json; pass a results folder of a finished run")
+        records.append(read_json(layout.experiment_json))
+    versions_t, versions_s = (r.get("world_versions", {}) for r in records)
+    changed = sorted(w for w in set(versions_t) & set(versions_s) if versions_t[w] != versions_s[w])
+    if changed:
+        raise StoreError(f"cannot borrow from {source_root}: world versions differ on {', '.join(changed)}")
+    return records[0], records[1]
+
+
 def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFrame) -> Borrowed:
     """The road suite's (``source_root``) matched / mismatched episode rows that the sweep (``target_root``,
     whose episodes are ``target_summary``) lacks, relabelled to ``height-1.2m`` / ``height-2.8m``, on the
@@ -122,19 +138,12 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     from benchmarks.analysis.tables import read_summary
 
     target_root, source_root = Path(target_root), Path(source_root)
-    target, source = Layout(target_root), Layout(source_root)
-    for layout in (target, source):
-        if not layout.experiment_json.is_file():
-            raise StoreError(f"{layout.root}: no experiment.json; pass a results folder of a finished run")
-    target_exp, source_exp = read_json(target.experiment_json), read_json(source.experiment_json)
+    source = Layout(source_root)
+    target_exp, source_exp = _experiments(target_root, source_root)
     differ = config_differences(target_exp["config"], source_exp["config"])
     if differ:
         raise StoreError(f"cannot borrow from {source_root}: its config differs from {target_root}'s in "
                          f"{', '.join(differ[:5])}{' ...' if len(differ) > 5 else ''}; rerun those cells in the sweep")
-    versions_t, versions_s = target_exp.get("world_versions", {}), source_exp.get("world_versions", {})
-    changed = sorted(w for w in set(versions_t) & set(versions_s) if versions_t[w] != versions_s[w])
-    if changed:
-        raise StoreError(f"cannot borrow from {source_root}: world versions differ on {', '.join(changed)}")
     for condition, height in ROAD_CONDITION_HEIGHT_M.items():
         if not same_camera(condition, height):
             raise StoreError(f"cannot borrow from {source_root}: its {condition} camera is not the sweep's "
@@ -215,20 +224,13 @@ def check_unread(target_root: Path, source_root: Path, algorithms: tuple[str, ..
     :class:`StoreError`: the same suite, worlds and world versions, demonstrations, and config but for keys none
     of ``algorithms`` reads (:func:`unread_by`)."""
     target, source = Layout(Path(target_root)), Layout(Path(source_root))
-    for layout in (target, source):
-        if not layout.experiment_json.is_file():
-            raise StoreError(f"{layout.root}: no experiment.json; pass a results folder of a finished run")
+    mine, theirs = _experiments(target.root, source.root)
     if not algorithms:
         raise StoreError("borrow: no algorithms given; pass --only ALGO[,ALGO...] (e.g. gaifo,oracle-ppo)")
-    mine, theirs = read_json(target.experiment_json), read_json(source.experiment_json)
     for key in ("suite", "train_worlds", "eval_worlds"):
         if mine.get(key) != theirs.get(key):
             raise StoreError(f"cannot borrow from {source.root}: its {key.replace('_', ' ')} differs from "
                              f"{target.root}'s; borrow only from a folder of the same suite and worlds")
-    versions_t, versions_s = mine.get("world_versions", {}), theirs.get("world_versions", {})
-    changed = sorted(w for w in set(versions_t) & set(versions_s) if versions_t[w] != versions_s[w])
-    if changed:
-        raise StoreError(f"cannot borrow from {source.root}: world versions differ on {', '.join(changed)}")
     demos = [{w: d.get("sha256") for w, d in (r.get("user_demos") or {}).items()} for r in (mine, theirs)]
     if demos[0] != demos[1]:
         raise StoreError(f"cannot borrow from {source.root}: it trained on other demonstrations (--demo)")
