@@ -160,19 +160,9 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     both = rows[[k in own for k in key]]
     borrowed = rows[[k not in own for k in key]]
 
-    target_encoders, source_encoders = _encoders(target_root), _encoders(source_root)
-    target_draws = {int(s): set(g["rae_sha256"]) for s, g in target_encoders.groupby("rae_seed")}
-    source_cells = dict(zip(source_encoders["cell"], source_encoders["rae_sha256"], strict=True))
     # an algorithm none of whose cells the source's encoders.csv lists reads no encoder (the references)
-    with_encoder = {cell.split("__", 1)[0] for cell in source_cells}
-    cells = borrowed[["algorithm", "seed", "borrowed_from"]].drop_duplicates().sort_values("borrowed_from")
-    for algorithm, seed, cell in cells.itertuples(index=False):
-        if algorithm not in with_encoder:
-            continue
-        sha = source_cells.get(cell.rsplit("/", 1)[1])
-        if sha is None or seed not in target_draws or target_draws[seed] != {sha}:
-            raise StoreError(f"cannot borrow {cell}: its encoder ({(sha or 'unrecorded')[:12]}) is not the draw the "
-                             f"sweep's seed-{seed} cells read; rerun it in the sweep")
+    _check_draws(target_root, source_root, borrowed, whose="the sweep's", fix="rerun it in the sweep",
+                skip_without_encoder=True)
     return Borrowed(borrowed.reset_index(drop=True), _checks(both, target_summary))
 
 
@@ -295,7 +285,9 @@ def with_borrowed(layout: Layout, summary: pd.DataFrame) -> tuple[pd.DataFrame, 
                          f"(largest |Hausdorff difference| {first['max_abs_diff_m']:.3g} m over "
                          f"{first['n_episodes']} episodes), so its entry's cells are not the same runs; delete "
                          f"{layout.root / BORROW_RECORD} and rerun {first['algorithm']} here")
-    _check_draws(layout.root, source.root, borrowed)
+    # a PPO learner always reads the shared encoder, so every borrowed cell must have its draw recorded
+    _check_draws(layout.root, source.root, borrowed, whose="this folder's", fix="rerun it here",
+                skip_without_encoder=False)
     merged = pd.concat([summary, borrowed], ignore_index=True)
     column = normalised_column("hausdorff_m")
     if column in merged.columns:
@@ -307,18 +299,24 @@ EXACT_M = 1e-9
 """Largest |Hausdorff difference| [m] between two runs of one cell that still counts as the same run."""
 
 
-def _check_draws(target_root: Path, source_root: Path, borrowed: pd.DataFrame) -> None:
-    """Each borrowed cell's encoder is recorded and is the draw the target's cells of that seed read (a PPO
-    learner always reads one; one-line StoreError)."""
-    target_draws = {int(s): set(g["rae_sha256"]) for s, g in _encoders(target_root).groupby("rae_seed")}
-    source_cells = dict(zip(_encoders(source_root)["cell"], _encoders(source_root)["rae_sha256"], strict=True))
-    for cell in sorted(set(borrowed["borrowed_from"])):
-        name = cell.rsplit("/", 1)[1]
-        seed = int(name.rsplit("seed", 1)[1])
-        sha = source_cells.get(name)
-        if sha is None or target_draws.get(seed, {sha}) != {sha}:
+def _check_draws(target_root: Path, source_root: Path, borrowed: pd.DataFrame, whose: str, fix: str,
+                skip_without_encoder: bool) -> None:
+    """Each borrowed cell (``borrowed``: rows with ``algorithm, seed, borrowed_from``) read an encoder the source's
+    ``encoders.csv`` records, and it is the draw ``whose`` cells of that seed read (one-line StoreError ending in
+    ``fix``). ``skip_without_encoder``: an algorithm none of whose source cells ``encoders.csv`` lists reads no
+    encoder and is not checked (the references); without it every cell must have a recorded draw."""
+    target_encoders, source_encoders = _encoders(target_root), _encoders(source_root)
+    target_draws = {int(s): set(g["rae_sha256"]) for s, g in target_encoders.groupby("rae_seed")}
+    source_cells = dict(zip(source_encoders["cell"], source_encoders["rae_sha256"], strict=True))
+    with_encoder = {cell.split("__", 1)[0] for cell in source_cells}
+    cells = borrowed[["algorithm", "seed", "borrowed_from"]].drop_duplicates().sort_values("borrowed_from")
+    for algorithm, seed, cell in cells.itertuples(index=False):
+        if skip_without_encoder and algorithm not in with_encoder:
+            continue
+        sha = source_cells.get(cell.rsplit("/", 1)[1])
+        if sha is None or seed not in target_draws or target_draws[seed] != {sha}:
             raise StoreError(f"cannot borrow {cell}: its encoder ({(sha or 'unrecorded')[:12]}) is not the draw "
-                             f"this folder's seed-{seed} cells read; rerun it here")
+                             f"{whose} seed-{seed} cells read; {fix}")
 
 
 def main(argv: list[str] | None = None) -> int:
