@@ -140,10 +140,10 @@ STANDARD_BUDGET_RULE = (
 # car's video parked in 94% of its tracks 1-2 episodes (52.4 m from the expert path), from 0.05 in 25% (11.9 m),
 # the oracle unchanged (3.8 / 3.9 m; results/entropy-probe-road/). Every SAC learner of both domains starts
 # there (VOILA, its controls, the oracle, VOILA-lidar, `gaifo-sac`): the same learner everywhere.
-STANDARD_SAC_ENT_COEF = {"road": "auto_0.05", "hallway": "auto_0.05"}
-"""``voila.ent_coef`` per domain in ``standard`` where it is not SB3's ``auto`` (which starts at 1.0)."""
-STANDARD_V2_SAC_ENT_COEF = {d: c for d, c in STANDARD_SAC_ENT_COEF.items() if d != "road"}
-"""``standard-v2``: the road's SAC learners from SB3's 1.0, the hallway's as in ``standard``."""
+STANDARD_SAC_ENT_COEF = "auto_0.05"
+"""``voila.ent_coef`` of every SAC learner in ``standard``, both domains (SB3's ``auto`` starts at 1.0)."""
+STANDARD_V2_SAC_ENT_COEF = {"hallway": STANDARD_SAC_ENT_COEF}
+"""``standard-v2``'s ``voila.ent_coef`` per domain: the hallway's as in ``standard``, the road's SB3's ``auto``."""
 # The policy input's last slot is the controls c_t (steering, throttle) the last action left, not that action
 # a_{t-1}: actions are changes of the controls, so with a_{t-1} the policy cannot see where its wheel and
 # throttle stand (the latent holds no speed: R^2 ~0 in the encoder probes). Measured on the SAC oracle
@@ -162,8 +162,9 @@ PAIRED_PROTOCOL_SETTINGS = {
 """The paired protocol's settings shared by ``standard`` and ``standard-v2`` (they differ in the entropy start)."""
 
 
-def paired_protocol_domains(sac_ent_coef: dict[str, str]) -> dict[str, dict[str, Any]]:
+def paired_protocol_domains(sac_ent_coef: dict[str, str] | None = None) -> dict[str, dict[str, Any]]:
     """Per-domain keys of the paired protocol: each domain's budget and, where given, SAC's entropy start."""
+    sac_ent_coef = sac_ent_coef or {}
     return {d: {"voila.total_steps": steps, "gaifo.total_steps": GAIFO_STEPS_PER_VOILA_STEP * steps,
                 **({"voila.ent_coef": sac_ent_coef[d]} if d in sac_ent_coef else {})}
             for d, steps in STANDARD_VOILA_STEPS.items()}
@@ -175,11 +176,11 @@ STANDARD = Profile("standard", "the paired protocol: 10 common evaluation episod
                    "entropy coefficient from 0.05",
                    # the same start in both domains, so it is a domain-free setting: the road's config is the
                    # domain-free one (what a curve or a tool that names no domain resolves)
-                   {**PAIRED_PROTOCOL_SETTINGS, "voila.ent_coef": STANDARD_SAC_ENT_COEF["road"]},
-                   domain_settings=paired_protocol_domains(STANDARD_SAC_ENT_COEF))
+                   {**PAIRED_PROTOCOL_SETTINGS, "voila.ent_coef": STANDARD_SAC_ENT_COEF},
+                   domain_settings=paired_protocol_domains())
 
 # `standard-v2`: the paired protocol as first run, the road's SAC learners from SB3's entropy start of 1.0 (kept so
-# the folders made at it, results/height-sweep/standard/ and the archived road run, still resume and redraw).
+# the folders made at it, results/mismatch/standard-v2/ and results/height-sweep/standard-v2/, resume and redraw).
 STANDARD_V2 = Profile("standard-v2", "the paired protocol as first run: as `standard`, but the road's SAC learners "
                       "start their entropy coefficient at SB3's 1.0", PAIRED_PROTOCOL_SETTINGS,
                       domain_settings=paired_protocol_domains(STANDARD_V2_SAC_ENT_COEF))
