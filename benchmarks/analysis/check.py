@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import t
 
-from benchmarks.analysis.metrics import seed_scores
+from benchmarks.analysis.metrics import paired_t_interval, seed_scores
 from benchmarks.analysis.tables import read_summary, to_markdown
 from benchmarks.experiment.store import Layout, StoreError
 from core.atomic import atomic_write_text
@@ -52,31 +52,18 @@ def prediction_interval(values: Sequence[float] | np.ndarray, confidence: float 
     return float(x.mean()) - half, float(x.mean()) + half
 
 
-def mean_interval(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float]:
-    """(low, high): the t interval of the mean of ``values`` [N] (N >= 2; NaN otherwise)."""
-    x = np.asarray(values, dtype=np.float64)
-    x = x[np.isfinite(x)]
-    if x.size < 2:
-        return float("nan"), float("nan")
-    half = float(t.ppf(0.5 + confidence / 2, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
-    return float(x.mean()) - half, float(x.mean()) + half
-
-
-def _per_seed(rows: pd.DataFrame, value: str) -> tuple[tuple[int, ...], np.ndarray]:
-    scores = seed_scores(rows, value)
-    return scores.seeds, scores.per_seed()
-
-
 def predict(summary: pd.DataFrame, algorithms: Sequence[str], value: str = "hausdorff_m",
-            exclude_seeds: Sequence[int] = (), floor: float | None = 0.0) -> pd.DataFrame:
+            floor: float | None = 0.0) -> pd.DataFrame:
     """Per (algorithm, condition, split) of ``algorithms`` in ``summary`` (episode rows): the
-    :data:`PREDICTION_COLUMNS` from its seeds (without ``exclude_seeds``). ``floor``: the least value the metric
-    can take (a distance: 0), where the t model's intervals are cut; None leaves them as they are."""
-    rows = summary[summary["algorithm"].isin(list(algorithms)) & ~summary["seed"].isin(list(exclude_seeds))]
+    :data:`PREDICTION_COLUMNS` from its seeds (the mean's interval: the one-sample t interval,
+    :func:`benchmarks.analysis.metrics.paired_t_interval`). ``floor``: the least value the metric can take (a
+    distance: 0), where the t model's intervals are cut; None leaves them as they are."""
+    rows = summary[summary["algorithm"].isin(list(algorithms))]
     out = []
     for (algorithm, condition, split), group in rows.groupby(["algorithm", "condition", "split"], sort=False):
-        seeds, per_seed = _per_seed(group, value)
-        mean_low, mean_high = mean_interval(per_seed)
+        scores = seed_scores(group, value)
+        seeds, per_seed = scores.seeds, scores.per_seed()
+        mean_low, mean_high = paired_t_interval(per_seed[np.isfinite(per_seed)])
         predict_low, predict_high = prediction_interval(per_seed)
         if floor is not None:
             mean_low, predict_low = max(mean_low, floor), max(predict_low, floor)

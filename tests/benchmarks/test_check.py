@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 from benchmarks.analysis import check
+from benchmarks.analysis.metrics import paired_t_interval
 
 # VOILA matched on tracks 1-2 at standard-v2, per seed [m]; that report fixed [9.5, 95.2] for a sixth seed
 SEEDS_M = [56.9, 35.2, 73.4, 47.9, 48.3]
@@ -17,7 +18,7 @@ def test_the_prediction_interval_is_the_t_interval_for_one_new_draw():
     low, high = check.prediction_interval(SEEDS_M)
     assert (round(low, 1), round(high, 1)) == (9.5, 95.2)
     # wider than the interval of the mean by sqrt(n + 1)
-    m_low, m_high = check.mean_interval(SEEDS_M)
+    m_low, m_high = paired_t_interval(np.array(SEEDS_M))
     assert (high - low) / (m_high - m_low) == pytest.approx(np.sqrt(len(SEEDS_M) + 1))
     assert all(np.isnan(check.prediction_interval([3.0])))
 
