@@ -16,7 +16,9 @@ naming the difference otherwise):
   read (an algorithm none of whose cells ``encoders.csv`` lists, a reference, reads none: nothing to check).
 
 Where both folders have a cell, nothing is borrowed and the two are compared episode by episode
-(:attr:`Borrowed.checks`): the measured evidence that borrowing is exact.
+(:attr:`Borrowed.checks`): the measured evidence that borrowing is exact. The road folder's rows include what
+it borrows itself (below): such a relayed row keeps the name of the cell that ran, and its draw is checked
+against the road folder's draw of that seed (which the road folder's own borrow checked it against).
 
 The same holds between two folders of one suite whose configs differ only in keys a learner never reads: a
 PPO learner (``gaifo``, ``oracle-ppo``) reads no key of SAC's (:data:`SAC_LEARNER_KEYS`), so its cells are
@@ -149,11 +151,14 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
             raise StoreError(f"cannot borrow from {source_root}: its {condition} camera is not the sweep's "
                              f"{height:.1f} m camera")
 
-    rows = read_summary(source, say=lambda _line: None)
+    # the road folder's own cells and those it reads from another protocol's folder (its borrowed.json,
+    # checked there): a relayed row keeps the name of the cell that ran
+    rows, _ = with_borrowed(source, read_summary(source, say=lambda _line: None))
     rows = rows[rows["condition"].isin(list(SWEEP_CONDITION)) & rows["world"].isin(target_exp["eval_worlds"])].copy()
-    label = f"{source_exp['suite']}/{source_exp['profile']}"
-    rows["borrowed_from"] = [f"{label}/{a}__{c}__seed{s}" for a, c, s in
-                             zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)]
+    relayed = rows["borrowed_from"].fillna("").ne("") if "borrowed_from" in rows.columns else False
+    rows["borrowed_from"] = np.where(relayed, rows.get("borrowed_from", ""), [
+        f"{_label(source_root)}/{a}__{c}__seed{s}"
+        for a, c, s in zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)])
     rows["condition"] = rows["condition"].map(SWEEP_CONDITION)
     own = set(zip(target_summary["algorithm"], target_summary["condition"], target_summary["seed"], strict=True))
     key = list(zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True))
@@ -164,6 +169,12 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     _check_draws(target_root, source_root, borrowed, whose="the sweep's", fix="rerun it in the sweep",
                 skip_without_encoder=True)
     return Borrowed(borrowed.reset_index(drop=True), _checks(both, target_summary))
+
+
+def _label(root: Path) -> str:
+    """``<suite>/<folder>`` of a results folder ``RESULTS/<suite>/<folder>``: how a borrowed row names its source."""
+    root = Path(root).resolve()
+    return f"{root.parent.name}/{root.name}"
 
 
 def _checks(both: pd.DataFrame, target_summary: pd.DataFrame) -> pd.DataFrame:
@@ -271,8 +282,7 @@ def with_borrowed(layout: Layout, summary: pd.DataFrame) -> tuple[pd.DataFrame, 
     source = Layout(plan.source)
     rows = read_summary(source, say=lambda _line: None)
     rows = rows[rows["algorithm"].isin(list(plan.algorithms))].copy()
-    label = f"{source.root.parent.name}/{source.root.name}"
-    rows["borrowed_from"] = [f"{label}/{a}__{c}__seed{s}" for a, c, s in
+    rows["borrowed_from"] = [f"{_label(source.root)}/{a}__{c}__seed{s}" for a, c, s in
                              zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)]
     own = set(zip(summary["algorithm"], summary["condition"], summary["seed"], strict=True))
     key = list(zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True))
@@ -306,14 +316,19 @@ def _check_draws(target_root: Path, source_root: Path, borrowed: pd.DataFrame, w
     ``fix``). ``skip_without_encoder``: an algorithm none of whose source cells ``encoders.csv`` lists reads no
     encoder and is not checked (the references); without it every cell must have a recorded draw."""
     target_encoders, source_encoders = _encoders(target_root), _encoders(source_root)
-    target_draws = {int(s): set(g["rae_sha256"]) for s, g in target_encoders.groupby("rae_seed")}
+    target_draws, source_draws = ({int(s): set(g["rae_sha256"]) for s, g in table.groupby("rae_seed")}
+                                  for table in (target_encoders, source_encoders))
     source_cells = dict(zip(source_encoders["cell"], source_encoders["rae_sha256"], strict=True))
     with_encoder = {cell.split("__", 1)[0] for cell in source_cells}
+    source_label = _label(source_root)
     cells = borrowed[["algorithm", "seed", "borrowed_from"]].drop_duplicates().sort_values("borrowed_from")
     for algorithm, seed, cell in cells.itertuples(index=False):
-        if skip_without_encoder and algorithm not in with_encoder:
+        folder, name = cell.rsplit("/", 1)
+        relayed = folder != source_label  # the source read it from a third folder, checked on its seed's draw
+        if skip_without_encoder and not relayed and algorithm not in with_encoder:
             continue
-        sha = source_cells.get(cell.rsplit("/", 1)[1])
+        sha = (next(iter(source_draws[seed])) if relayed and len(source_draws.get(seed, ())) == 1
+               else source_cells.get(name))
         if sha is None or seed not in target_draws or target_draws[seed] != {sha}:
             raise StoreError(f"cannot borrow {cell}: its encoder ({(sha or 'unrecorded')[:12]}) is not the draw "
                              f"{whose} seed-{seed} cells read; {fix}")

@@ -17,7 +17,9 @@ height, seed-level 95% intervals), ``DIR/height_differences.{csv,md}`` (each lea
 reference per height, with its interval and verdict: :func:`height_differences`), ``DIR/height_gap_effects.{csv,md}``
 (each learner and control at each height minus itself at 1.2 m, paired by seed: :func:`height_gap_effects`) and
 ``DIR/figures/height_sweep.png``
-(:func:`benchmarks.analysis.figures.height_sweep`). A folder with no sweep run yet (no experiment.json) and
+(:func:`benchmarks.analysis.figures.height_sweep`), over the folder's own cells, those its ``borrowed.json``
+names and, with ``--borrow``, the road suite's 1.2 / 2.8 m and ``none`` cells it lacks
+(``DIR/borrowed_from_road.{csv,md}``). A folder with no sweep run yet (no experiment.json) and
 ``--profile``: the reward diagnostics alone, with that profile's config, and
 ``DIR/figures/reward_by_height.png`` (:func:`benchmarks.analysis.figures.reward_by_height`): the reward measured before
 anything is trained on it; the suite reuses them (same reward and demo settings in every profile but smoke).
@@ -41,6 +43,9 @@ from benchmarks.experiment.suites import HEIGHT_SWEEP_M, ROAD_TRAIN, condition_h
 from benchmarks.experiment.world_versions import LEGACY_WORLDS_CODE, world_version
 from core.atomic import atomic_write_text, write_json
 
+ROAD_BORROWED_TABLE, ROAD_BORROWED_NOTE = "borrowed_from_road.csv", "borrowed_from_road.md"
+"""What ``--borrow`` read from the road suite's folder and how the cells both hold compare (one row per cell; the
+same in words). ``borrowed.csv`` is the other borrow's: cells of learners another protocol's sweep ran."""
 IMITATOR_HEIGHT_M = 1.2
 """The car camera's height [m]: the sweep's gap is measured from it."""
 DIAGNOSTIC_COLUMNS = ("retrieval_accuracy", "tracking_accuracy", "alive_margin", "first_frame_within",
@@ -227,7 +232,7 @@ def differences_markdown(differences: pd.DataFrame) -> str:
 
 
 def borrowed_markdown(borrowed, source: Path) -> str:
-    """What the sweep's tables read from the road suite (``borrowed.csv``'s reading): the cells borrowed per
+    """What the sweep's tables read from the road suite (``borrowed_from_road.csv``'s reading): the cells borrowed per
     entry, and the cells both folders have with the largest per-episode difference."""
     lines = [f"# Cells read from {source}", "",
              "The sweep's 1.2 m and 2.8 m cameras are the road suite's car and truck rigs, so those cells, and the "
@@ -264,28 +269,32 @@ def draw_height_report(root: Path, diagnose: bool = True, progress: bool = True,
         read_summary(layout) if layout.summary_csv.is_file() else pd.DataFrame())
     if summary.empty:
         raise StoreError(f"{root}: no finished cells and no summary.csv; run the suite first")
-    written = []
-    if borrow is not None:
-        from benchmarks.analysis.borrow import borrow_rows
+    from benchmarks.analysis.borrow import borrow_rows, with_borrowed
 
+    written = []
+    # the cells this folder's borrowed.json reads from the sweep of another protocol (the suite report writes
+    # their table, borrowed.csv), then those it lacks from the road suite's folder
+    summary, _ = with_borrowed(layout, summary)
+    summary["borrowed_from"] = summary["borrowed_from"].fillna("") if "borrowed_from" in summary else ""
+    if borrow is not None:
         borrowed = borrow_rows(root, Path(borrow), summary)
-        summary = pd.concat([summary.assign(borrowed_from=""), borrowed.rows], ignore_index=True)
-        atomic_write_text(root / "borrowed.csv", borrowed.table().to_csv(index=False))
-        atomic_write_text(root / "borrowed.md", borrowed_markdown(borrowed, Path(borrow)))
+        summary = pd.concat([summary, borrowed.rows], ignore_index=True)
+        atomic_write_text(root / ROAD_BORROWED_TABLE, borrowed.table().to_csv(index=False))
+        atomic_write_text(root / ROAD_BORROWED_NOTE, borrowed_markdown(borrowed, Path(borrow)))
         apart = borrowed.checks[borrowed.checks["max_abs_diff_m"] > 1e-9]
         if len(apart):  # same inputs, other arithmetic (another CPU kind): the borrowed cells are other draws
             say(f"note: {len(apart)} cell(s) in both folders differ (up to {apart['max_abs_diff_m'].max():.3g} m); "
-                f"borrowed.csv lists them")
-        written += [root / "borrowed.csv", root / "borrowed.md"]
+                f"{ROAD_BORROWED_TABLE} lists them")
+        written += [root / ROAD_BORROWED_TABLE, root / ROAD_BORROWED_NOTE]
     diagnostics = run_diagnostics(root, config, progress=progress, say=say) if diagnose else load_diagnostics(root)
     if diagnostics.empty:
         raise StoreError(f"{root}: no diagnostics under {root / 'diagnostics'}; run without --no-diagnostics")
     scores = height_scores(summary)
-    if "borrowed_from" in summary.columns:  # how many of each row's cells are the road suite's
-        counts = (summary[summary["borrowed_from"] != ""].groupby(["algorithm", "condition"])["borrowed_from"]
-                  .nunique().rename("borrowed_cells"))
-        scores = scores.join(counts, on=["algorithm", "condition"]).fillna({"borrowed_cells": 0})
-        scores["borrowed_cells"] = scores["borrowed_cells"].astype(int)
+    # how many of each row's cells another folder ran
+    counts = (summary[summary["borrowed_from"] != ""].groupby(["algorithm", "condition"])["borrowed_from"]
+              .nunique().rename("borrowed_cells"))
+    scores = scores.join(counts, on=["algorithm", "condition"]).fillna({"borrowed_cells": 0})
+    scores["borrowed_cells"] = scores["borrowed_cells"].astype(int)
     atomic_write_text(root / "height_sweep.csv", scores.to_csv(index=False))
     differences = height_differences(summary)
     atomic_write_text(root / "height_differences.csv", differences.to_csv(index=False))

@@ -4,6 +4,8 @@ a suite's folder reads another protocol's cells of learners the difference does 
 entropy start) on the same terms."""
 
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -234,6 +236,55 @@ def test_the_borrow_command_writes_the_record_and_table_and_refuses_bad_input(pr
     assert borrow.main([str(new), "--from", str(new.parent / "nowhere"), "--only", "gaifo"]) == 2
     assert "no experiment.json" in capsys.readouterr().err
     assert borrow.main([str(new), "--from", str(old), "--only", "no-such-algo"]) == 2
+
+
+def test_the_sweep_reads_the_cells_its_road_folder_borrows_under_the_name_of_the_cell_that_ran(protocols):
+    new, old, _own = protocols
+    record_borrow(new, old, ("gaifo", "oracle-ppo"))
+    sweep = new.parent.parent / "height-sweep" / "standard"
+    own = _folder(sweep, "height-sweep", HELDOUT, [("voila", "height-2.0m", s, 30.0) for s in (0, 1)],
+                  config=_entropy_config("auto_0.05"))
+    rows = borrow_rows(sweep, new, own).rows
+    ppo = rows[rows["algorithm"].isin(["gaifo", "oracle-ppo"])]
+    # gaifo seed 0 ran in the road folder; its seed 1 and oracle-ppo were read there from standard-v2
+    cells = zip(ppo["algorithm"], ppo["condition"], ppo["seed"], strict=True)
+    assert dict(zip(cells, ppo["borrowed_from"], strict=True)) == {
+        ("gaifo", "height-1.2m", 0): "mismatch/standard/gaifo__matched__seed0",
+        ("gaifo", "height-1.2m", 1): "mismatch/standard-v2/gaifo__matched__seed1",
+        ("oracle-ppo", "none", 0): "mismatch/standard-v2/oracle-ppo__none__seed0",
+        ("oracle-ppo", "none", 1): "mismatch/standard-v2/oracle-ppo__none__seed1"}
+    assert set(ppo["world"]) == set(HELDOUT)
+    # a relayed cell is still held to the sweep's draw of its seed
+    table = pd.read_csv(sweep / "encoders.csv")
+    table.loc[table["rae_seed"] == 1, "rae_sha256"] = "d" * 64
+    table.to_csv(sweep / "encoders.csv", index=False)
+    with pytest.raises(StoreError, match=r"gaifo__matched__seed1: its encoder \(bbbbbbbbbbbb\) .* seed-1"):
+        borrow_rows(sweep, new, own)
+
+
+def test_the_sweep_report_reads_both_borrows_and_writes_the_road_ones_table_apart(protocols):
+    new, old, _own = protocols
+    sweep_old = new.parent.parent / "height-sweep" / "standard-v2"
+    _folder(sweep_old, "height-sweep", HELDOUT, [("gaifo", "height-2.0m", s, 60.0) for s in (0, 1)],
+            config=_entropy_config("auto"))
+    sweep = new.parent.parent / "height-sweep" / "standard"
+    _folder(sweep, "height-sweep", HELDOUT, [("voila", "height-2.0m", s, 30.0) for s in (0, 1)],
+            config=_entropy_config("auto_0.05"))
+    committed = Path(__file__).resolve().parents[2] / "results" / "height-sweep" / "standard-v2" / "diagnostics"
+    shutil.copytree(committed, sweep / "diagnostics")  # the reward measured per height, not what is tested here
+    record_borrow(sweep, sweep_old, ("gaifo",))
+    record_borrow(new, old, ("gaifo", "oracle-ppo"))
+    heights.draw_height_report(sweep, diagnose=False, progress=False, say=lambda _line: None, borrow=new)
+    scores = pd.read_csv(sweep / "height_sweep.csv").set_index(["algorithm", "condition"])
+    # own VOILA; PPO GAIfO at 2.0 m from the other protocol's sweep, at 1.2 m from (and through) the road folder
+    assert scores.loc[("voila", "height-2.0m"), "borrowed_cells"] == 0
+    assert scores.loc[("gaifo", "height-2.0m"), "borrowed_cells"] == 2
+    assert scores.loc[("gaifo", "height-1.2m"), "borrowed_cells"] == 2
+    assert scores.loc[("oracle-ppo", "none"), "borrowed_cells"] == 2
+    road = pd.read_csv(sweep / heights.ROAD_BORROWED_TABLE)
+    assert "mismatch/standard-v2/gaifo__matched__seed1" in set(road["source_cell"])
+    assert not (road["source_cell"].str.startswith("height-sweep/")).any()  # the road table lists the road's only
+    assert (sweep / heights.ROAD_BORROWED_NOTE).is_file() and not (sweep / BORROWED_TABLE).exists()
 
 
 def test_the_ppo_learners_are_the_registrys_entries_on_gaifos_budget():
