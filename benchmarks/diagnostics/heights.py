@@ -240,10 +240,13 @@ def borrowed_markdown(borrowed, source: Path) -> str:
              "encoder draw; checked by `benchmarks.analysis.borrow`). "
              "Where the sweep has no cell of its own, its tables use the road suite's on the same held-out "
              "tracks; where it has one, the two are compared episode by episode.", "",
-             "| entry | condition | seeds borrowed | cells |", "| --- | --- | --- | --- |"]
+             "| entry | condition | seeds borrowed | cells | of them run in |", "| --- | --- | --- | --- | --- |"]
     for (algorithm, condition), group in borrowed.rows.groupby(["algorithm", "condition"], sort=True):
         seeds = ", ".join(str(s) for s in sorted(set(group["seed"])))
-        lines.append(f"| {algorithm} | {condition} | {seeds} | {group['borrowed_from'].nunique()} |")
+        # a cell the road folder itself read from another protocol's folder names the folder that ran it
+        ran_in = ", ".join(f"{folder} ({n})" for folder, n in sorted(
+            group.drop_duplicates("borrowed_from")["borrowed_from"].str.rsplit("/", n=1).str[0].value_counts().items()))
+        lines.append(f"| {algorithm} | {condition} | {seeds} | {group['borrowed_from'].nunique()} | {ran_in} |")
     checks = borrowed.checks
     compared = (f"Compared where both have the cell: {len(checks)} cells, {int(checks['n_episodes'].sum())} episodes, "
                 f"largest |Hausdorff difference| {checks['max_abs_diff_m'].max():.1e} m." if len(checks)

@@ -123,8 +123,9 @@ def test_the_road_cameras_are_the_sweeps_at_1_2_and_2_8_m_only():
 def test_borrowed_markdown_says_what_was_read_and_how_the_shared_cells_compare(folders):
     road, sweep, own = folders
     text = heights.borrowed_markdown(borrow_rows(sweep, road, own), road)
-    assert "| survival | height-1.2m | 0, 1 | 2 |" in text and "| voila | height-2.8m | 0, 1 | 2 |" in text
-    assert "| random | none | 0, 1 | 2 |" in text and "| oracle | none | 1 | 1 |" in text
+    assert "| survival | height-1.2m | 0, 1 | 2 | mismatch/standard (2) |" in text
+    assert "| voila | height-2.8m | 0, 1 | 2 | mismatch/standard (2) |" in text
+    assert "| random | none | 0, 1 | 2 | mismatch/standard (2) |" in text and "| oracle | none | 1 | 1 |" in text
     assert "3 cells, 12 episodes, largest |Hausdorff difference| 0.0e+00 m" in text
 
 
@@ -284,7 +285,9 @@ def test_the_sweep_report_reads_both_borrows_and_writes_the_road_ones_table_apar
     road = pd.read_csv(sweep / heights.ROAD_BORROWED_TABLE)
     assert "mismatch/standard-v2/gaifo__matched__seed1" in set(road["source_cell"])
     assert not (road["source_cell"].str.startswith("height-sweep/")).any()  # the road table lists the road's only
-    assert (sweep / heights.ROAD_BORROWED_NOTE).is_file() and not (sweep / BORROWED_TABLE).exists()
+    assert not (sweep / BORROWED_TABLE).exists()
+    note = (sweep / heights.ROAD_BORROWED_NOTE).read_text()
+    assert "| gaifo | height-1.2m | 0, 1 | 2 | mismatch/standard (1), mismatch/standard-v2 (1) |" in note
 
 
 def test_the_ppo_learners_are_the_registrys_entries_on_gaifos_budget():

@@ -176,6 +176,8 @@ def test_every_sac_learner_starts_its_entropy_coefficient_low_and_standard_v2_ke
     # the committed folders made at each protocol hold its hash, so they resume and redraw under it
     for folder, profile, domain in (("results/mismatch/standard-v2", "standard-v2", "road"),
                                     ("results/height-sweep/standard-v2", "standard-v2", "road"),
+                                    ("results/mismatch/standard", "standard", "road"),
+                                    ("results/height-sweep/standard", "standard", "road"),
                                     ("results/hallway/standard", "standard", "hallway")):
         record = json.loads((REPO / folder / "experiment.json").read_text())
         assert record["config_hash"] == resolve_config(profile, domain=domain).content_hash(), folder
