@@ -155,10 +155,9 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     # checked there): a relayed row keeps the name of the cell that ran
     rows, _ = with_borrowed(source, read_summary(source, say=lambda _line: None))
     rows = rows[rows["condition"].isin(list(SWEEP_CONDITION)) & rows["world"].isin(target_exp["eval_worlds"])].copy()
-    relayed = rows["borrowed_from"].fillna("").ne("") if "borrowed_from" in rows.columns else False
-    rows["borrowed_from"] = np.where(relayed, rows.get("borrowed_from", ""), [
-        f"{_label(source_root)}/{a}__{c}__seed{s}"
-        for a, c, s in zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)])
+    ran_here = pd.Series([f"{_label(source_root)}/{a}__{c}__seed{s}" for a, c, s in
+                          zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)], index=rows.index)
+    rows["borrowed_from"] = rows["borrowed_from"].fillna(ran_here) if "borrowed_from" in rows.columns else ran_here
     rows["condition"] = rows["condition"].map(SWEEP_CONDITION)
     own = set(zip(target_summary["algorithm"], target_summary["condition"], target_summary["seed"], strict=True))
     key = list(zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True))

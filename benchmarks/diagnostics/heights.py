@@ -244,8 +244,8 @@ def borrowed_markdown(borrowed, source: Path) -> str:
     for (algorithm, condition), group in borrowed.rows.groupby(["algorithm", "condition"], sort=True):
         seeds = ", ".join(str(s) for s in sorted(set(group["seed"])))
         # a cell the road folder itself read from another protocol's folder names the folder that ran it
-        ran_in = ", ".join(f"{folder} ({n})" for folder, n in sorted(
-            group.drop_duplicates("borrowed_from")["borrowed_from"].str.rsplit("/", n=1).str[0].value_counts().items()))
+        folders = group["borrowed_from"].drop_duplicates().str.rsplit("/", n=1).str[0]
+        ran_in = ", ".join(f"{folder} ({n})" for folder, n in sorted(folders.value_counts().items()))
         lines.append(f"| {algorithm} | {condition} | {seeds} | {group['borrowed_from'].nunique()} | {ran_in} |")
     checks = borrowed.checks
     compared = (f"Compared where both have the cell: {len(checks)} cells, {int(checks['n_episodes'].sum())} episodes, "
