@@ -1,10 +1,16 @@
-"""The ``survival`` control: VOILA's trainer on a reward that carries no imitation.
+"""The ``survival`` controls: VOILA's trainer on a reward that carries no imitation.
 
 A constant alive bonus every step, ``done_penalty`` (-10) on VOILA's done events: the env's collision /
 off-road and VOILA's "fewer than ``min_matches`` matches" rule (a VoilaReward runs alongside only to
 decide ``lost``). The bonus is VOILA's mean F along the expert path seen from the imitator's camera (the
 diagnose replay, :func:`calibrate_alive_bonus`), so both rewards pay about the same while alive. A VOILA
 result that does not beat this is explained by survival, not by the demonstration.
+
+``survival-blind`` is the same control that cannot see the video at all: the same calibrated bonus and
+``done_penalty``, but its episodes end only where the world ends them (collision, off the road or floor, the
+route's end), never on the match count, and it computes no keypoint match while it trains
+(:class:`BlindSurvivalReward`). Where ``survival`` is beaten and ``survival-blind`` is not, the video's
+done events were doing the work.
 
 The whole algorithm is this file plus its registry entry (``benchmarks.runner.entries``): a
 :class:`SurvivalReward` and :class:`SurvivalTrainer`, a :class:`~algorithms.voila.train.VoilaTrainer`
@@ -53,23 +59,46 @@ class SurvivalReward:
         tracked = self.tracker.step(frame_t, action, frame_t1, done)
         lost = bool(tracked.done)
         reward = self.done_penalty if (done or lost) else self.alive_bonus
-        terms = {**tracked.terms, "alive_bonus": self.alive_bonus, "lost": float(lost)}
+        terms = {**tracked.terms, "alive_bonus": self.alive_bonus, "lost": float(lost),
+                 "ended_on_match_count": float(lost)}
         return RewardOutput(reward=reward, terms=terms, done=lost)
 
 
+class BlindSurvivalReward:
+    """:class:`~algorithms.common.reward_api.RewardFunction` of ``survival-blind``: ``alive_bonus`` while
+    alive, ``done_penalty`` on the env's own done; it never looks at a frame and never ends an episode."""
+
+    def __init__(self, alive_bonus: float, done_penalty: float = -10.0) -> None:
+        if not np.isfinite(alive_bonus):
+            raise ValueError(f"BlindSurvivalReward: alive_bonus must be finite, got {alive_bonus}")
+        self.alive_bonus = float(alive_bonus)
+        self.done_penalty = float(done_penalty)
+
+    def reset(self, frame: np.ndarray) -> None:
+        pass
+
+    def step(self, frame_t: np.ndarray, action: np.ndarray, frame_t1: np.ndarray, done: bool) -> RewardOutput:
+        reward = self.done_penalty if done else self.alive_bonus
+        return RewardOutput(reward=reward, terms={"alive_bonus": self.alive_bonus, "ended_on_match_count": 0.0},
+                            done=False)
+
+
 class SurvivalTrainer(VoilaTrainer):
-    """VOILA's trainer with :class:`SurvivalReward` on every world; the calibration goes into meta."""
+    """VOILA's trainer with :class:`SurvivalReward` (or, ``blind``, :class:`BlindSurvivalReward`) on every
+    world; the calibration goes into meta."""
 
     def __init__(self, config: Any, train_worlds: Sequence[str], demos: Sequence[str | os.PathLike], encoder: Any,
-                 out_dir: str | os.PathLike, seed: int, imitator_rigs: dict[str, Any], **kwargs: Any):
+                 out_dir: str | os.PathLike, seed: int, imitator_rigs: dict[str, Any], blind: bool = False,
+                 **kwargs: Any):
         calibrations = [calibrate_alive_bonus(w, imitator_rigs[w], d, config.reward)
                         for w, d in zip(train_worlds, demos, strict=True)]
         self.alive_bonus = pooled_alive_bonus(calibrations)
-        control = {"kind": "survival", "alive_bonus": self.alive_bonus, "done_penalty": config.reward.done_penalty,
-                   "calibration": calibrations}
-        super().__init__(config, train_worlds, demos, encoder, out_dir, seed,
-                         reward_factory=survival_reward_factory(self.alive_bonus), algorithm="survival",
-                         meta_extra={"control": control}, **kwargs)
+        kind = "survival-blind" if blind else "survival"
+        control = {"kind": kind, "alive_bonus": self.alive_bonus, "done_penalty": config.reward.done_penalty,
+                   "ends_on_match_count": not blind, "calibration": calibrations}
+        factory = (blind_survival_reward_factory if blind else survival_reward_factory)(self.alive_bonus)
+        super().__init__(config, train_worlds, demos, encoder, out_dir, seed, reward_factory=factory,
+                         algorithm=kind, meta_extra={"control": control}, **kwargs)
 
 
 def survival_reward_factory(alive_bonus: float) -> Callable[[Any, Any], SurvivalReward]:
@@ -81,11 +110,21 @@ def survival_reward_factory(alive_bonus: float) -> Callable[[Any, Any], Survival
     return factory
 
 
+def blind_survival_reward_factory(alive_bonus: float) -> Callable[[Any, Any], BlindSurvivalReward]:
+    """(demo, VoilaConfig) -> BlindSurvivalReward: the demo is not read (only the calibration read it)."""
+
+    def factory(demo: Any, config: Any) -> BlindSurvivalReward:
+        return BlindSurvivalReward(alive_bonus, config.reward.done_penalty)
+
+    return factory
+
+
 def train_survival(config: Any, train_worlds: Sequence[str], demo_paths: Sequence[str | os.PathLike], encoder: Any,
                    out_dir: str | os.PathLike, seed: int, imitator_rigs: dict[str, Any],
-                   progress: bool = True) -> TrainedPolicy:
-    """Train the survival control (``meta["control"]`` holds the calibrated bonus)."""
-    return SurvivalTrainer(config, train_worlds, demo_paths, encoder, out_dir, seed, imitator_rigs,
+                   progress: bool = True, blind: bool = False) -> TrainedPolicy:
+    """Train the survival control, or with ``blind`` ``survival-blind`` (``meta["control"]`` holds the
+    calibrated bonus)."""
+    return SurvivalTrainer(config, train_worlds, demo_paths, encoder, out_dir, seed, imitator_rigs, blind=blind,
                            progress=progress).train()
 
 

@@ -129,6 +129,11 @@ def _controls(conditions: tuple[str, ...]) -> tuple[Entry, ...]:
     return tuple(Entry(a, c) for a in CONTROLS for c in conditions)
 
 
+BLIND_CONTROL = "survival-blind"
+"""The survival control that cannot see the video (its episodes never end on the match count): run where the
+match count ends many of ``survival``'s training episodes (the hallway); on the road it ends almost none, so
+``survival`` is already blind there in practice (``training_endings.md`` of each folder counts it)."""
+
 ORACLES = (Entry("oracle", "none"), Entry("oracle-ppo", "none"))
 """The learned references: VOILA's SAC and GAIfO's PPO on the world's own task reward (progress), no
 demonstration, each at its learner's budget: the ceiling each learner can reach when the reward is right."""
@@ -192,8 +197,9 @@ SUITES: dict[str, Suite] = {
         Suite("hallway", "hallway patrol with human-video demos and deployments (paper Table I)",
               HALLWAY_TRAIN, HALLWAY_ALL,
               (Entry("voila", "mismatched"), Entry("voila-lidar", "matched"), Entry("voila", "matched"),
-               *_controls(("mismatched", "matched")), *ORACLES, Entry("suboptimal", "none"), Entry("random", "none")),
-              figure_algorithms=("voila", "voila-lidar", *CONTROLS, "oracle", "suboptimal", "random"),
+               *_controls(("mismatched", "matched")), *ORACLES, Entry("suboptimal", "none"), Entry("random", "none"),
+               Entry(BLIND_CONTROL, "mismatched"), Entry(BLIND_CONTROL, "matched")),
+              figure_algorithms=("voila", "voila-lidar", *CONTROLS, BLIND_CONTROL, "oracle", "suboptimal", "random"),
               domain="hallway"),
         Suite("smoke", "one train and one held-out track, every stage once (CI)",
               ROAD_TRAIN[:1], ("voila/Road-01-v0", "voila/Road-03-v0"),

@@ -87,12 +87,16 @@ def _train_voila_lidar(ctx: CellContext) -> Any:
     return _train_voila(ctx, policy_input="lidar")
 
 
-def _train_survival(ctx: CellContext) -> Any:
+def _train_survival(ctx: CellContext, blind: bool = False) -> Any:
     from algorithms.voila.survival import train_survival
 
     return train_survival(copy.deepcopy(ctx.config.voila), list(ctx.train_worlds), ctx.demo_path_list(),
                           ctx.load_encoder(), ctx.train_dir, seed=ctx.seed, imitator_rigs=dict(ctx.imitator_rigs),
-                          progress=ctx.progress)
+                          progress=ctx.progress, blind=blind)
+
+
+def _train_survival_blind(ctx: CellContext) -> Any:
+    return _train_survival(ctx, blind=True)
 
 
 def _train_voila_shuffled(ctx: CellContext) -> Any:
@@ -218,6 +222,9 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
                        _train_voila_lidar, _evaluate_learned),
         AlgorithmEntry("survival", "control: VOILA's SAC on a constant alive bonus (VOILA's mean on-path F) "
                        "with VOILA's done events", _train_survival, _evaluate_learned),
+        AlgorithmEntry("survival-blind", "control: survival that cannot see the video (the same SAC and alive "
+                       "bonus; episodes end only where the world ends them, never on the match count)",
+                       _train_survival_blind, _evaluate_learned),
         AlgorithmEntry("voila-shuffled", "control: VOILA on the demonstration's frames in a seeded random order",
                        _train_voila_shuffled, _evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
