@@ -74,8 +74,13 @@ UNDERPOWERED = " (underpowered)"
 MIN_SEEDS = 5
 """Fewest seeds per group for a verdict (the paper's five trials; rliable's advice against fewer)."""
 NOT_DISTINGUISHABLE = {"survival": "not distinguishable from survival",
-                       "voila-shuffled": "not distinguishable from the shuffled demonstration"}
-CONTROLS = tuple(NOT_DISTINGUISHABLE)
+                       "voila-shuffled": "not distinguishable from the shuffled demonstration",
+                       "survival-blind": "not distinguishable from blind survival"}
+CONTROLS = ("survival", "voila-shuffled")
+"""The controls every suite with VOILA runs: a VOILA claim is gated on beating each."""
+HALLWAY_CONTROLS = (*CONTROLS, "survival-blind")
+"""The hallway adds the survival control that cannot see the video (its match count ends many of
+``survival``'s training episodes there)."""
 
 
 def too_few_seeds(n: int) -> str:
@@ -332,23 +337,24 @@ def partly_fails(claim: str, paper: str, a: Group, home: Group) -> Judge:
 def control_claim(subject: Group, control: str) -> Judge:
     """VOILA (``subject``) beats ``control`` trained under the same condition, on the same worlds."""
     what = {"survival": "a constant alive bonus with VOILA's done events (survival)",
-            "voila-shuffled": "VOILA on the shuffled demonstration (voila-shuffled)"}[control]
+            "voila-shuffled": "VOILA on the shuffled demonstration (voila-shuffled)",
+            "survival-blind": "the alive bonus ending only where the world ends an episode (survival-blind)"}[control]
     where = short_world(subject.where) if "/" in subject.where else subject.where
     return better(f"ctl-{subject.condition}-{where}-{control}",
                   f"control, {subject.condition}: VOILA beats {what} on {where}",
                   subject, Group(control, subject.condition, subject.where))
 
 
-def controlled(judge: Judge, subject: Group) -> Judge:
-    """``judge``, except that a *reproduced* verdict needs ``subject`` (a VOILA group) to beat every
-    control on its condition and worlds: else *not distinguishable from survival / the shuffled demo*."""
+def controlled(judge: Judge, subject: Group, controls: Sequence[str] = CONTROLS) -> Judge:
+    """``judge``, except that a *reproduced* verdict needs ``subject`` (a VOILA group) to beat every one of
+    ``controls`` on its condition and worlds: else *not distinguishable from survival / the shuffled demo*."""
 
     def gated(summary: pd.DataFrame, seed: int, paired: bool = True) -> Verdict:
         verdict = judge(summary, seed, paired)
         if verdict.verdict != REPRODUCED:
             return verdict
         failed, missing = [], []
-        for control in CONTROLS:
+        for control in controls:
             check = control_claim(subject, control)(summary, seed, paired)
             if check.verdict.startswith("too few seeds"):
                 return Verdict(verdict.claim, verdict.paper, verdict.measured + f"; control {control}: "
@@ -372,8 +378,8 @@ def controlled(judge: Judge, subject: Group) -> Judge:
     return gated
 
 
-def control_claims(subjects: Sequence[Group]) -> tuple[Judge, ...]:
-    return tuple(control_claim(s, c) for s in subjects for c in CONTROLS)
+def control_claims(subjects: Sequence[Group], controls: Sequence[str] = CONTROLS) -> tuple[Judge, ...]:
+    return tuple(control_claim(s, c) for s in subjects for c in controls)
 
 
 def reference_claims(learners: Sequence[str], conditions: Sequence[str], splits: Sequence[str],
@@ -437,35 +443,45 @@ PERTURBED, OTHER_FLOOR = "voila/Hallway-Perturbed-v0", "voila/Hallway-OtherFloor
 V_HUMAN, V_ROBOT = Group("voila", "mismatched", HALL), Group("voila", "matched", HALL)
 HALLWAY_CLAIMS: tuple[Judge, ...] = (
     controlled(better("T1-1", "Table I: VOILA from the human video (0.783) beats random (1.192)",
-                      V_HUMAN, random_on(HALL)), V_HUMAN),
+                      V_HUMAN, random_on(HALL)), V_HUMAN, HALLWAY_CONTROLS),
     controlled(better("T1-2", "Table I: VOILA from the human video (0.783) beats the suboptimal reference (0.806)",
-                      V_HUMAN, Group("suboptimal", "none", HALL)), V_HUMAN),
+                      V_HUMAN, Group("suboptimal", "none", HALL)), V_HUMAN, HALLWAY_CONTROLS),
     better("T1-3", "Table I: VOILA-lidar (0.487) beats VOILA from the human video (0.783)",
            Group("voila-lidar", "matched", HALL), V_HUMAN),
     controlled(better("T1-4", "Table I: VOILA without mismatch (0.665) beats VOILA from the human video (0.783)",
-                      V_ROBOT, V_HUMAN), V_ROBOT),
+                      V_ROBOT, V_HUMAN), V_ROBOT, HALLWAY_CONTROLS),
     better("T1-5", "Table I: VOILA-lidar (0.487) beats VOILA without mismatch (0.665)",
            Group("voila-lidar", "matched", HALL), V_ROBOT),
     controlled(collision_free("T1-6", "Sec. V-B: the perturbed floor is patrolled without collisions",
-                              Group("voila", "mismatched", PERTURBED)), Group("voila", "mismatched", PERTURBED)),
+                              Group("voila", "mismatched", PERTURBED)), Group("voila", "mismatched", PERTURBED),
+               HALLWAY_CONTROLS),
     partly_fails("T1-7", "Sec. V-B: on the other floor the policy partly fails",
                  Group("voila", "mismatched", OTHER_FLOOR), V_HUMAN),
-) + control_claims((V_HUMAN, Group("voila", "mismatched", "deploy"), V_ROBOT, Group("voila", "matched", "deploy")))
+) + control_claims((V_HUMAN, Group("voila", "mismatched", "deploy"), V_ROBOT, Group("voila", "matched", "deploy")),
+                   HALLWAY_CONTROLS)
 
 
 CLAIM_COLUMNS = ["claim", "paper", "measured", "verdict", "unpaired_verdict", "diff_m", "ci_low_m", "ci_high_m",
-                 "paired", "unpaired_ci_low_m", "unpaired_ci_high_m", "mdd_m", "seeds_needed"]
+                 "paired", "unpaired_ci_low_m", "unpaired_ci_high_m", "mdd_m", "seeds_needed", "n_seeds",
+                 "median_diff_m", "leave_one_out_low_m", "leave_one_out_high_m", "robust"]
 """:func:`judge_claims` columns: the verdict (paired where the groups share seeds), the one the unpaired
-interval gives, and the claim's own comparison (NaN for counts over worlds and collision checks)."""
+interval gives, and the claim's own comparison (NaN for counts over worlds and collision checks); its
+robustness: the median of the per-seed differences, the range of their mean with any one seed left out, and
+``robust`` (:attr:`benchmarks.analysis.metrics.Difference.robust`: the interval excludes 0 and both keep its
+sign)."""
 
 
 def _difference_columns(d: Difference | None) -> dict:
     if d is None:
         return {"diff_m": np.nan, "ci_low_m": np.nan, "ci_high_m": np.nan, "paired": False,
-                "unpaired_ci_low_m": np.nan, "unpaired_ci_high_m": np.nan, "mdd_m": np.nan, "seeds_needed": np.nan}
+                "unpaired_ci_low_m": np.nan, "unpaired_ci_high_m": np.nan, "mdd_m": np.nan, "seeds_needed": np.nan,
+                "n_seeds": np.nan, "median_diff_m": np.nan, "leave_one_out_low_m": np.nan,
+                "leave_one_out_high_m": np.nan, "robust": np.nan}
     return {"diff_m": d.diff, "ci_low_m": d.low, "ci_high_m": d.high, "paired": d.paired,
             "unpaired_ci_low_m": d.unpaired_low, "unpaired_ci_high_m": d.unpaired_high, "mdd_m": d.mdd,
-            "seeds_needed": d.seeds_needed}
+            "seeds_needed": d.seeds_needed, "n_seeds": d.n_seeds, "median_diff_m": d.median_gap,
+            "leave_one_out_low_m": d.leave_one_out_low, "leave_one_out_high_m": d.leave_one_out_high,
+            "robust": d.robust if d.paired else np.nan}
 
 
 def judge_claims(summary: pd.DataFrame, claims: Sequence[Judge],
@@ -487,7 +503,7 @@ def claims_for(summary: pd.DataFrame) -> tuple[Judge, ...]:
     return HALLWAY_CLAIMS if HALL in worlds else ROAD_CLAIMS
 
 
-DIFFERENCE_COMPARISONS = ("survival", "voila-shuffled", "gaifo", "gaifo-sac", "straight", "random")
+DIFFERENCE_COMPARISONS = ("survival", "survival-blind", "voila-shuffled", "gaifo", "gaifo-sac", "straight", "random")
 """What VOILA is set against in ``OUT_differences``: both controls, both GAIfO entries (the paper's PPO, and its
 discriminator on VOILA's SAC), and the untrained references."""
 

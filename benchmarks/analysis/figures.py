@@ -48,6 +48,11 @@ from benchmarks.analysis.tables import (  # noqa: E402
     write_summary,
     write_tables,
 )
+from benchmarks.analysis.training_endings import (  # noqa: E402
+    cell_training_endings,
+    grouped_training_endings,
+    write_training_endings,
+)
 from benchmarks.experiment.encoders import cell_encoders, write_encoders  # noqa: E402
 from benchmarks.experiment.store import Layout, StoreError, read_json  # noqa: E402
 from benchmarks.experiment.suites import Cell  # noqa: E402
@@ -55,7 +60,8 @@ from core.atomic import atomic_path, atomic_write_text  # noqa: E402
 
 COLORS = {"expert": "black", "voila": "tab:green", "voila-lidar": "tab:red", "gaifo": "tab:blue",
           "suboptimal": "tab:orange", "random": "tab:gray", "survival": "tab:brown", "voila-shuffled": "tab:olive",
-          "oracle": "tab:cyan", "oracle-ppo": "tab:pink", "gaifo-sac": "tab:purple"}
+          "oracle": "tab:cyan", "oracle-ppo": "tab:pink", "gaifo-sac": "tab:purple",
+          "survival-blind": "sienna"}
 CONDITION_STYLE = {"mismatched": "-", "matched": "--", "none": ":"}
 
 
@@ -532,9 +538,11 @@ def _power(summary: pd.DataFrame, root: Path, seed: int) -> list[Path]:
     return write_power(table, Path(root) / "power")
 
 
-def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
+def _endings(summary: pd.DataFrame, root: Path, record: dict, training: pd.DataFrame | None = None) -> list[Path]:
     """``endings.{csv,md}`` of a folder whose worlds are all registered (the time limits come from the
-    registry and ``record``'s ``eval.max_steps``); none for worlds it does not know (the tests' stand-ins)."""
+    registry and ``record``'s ``eval.max_steps``); none for worlds it does not know (the tests' stand-ins).
+    ``training``: the folder's cells' training endings (:func:`cell_training_endings`); endings.md ends with
+    how many training episodes the match count ended, per entry."""
     from envs.registry import UnknownWorldError
 
     eval_max_steps = int(record.get("config", {}).get("eval", {}).get("max_steps", 0))
@@ -542,7 +550,8 @@ def _endings(summary: pd.DataFrame, root: Path, record: dict) -> list[Path]:
         limits = time_limits(summary, eval_max_steps)
     except UnknownWorldError:
         return []
-    return write_endings(endings_table(summary, limits), root)
+    grouped = grouped_training_endings(training) if training is not None and len(training) else None
+    return write_endings(endings_table(summary, limits), root, grouped)
 
 
 def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:
@@ -567,7 +576,8 @@ def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None
     table = hausdorff_table(summary, seed=seed)
     written += write_tables(table, layout.root)
     record = read_json(layout.experiment_json) if layout.experiment_json.is_file() else {}
-    written += _endings(summary, layout.root, record)
+    training = cell_training_endings(layout) if not from_summary else pd.DataFrame()
+    written += _endings(summary, layout.root, record, training) + write_training_endings(training, layout.root)
     if not from_summary:
         written += write_encoders(cell_encoders(layout), layout.root)  # which RAE weights each cell used
 

@@ -368,6 +368,21 @@ class Difference:
     paired_t_low: float = float("nan")
     paired_t_high: float = float("nan")
     """The paired t interval alone (per-seed differences of the mean; NaN for other statistics)."""
+    median_gap: float = float("nan")
+    """The median of the per-seed differences (NaN unpaired)."""
+    leave_one_out_low: float = float("nan")
+    leave_one_out_high: float = float("nan")
+    """The smallest and largest mean of the per-seed differences with one seed left out (NaN below 3 seeds)."""
+
+    @property
+    def robust(self) -> bool:
+        """The interval excludes 0, and the median of the per-seed differences and every leave-one-out mean
+        have the same sign: no single seed, and no skew of a few, carries the verdict."""
+        if self.high < 0:
+            return bool(self.median_gap < 0 and self.leave_one_out_high < 0)
+        if self.low > 0:
+            return bool(self.median_gap > 0 and self.leave_one_out_low > 0)
+        return False
 
     @property
     def underpowered(self) -> bool:
@@ -402,10 +417,22 @@ def compare(a: SeedScores, b: SeedScores, statistic: str = "mean", seed: int = 0
     paired_low, paired_high = np.fmin(boot_low, t_low), np.fmax(boot_high, t_high)
     paired = set(a.seeds) == set(b.seeds) and a.n_seeds >= 2
     low, high = (paired_low, paired_high) if paired else (unpaired_low, unpaired_high)
+    loo = leave_one_out_means(gaps) if paired else np.zeros(0)
     return Difference(diff, float(low), float(high), paired, float(paired_low), float(paired_high), unpaired_low,
                       unpaired_high, len(gaps) if paired else min(a.n_seeds, b.n_seeds),
                       minimum_detectable_difference(sd, gaps.size), seeds_for_power(diff, sd),
-                      boot_low, boot_high, t_low, t_high)
+                      boot_low, boot_high, t_low, t_high,
+                      float(np.median(gaps)) if paired and gaps.size else float("nan"),
+                      float(loo.min()) if loo.size else float("nan"), float(loo.max()) if loo.size else float("nan"))
+
+
+def leave_one_out_means(gaps: np.ndarray) -> np.ndarray:
+    """The mean of ``gaps`` [S] with each one left out in turn: float [S] (empty below 3 values, where one
+    left out leaves a single seed)."""
+    gaps = np.asarray(gaps, dtype=np.float64)
+    if gaps.size < 3:
+        return np.zeros(0)
+    return (gaps.sum() - gaps) / (gaps.size - 1)
 
 
 def paired_t_interval(gaps: np.ndarray, confidence: float = 0.95) -> tuple[float, float]:

@@ -43,7 +43,8 @@ and the SAC oracle on its training tracks (81 vs 3.8 m). The hallway's whole ran
 so the road's 8 m would pass any interval there; the same tenth of its gap (16.7 vs 3.8 m) is 1.3 m."""
 MAX_CONTROL_HALF_WIDTH_M = CONTROL_HALF_WIDTH_BAR_M["road"]
 """The bar where the summary's domain is not known (worlds the registry does not hold: test stand-ins)."""
-CONTROLS = ("survival", "voila-shuffled")
+CONTROLS = ("survival", "survival-blind", "voila-shuffled")
+"""Controls a learner is measured against where the summary holds them (the blind one: hallway only)."""
 MAX_SEEDS = 1000
 """Projections stop here: beyond it the answer is "more seeds than any budget", reported as NaN."""
 

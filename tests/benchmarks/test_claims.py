@@ -162,6 +162,43 @@ def test_control_gate_leaves_other_verdicts_and_names_missing_controls():
     assert GATED(other_condition, 0).verdict == "reproduced (controls not run)"  # controls are per condition
 
 
+def test_the_hallway_gates_on_the_blind_survival_control_the_road_does_not_need():
+    hall_gated = controlled(VOILA_BEATS_RANDOM, Group("voila", "matched", "train"), claims.HALLWAY_CONTROLS)
+    both = {("voila", "matched"): 1.0, ("random", "none"): 9.0, ("survival", "matched"): 5.0,
+            ("voila-shuffled", "matched"): 5.0}
+    blind_drives = _summary({**both, ("survival-blind", "matched"): 1.0})
+    assert GATED(blind_drives, 0).verdict == claims.REPRODUCED  # the road's gate: survival and shuffled
+    assert hall_gated(blind_drives, 0).verdict == "not distinguishable from blind survival"
+    assert hall_gated(_summary({**both, ("survival-blind", "matched"): 5.0}), 0).verdict == claims.REPRODUCED
+    not_run = hall_gated(_summary(both), 0)
+    assert not_run.verdict == "reproduced (controls not run)" and "survival-blind" in not_run.measured
+
+
+def test_claims_report_the_median_and_leave_one_out_range_and_robust_needs_both():
+    summary = _summary({("voila", "matched"): 1.0, ("random", "none"): 5.0}, n_seeds=6)
+    row = judge_claims(summary, (VOILA_BEATS_RANDOM,)).iloc[0]
+    assert row["n_seeds"] == 6 and bool(row["robust"])
+    assert row["leave_one_out_low_m"] <= row["diff_m"] <= row["leave_one_out_high_m"] < 0
+    assert row["median_diff_m"] < 0
+    # one seed far the other way: the mean's interval may still exclude 0, the leave-one-out range does not hold
+    from benchmarks.analysis.metrics import Difference, leave_one_out_means
+
+    gaps = np.array([-10.0, -9.0, -11.0, -10.0, 30.0])
+    np.testing.assert_allclose(leave_one_out_means(gaps), [(gaps.sum() - g) / 4 for g in gaps])
+    assert leave_one_out_means(gaps[:2]).size == 0
+    base = dict(paired=True, paired_low=-5.0, paired_high=-1.0, unpaired_low=-5.0, unpaired_high=-1.0, n_seeds=5,
+                mdd=1.0, seeds_needed=3.0)
+    assert Difference(-3.0, -5.0, -1.0, median_gap=-2.0, leave_one_out_low=-4.0, leave_one_out_high=-0.5,
+                      **base).robust
+    assert not Difference(-3.0, -5.0, -1.0, median_gap=-2.0, leave_one_out_low=-4.0, leave_one_out_high=0.5,
+                          **base).robust  # one seed out flips the sign
+    assert not Difference(-3.0, -5.0, -1.0, median_gap=0.5, leave_one_out_low=-4.0, leave_one_out_high=-0.5,
+                          **base).robust  # most seeds go the other way
+    assert not Difference(-3.0, -5.0, 1.0, median_gap=-2.0, leave_one_out_low=-4.0, leave_one_out_high=-0.5,
+                          **base).robust  # the interval holds 0: undecided, however robust the sign
+    assert Difference(3.0, 1.0, 5.0, median_gap=2.0, leave_one_out_low=0.5, leave_one_out_high=4.0, **base).robust
+
+
 def test_every_road_claim_is_judged_with_control_rows_and_missing_groups_say_no_data():
     full = _summary({("voila", "matched"): 1.0, ("voila", "mismatched"): 1.5, ("gaifo", "matched"): 3.0,
                      ("gaifo", "mismatched"): 5.0, ("random", "none"): 5.0,

@@ -135,3 +135,32 @@ def test_calibration_replays_control_rate_poses_after_the_run_up(tmp_path, monke
     np.testing.assert_array_equal(seen[0], poses[4::2])
     assert survival.replay_start_frame(poses, 0.0, 2) == 0
     assert survival.replay_start_frame(poses, 1.1, 2) == 4  # frame 5 is the first past 1.1 m; grid of 2 -> 4
+
+
+# -- survival-blind -----------------------------------------------------------------------------------
+def test_blind_survival_never_ends_an_episode_where_survival_ends_it_on_the_match_count(demo_frames,
+                                                                                          unrelated_frame):
+    survival_reward = SurvivalReward(VoilaReward(demo_frames, sift_config()), alive_bonus=0.22)
+    blind = survival.BlindSurvivalReward(alive_bonus=0.22)
+    assert isinstance(blind, RewardFunction)
+    for reward in (survival_reward, blind):
+        reward.reset(demo_frames[2])
+    # the transition VOILA calls lost (< 10 matches): survival ends the episode on it, the blind control pays on
+    lost = survival_reward.step(demo_frames[2], np.zeros(2), unrelated_frame, False)
+    assert lost.done and lost.reward == -10.0 and lost.terms["ended_on_match_count"] == 1.0
+    outs = [blind.step(demo_frames[2], np.zeros(2), unrelated_frame, False) for _ in range(5)]
+    assert [o.reward for o in outs] == [0.22] * 5
+    assert not any(o.done for o in outs) and all(o.terms["ended_on_match_count"] == 0.0 for o in outs)
+    # only the world ends it: the env's own done is paid the done penalty and left to the env to end
+    crashed = blind.step(demo_frames[0], np.zeros(2), demo_frames[1], True)
+    assert crashed.reward == -10.0 and not crashed.done
+    with pytest.raises(ValueError, match="alive_bonus must be finite"):
+        survival.BlindSurvivalReward(float("inf"))
+
+
+def test_blind_factory_ignores_the_demonstration(demo_frames):
+    config = VoilaConfig()
+    config.reward = sift_config(done_penalty=-7.0)
+    built = survival.blind_survival_reward_factory(0.3)(None, config)  # no demo is read while training
+    assert isinstance(built, survival.BlindSurvivalReward)
+    assert built.alive_bonus == 0.3 and built.done_penalty == -7.0
