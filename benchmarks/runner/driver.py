@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import io
+import os
 import sys
 import time
 import zipfile
@@ -602,6 +603,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+INTERRUPTED_EXIT = 130
+"""Exit status of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as a shell reports it)."""
+
+
+def stop_on_sigterm() -> None:
+    """SIGTERM (a scheduler's or ``kill``'s stop) ends a run the way Ctrl-C does: no new cell starts, the
+    workers end, one line says how to resume."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
+def exit_at_once_on_second_signal() -> None:
+    """While an interrupted run reports, a second Ctrl-C or SIGTERM exits at once (the workers are already
+    stopped; a cell in ``runs/.partial/`` is redone by the next run)."""
+    import signal
+
+    def now(signum: int, frame: Any) -> None:
+        os._exit(INTERRUPTED_EXIT)
+
+    signal.signal(signal.SIGINT, now)
+    signal.signal(signal.SIGTERM, now)
+
+
 def main(argv: list[str] | None = None) -> int:
     from core.quiet import import_quietly
 
@@ -625,6 +650,7 @@ def main(argv: list[str] | None = None) -> int:
     except BAD_INPUT as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    stop_on_sigterm()
     try:
         # progress bars only on a terminal: in a log file two workers' bars interleave into a wall of text,
         # so there each finished cell is one line
@@ -635,6 +661,13 @@ def main(argv: list[str] | None = None) -> int:
     except (BadDemoError, StoreError) as err:  # e.g. a recorded demonstration that fails its check
         print(f"error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        exit_at_once_on_second_signal()
+        grid = [c.id for c in suite.cells(config.seeds)]
+        finished = sum(layout.is_finished(c) for c in grid)
+        print(f"\ninterrupted: {finished} of {len(grid)} cells finished, {len(grid) - finished} left; rerun the "
+              "same command to resume", file=sys.stderr)
+        return INTERRUPTED_EXIT
     finally:
         shutdown()
     counts = report.counts()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -45,10 +46,19 @@ PARENT_POLL_S = 1.0
 """How often a spawned worker checks that the process that started it is still alive [s]."""
 
 
+WORKER_STOP_S = 5.0
+"""How long an interrupted run waits for a terminated worker before killing it [s]."""
+
+
 def _exit_with_parent(parent_pid: int) -> None:
     """Worker initializer: end this worker when its parent is gone (the driver killed, even by SIGKILL).
     Without it a killed driver left its workers running their cells to the end, holding the cores.
-    The cell it was running stays unpublished and its lock goes stale, so the next run redoes it."""
+    The cell it was running stays unpublished and its lock goes stale, so the next run redoes it.
+
+    A worker ignores SIGINT: Ctrl-C in a terminal reaches the whole process group, and the parent alone
+    decides what stops (it terminates the workers, :func:`_stop_workers`); a worker that took the
+    KeyboardInterrupt itself ended its cell while the pool handed it the next one."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
         while os.getppid() == parent_pid:
@@ -73,9 +83,11 @@ def run_in_processes(fn: Callable[[T], R], tasks: Iterable[T], workers: int, on_
             results.append(fn(task))
             on_result(results[-1])
         return results
+    _quiet_resource_tracker()
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_exit_with_parent,
-                             initargs=(os.getpid(),)) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_exit_with_parent,
+                               initargs=(os.getpid(),))
+    try:
         futures = {pool.submit(fn, task): task for task in tasks}
         for future in as_completed(futures):
             try:
@@ -84,7 +96,46 @@ def run_in_processes(fn: Callable[[T], R], tasks: Iterable[T], workers: int, on_
                 result = crashed(futures[future], err)
             results.append(result)
             on_result(result)
+    except BaseException:  # Ctrl-C, SIGTERM: no queued task starts, running ones end now
+        _stop_workers(pool)
+        raise
+    pool.shutdown(wait=True)
     return results
+
+
+QUIET_TRACKER = "ignore:resource_tracker:UserWarning"
+"""A warnings filter for multiprocessing's resource tracker (a process of its own, started with the pool): a
+worker terminated while it held a queue's lock leaves that semaphore for the tracker to remove, which it does,
+with a warning per run that reads like a fault. Only that message is filtered."""
+
+
+def _quiet_resource_tracker() -> None:
+    """Add :data:`QUIET_TRACKER` to ``PYTHONWARNINGS`` before the pool starts the tracker (it reads it then)."""
+    current = os.environ.get("PYTHONWARNINGS", "")
+    if QUIET_TRACKER not in current.split(","):
+        os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [current, QUIET_TRACKER]))
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel every queued task and end the workers: SIGTERM, then SIGKILL after :data:`WORKER_STOP_S`.
+    A cell a worker was running stays in ``runs/.partial/`` with a lock whose process is gone, so the next
+    run of the same command redoes it; finished cells are already published."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the executor has no public handle on them
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + WORKER_STOP_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join(1.0)
+    # with its workers gone the executor's manager thread finds the pool broken and closes its queues: wait
+    # for that (bounded), or their semaphores outlive the run and the resource tracker warns at exit
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(WORKER_STOP_S)
 
 
 def run_local(tasks: Iterable[CellTask], workers: int, on_result: OnResult) -> list[CellResult]:
@@ -153,6 +204,10 @@ def run_ray(tasks: Iterable[CellTask], workers: int, on_result: OnResult, addres
                 result = _crashed(task, err)
             results.append(result)
             on_result(result)
+    except BaseException:  # Ctrl-C, SIGTERM: stop the cluster's tasks of this run, not just the driver
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
     finally:
         if started_here:
             ray.shutdown()

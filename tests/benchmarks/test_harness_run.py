@@ -215,6 +215,56 @@ def test_sigkill_mid_cell_resumes_every_cell_exactly_once(tmp_path):
         assert (root / "runs" / name / "meta.json").stat().st_mtime_ns == stamp
 
 
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.long  # whole runs in subprocesses
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_ctrl_c_stops_the_run_in_seconds_with_one_line_and_the_rerun_resumes_it_exactly(tmp_path, signum):
+    root = tmp_path / "stopped" / "standin" / "smoke"
+    proc = _spawn(tmp_path / "stopped", "--workers", "2", "--seeds", "2", sleep_s=1.5)
+    deadline = time.time() + 90
+    while time.time() < deadline:  # two workers busy: a cell finished and another claimed mid-way
+        runs = root / "runs"
+        done = [p for p in runs.iterdir() if p.is_dir() and not p.name.startswith(".")] if runs.exists() else []
+        if done and list(runs.glob("*.lock")):
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.fail(f"the run never reached a second cell: {proc.communicate()}")
+    # a terminal's Ctrl-C reaches the whole process group; SIGTERM (kill, a scheduler) the driver alone
+    os.killpg(proc.pid, signum) if signum == signal.SIGINT else proc.send_signal(signum)
+    sent = time.time()
+    out, err = proc.communicate(timeout=30)
+    assert time.time() - sent < 10, "the run did not stop within 10 s"
+    assert proc.returncode == 130, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines[-1].startswith("interrupted: ") and lines[-1].endswith("rerun the same command to resume")
+    assert "Traceback" not in err
+    gone_by = time.time() + 5  # multiprocessing's resource tracker exits once the driver's pipe to it closes
+    while _group_alive(proc.pid) and time.time() < gone_by:
+        time.sleep(0.1)
+    left = subprocess.run(["ps", "-o", "pid,args", "-g", str(proc.pid)], capture_output=True, text=True).stdout
+    assert not _group_alive(proc.pid), f"a process outlived the interrupted run:\n{left}"
+    finished = sorted(p.name for p in (root / "runs").iterdir() if p.is_dir() and not p.name.startswith("."))
+    assert 0 < len(finished) < 6 and f"{len(finished)} of 6 cells finished" in lines[-1]
+
+    again = _spawn(tmp_path / "stopped", "--workers", "2", "--seeds", "2", sleep_s=0.0)
+    out, err = again.communicate(timeout=180)
+    assert again.returncode == 0, err
+    assert out.count("[skip]") == len(finished) and out.count("[ok]") == 6 - len(finished)
+    whole = _spawn(tmp_path / "whole", "--workers", "2", "--seeds", "2", sleep_s=0.0)
+    assert whole.communicate(timeout=180) and whole.returncode == 0
+    _check_complete(root, cells=6)
+    assert (root / "summary.csv").read_bytes() == (tmp_path / "whole" / "standin" / "smoke" / "summary.csv").read_bytes()
+
+
 @pytest.mark.long  # whole runs in subprocesses
 def test_two_concurrent_runs_share_the_grid_without_corruption(tmp_path):
     procs = [_spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=0.5) for _ in range(2)]
