@@ -201,7 +201,7 @@ def test_cells_carried_without_their_weights_are_finished(finished, capsys):
 
 def test_committed_results_without_runs_redraw_from_their_summary(tmp_path):
     """The results/ folders in git have summary.csv but no runs/: tables and bars come from the summary."""
-    src = Path(__file__).resolve().parents[2] / "results" / "mismatch" / "quick"
+    src = Path(__file__).resolve().parents[2] / "results" / "archive" / "mismatch-quick-3-seeds"
     for name in ("summary.csv", "experiment.json"):
         (tmp_path / name).write_bytes((src / name).read_bytes())
     assert figures.main([str(tmp_path)]) == 0
