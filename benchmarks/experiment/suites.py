@@ -109,10 +109,14 @@ class Suite:
     (the summary, tables and figures; the height sweep adds its reward diagnostics)."""
     domain: str = "road"
     """``road`` or ``hallway``: which of a profile's per-domain settings (budgets) the suite runs with."""
+    only_seeds: tuple[int, ...] | None = None
+    """Run these training seeds only (``--only-seeds``); None: every seed below the config's count."""
 
     def cells(self, seeds: int) -> list[Cell]:
-        """The grid: every entry x seeds 0..seeds-1, entry-major (all seeds of one entry together)."""
-        return [Cell(e.algorithm, e.condition, s) for e in self.entries for s in range(seeds)]
+        """The grid: every entry x seeds 0..seeds-1 (those of ``only_seeds``), entry-major (all seeds of one
+        entry together)."""
+        return [Cell(e.algorithm, e.condition, s) for e in self.entries for s in range(seeds)
+                if self.only_seeds is None or s in self.only_seeds]
 
     def with_eval_worlds(self, worlds: tuple[str, ...]) -> Suite:
         return dataclasses.replace(self, eval_worlds=tuple(worlds))

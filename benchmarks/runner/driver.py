@@ -578,6 +578,17 @@ def only_entries(suite: Suite, spec: str) -> Suite:
     return dataclasses.replace(suite, entries=keep)
 
 
+def parse_only_seeds(spec: str) -> tuple[int, ...]:
+    """``--only-seeds 5`` or ``0,5`` -> (0, 5): training seeds to run (each >= 0)."""
+    try:
+        seeds = tuple(sorted({int(item) for item in spec.split(",") if item.strip()}))
+    except ValueError:
+        raise ValueError(f"--only-seeds {spec}: expected seed numbers, e.g. --only-seeds 5 or 0,5") from None
+    if not seeds or seeds[0] < 0:
+        raise ValueError(f"--only-seeds {spec}: expected seed numbers >= 0, e.g. --only-seeds 5 or 0,5")
+    return seeds
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m benchmarks.run", description=__doc__.split("\n\n")[0])
     p.add_argument("--suite", default=None, help=f"one of {', '.join(SUITES)} (default mismatch)")
@@ -595,6 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "demo-using cell (repeatable; checked, and its sha256 recorded)")
     p.add_argument("--only", default=None, metavar="ALGO[:CONDITION],...",
                    help="run only these entries of the suite, e.g. gaifo:matched,random")
+    p.add_argument("--only-seeds", default=None, metavar="SEED,...",
+                   help="run only these training seeds, e.g. 5 or 0,5 (the folder's seed count grows to cover them)")
     p.add_argument("--rerun-other-encoder", action="store_true",
                    help="redo the finished cells trained on another shared RAE than this machine's (the RAE's "
                         "weights differ across CPU kinds; the old folders move to runs/.superseded/)")
@@ -635,7 +648,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         profile = get_profile(args.profile)
         suite = get_suite(args.suite or "mismatch")
-        config = resolve_config(profile, parse_set(args.overrides), seeds=args.seeds, domain=suite.domain)
+        only_seeds = parse_only_seeds(args.only_seeds) if args.only_seeds else None
+        seeds = args.seeds
+        if only_seeds:  # the seed count covers the seeds asked for; the grid runs those alone
+            seeds = max(seeds or resolve_config(profile, domain=suite.domain).seeds, only_seeds[-1] + 1)
+            suite = dataclasses.replace(suite, only_seeds=only_seeds)
+        config = resolve_config(profile, parse_set(args.overrides), seeds=seeds, domain=suite.domain)
         if args.worlds:
             suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
         if args.only:

@@ -381,3 +381,14 @@ def test_every_run_on_a_folder_records_its_cost(standin, tmp_path):
     Invocation(root, workers=1)  # two runs started by one process within the same second keep two lines
     Invocation(root, workers=1)
     assert invocation_totals(root)["runs"] == 5
+
+
+def test_only_seeds_runs_those_seeds_and_grows_the_seed_count_to_cover_them(capsys):
+    assert main(["--list", "--suite", "mismatch", "--profile", "smoke", "--only", "voila:mismatched",
+                 "--only-seeds", "5,2"]) == 0
+    rows = [line.split()[0] for line in capsys.readouterr().out.splitlines() if "__seed" in line]
+    assert rows == ["voila__mismatched__seed2", "voila__mismatched__seed5"]
+    for bad in ("x", "-1", ","):
+        assert main(["--list", "--suite", "mismatch", "--profile", "smoke", "--only-seeds", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "--only-seeds" in err
