@@ -60,6 +60,7 @@ from benchmarks.runner.context import CellContext
 from benchmarks.runner.entries import UnknownAlgorithmError, get_algorithm
 from benchmarks.runner.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.runner.lifecycle import quarantine_if_corrupt
+from benchmarks.runner.plan import Progress, plan_run
 from benchmarks.runner.reports import check_report_steps, run_report_steps
 from core.atomic import atomic_write_bytes, write_json
 from core.config import ConfigError
@@ -474,6 +475,10 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             if layout.is_finished(cell.id):
                 report.results.append(CellResult(cell.id, "skipped"))
                 say(report.results[-1].line())
+        unfinished = [c for c in grid if not layout.is_finished(c.id)]
+        plan = plan_run(unfinished, len(grid) - len(unfinished), suite, config, layout, workers)
+        if unfinished:
+            say(plan.text())
         tasks = prepare_tasks(suite, profile, config, layout, workers, progress, say, user_demos, specs)
         current = {**{t.context.encoder_spec["key"]: t.context.encoder_spec["sha256"] for t in tasks
                       if t.context.encoder_spec}, **{s["key"]: s["sha256"] for s in specs.values()}}
@@ -483,10 +488,13 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
             f"with {workers} worker(s) -> {layout.root}")
         bar = tqdm(total=len(tasks), desc=f"{suite.name}/{profile}", unit="cell", disable=not progress or not tasks)
 
+        counter = Progress(plan)
+
         def on_result(result: CellResult) -> None:
             report.results.append(result)
             bar.update(1)
-            tqdm.write(result.line()) if progress else say(result.line())
+            line = result.line() if progress else f"{result.line()}\n{counter.update(result.cell_id)}"
+            tqdm.write(line) if progress else say(line)
 
         execute(tasks, backend, workers, on_result, address=address)
         bar.close()

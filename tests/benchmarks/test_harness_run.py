@@ -82,7 +82,12 @@ def test_run_writes_cells_summary_tables_figures_and_rerun_skips(standin, tmp_pa
     assert "tabular" in (root / "tables.tex").read_text()
     for name in ("hausdorff_per_world", "trajectories_Line-A", "trajectories_Line-B", "learning_curves"):
         assert (root / "figures" / f"{name}.png").stat().st_size > 1000
-    capsys.readouterr()
+    out = capsys.readouterr().out.splitlines()
+    # in a log (no terminal): the plan before the first cell, then a progress line after each
+    plan = next(i for i, line in enumerate(out) if line.startswith("plan: 6 cell(s) to train, 0 already finished"))
+    assert plan < next(i for i, line in enumerate(out) if line.startswith("[ok]"))
+    assert [line.split(",")[0] for line in out if line.startswith("progress: ")] == [
+        f"progress: {n}/6 cells" for n in range(1, 7)]
 
     stamp = (cell / "meta.json").stat().st_mtime_ns
     assert main(harness_standin.cli_args(tmp_path, "--workers", "1", "--seeds", "2", "--set", "eval.episodes_per_world=3")) == 0
