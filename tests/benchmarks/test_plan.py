@@ -8,7 +8,14 @@ import pytest
 from benchmarks.experiment.profiles import resolve_config
 from benchmarks.experiment.store import Layout
 from benchmarks.experiment.suites import Cell, get_suite
-from benchmarks.runner.plan import Progress, RunPlan, default_cell_s, format_duration, measured_cell_s, plan_run
+from benchmarks.runner.plan import (
+    Progress,
+    RunPlan,
+    default_cell_s,
+    format_duration,
+    measured_cell_s,
+    plan_run,
+)
 from benchmarks.runner.sizing import DEFAULT_STEP_COSTS
 
 
