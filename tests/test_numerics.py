@@ -50,7 +50,8 @@ def test_kernel_settings_record_the_variables_and_the_capability():
     from core.numerics import RECORDED_KERNELS, kernel_settings
 
     record = kernel_settings()
-    assert set(record) == {*RECORDED_KERNELS, "aten_capability"}
+    assert set(record) == {*RECORDED_KERNELS, "aten_capability", "numpy_avx512"}
+    assert record["numpy_avx512"] in (True, False, None)
     assert record["aten_capability"] == torch.backends.cpu.get_cpu_capability()
     assert record["ATEN_CPU_CAPABILITY"] == os.environ.get("ATEN_CPU_CAPABILITY")
 
@@ -58,3 +59,38 @@ def test_kernel_settings_record_the_variables_and_the_capability():
 def test_a_user_setting_wins():
     result = _probe("benchmarks", ATEN_CPU_CAPABILITY="default")
     assert result["capability"] == "DEFAULT" and result["env"]["ATEN_CPU_CAPABILITY"] == "default"
+
+
+def test_numpy_dispatch_is_capped_only_on_avx512_cpus_and_the_users_choice_is_kept():
+    from core.numerics import NUMPY_AVX512_TARGETS, pin_numpy_dispatch
+
+    environ = {}
+    assert pin_numpy_dispatch(environ, has_avx512=True) == NUMPY_AVX512_TARGETS
+    assert environ == {"NPY_DISABLE_CPU_FEATURES": NUMPY_AVX512_TARGETS}
+    avx2 = {}
+    assert pin_numpy_dispatch(avx2, has_avx512=False) is None and avx2 == {}  # nothing changes there
+    mine = {"NPY_DISABLE_CPU_FEATURES": ""}  # the user's opt-out: numpy's own choice
+    assert pin_numpy_dispatch(mine, has_avx512=True) == "" and mine["NPY_DISABLE_CPU_FEATURES"] == ""
+
+
+def test_cpu_flags_are_read_from_cpuinfo(tmp_path):
+    from core.numerics import cpu_has_avx512
+
+    (tmp_path / "avx512").write_text("flags\t\t: fpu sse2 avx2 avx512f avx512dq\n")
+    (tmp_path / "avx2").write_text("flags\t\t: fpu sse2 avx2 fma\n")
+    assert cpu_has_avx512(tmp_path / "avx512") and not cpu_has_avx512(tmp_path / "avx2")
+    assert not cpu_has_avx512(tmp_path / "missing")
+
+
+@pytest.mark.long  # a fresh interpreter
+def test_importing_the_project_before_numpy_turns_numpys_avx512_loops_off():
+    from core.numerics import cpu_has_avx512
+
+    if not cpu_has_avx512():
+        pytest.skip("this CPU has no AVX-512: numpy runs its AVX2 loops anyway")
+    clean = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    code = ("import benchmarks, numpy; from core.numerics import kernel_settings; "
+            "print(kernel_settings()['numpy_avx512'])")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env={**clean, "PYTHONPATH": str(ROOT)},
+                         capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "False"
