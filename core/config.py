@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import re
 import typing
 from typing import Any
@@ -54,9 +55,12 @@ def _parse_value(text: str, annotation: Any, key: str) -> Any:
         raise ConfigError(f"{key}: expected true/false, got {text!r}")
     if annotation in (int, float, str):
         try:
-            return annotation(text)
+            value = annotation(text)
         except ValueError:
             raise ConfigError(f"{key}: expected {annotation.__name__}, got {text!r}") from None
+        if annotation is float and not math.isfinite(value):
+            raise ConfigError(f"{key}: expected a finite number, got {text!r}")
+        return value
     if origin in (tuple, list):
         try:
             raw = json.loads(text) if text.strip().startswith("[") else [t for t in text.split(",") if t]
@@ -152,6 +156,17 @@ class Config:
                 value = tuple(value)
             kwargs[key] = value
         return cls(**kwargs)
+
+
+MAX_TOTAL_STEPS = 100_000_000
+"""Largest training budget a learner accepts [env steps]: 100x the paper's largest (GAIfO's 1M PPO steps), about
+50 core-days of VOILA's SAC on this kind of machine; a budget above it is a typo (an extra zero or two)."""
+
+
+def require_steps(key: str, value: int) -> None:
+    """A training budget: at least 1 and at most :data:`MAX_TOTAL_STEPS`."""
+    require(1 <= value <= MAX_TOTAL_STEPS, f"{key}: must be in [1, {MAX_TOTAL_STEPS:_}] env steps (the paper's "
+            f"largest budget is 1_000_000), got {value}")
 
 
 def require(condition: bool, message: str) -> None:

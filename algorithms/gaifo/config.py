@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 
 from algorithms.common.wrappers import ACTION_SLOTS
-from core.config import Config, added_later, require, require_device
+from core.config import Config, added_later, require, require_device, require_steps
 
 REWARD_TRANSFORMS = ("softplus", "logit", "log_d")
 REWARD_SOURCES = ("discriminator", "ground_truth")
@@ -168,6 +168,7 @@ class GaifoConfig(Config):
     """Torch device of PPO: "cpu" (default), "cuda", "cuda:N" or "auto"; the discriminator stays on the CPU."""
 
     def validate(self) -> None:
+        require_steps("gaifo.total_steps", self.total_steps)
         for name in ("total_steps", "n_envs", "n_steps", "batch_size", "n_epochs", "disc_batch_size",
                      "checkpoint_every_steps"):
             require(getattr(self, name) > 0, f"gaifo.{name} must be > 0, got {getattr(self, name)}")

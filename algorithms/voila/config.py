@@ -11,7 +11,7 @@ import dataclasses
 
 from algorithms.common.wrappers import ACTION_SLOTS
 from algorithms.voila.reward import VoilaRewardConfig
-from core.config import Config, added_later, require, require_device
+from core.config import Config, added_later, require, require_device, require_steps
 
 POLICY_INPUTS = ("latent", "lidar")
 
@@ -55,7 +55,7 @@ class VoilaConfig(Config):
     """The keypoint reward's constants (detector, resolution, window, min_matches, lambda, ...)."""
 
     def validate(self) -> None:
-        require(self.total_steps >= 1, f"voila.total_steps: must be >= 1, got {self.total_steps}")
+        require_steps("voila.total_steps", self.total_steps)
         require(self.learning_starts >= 0, "voila.learning_starts: must be >= 0")
         require(self.batch_size >= 1, "voila.batch_size: must be >= 1")
         require(self.buffer_size >= self.batch_size, "voila.buffer_size: must be >= batch_size")

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import os
 import shutil
 import socket
@@ -38,6 +39,7 @@ import tempfile
 import threading
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -110,10 +112,30 @@ class Layout:
         return self.runs / f"{cell_id}.lock"
 
     def finished_cells(self) -> list[str]:
-        """Ids of committed cells (folders directly under ``runs/``), sorted."""
+        """Ids of committed cells (folders directly under ``runs/``), sorted. A symbolic link there is refused
+        (:class:`StoreError`): it would count another cell's rows under this one's name."""
         if not self.runs.is_dir():
             return []
-        return sorted(p.name for p in self.runs.iterdir() if p.is_dir() and not p.name.startswith("."))
+        cells = []
+        for path in self.runs.iterdir():
+            if path.name.startswith("."):
+                continue
+            if path.is_symlink():
+                raise StoreError(f"{path} is a symbolic link, not a cell folder (it would count "
+                                 f"{path.resolve().name}'s rows as {path.name}'s); move it out of runs/")
+            if path.is_dir():
+                cells.append(path.name)
+        return sorted(cells)
+
+    def check_cell_paths(self, cell_ids: Sequence[str]) -> None:
+        """Each of ``cell_ids`` is absent or a real folder under ``runs/``; else :class:`StoreError` naming it (a
+        file there would make that cell neither finished nor runnable, on every run)."""
+        for cell_id in cell_ids:
+            path = self.cell(cell_id)
+            if path.is_symlink() or (path.exists() and not path.is_dir()):
+                kind = "a symbolic link" if path.is_symlink() else "a file"
+                raise StoreError(f"{path} is {kind}, not a cell folder; move it out of runs/ and rerun (the cell "
+                                 "is then run)")
 
     @property
     def corrupt(self) -> Path:
@@ -438,7 +460,13 @@ class Invocation:
         return self.record
 
     def _write(self) -> None:
-        lines = [r for r in _read_invocations(self.path) if r.get("id") != self.record["id"]] + [self.record]
+        records, bad = read_invocation_lines(self.path)
+        if bad:  # kept aside, never dropped: a half line or a merge's conflict markers
+            aside = self.path.with_name(INVOCATIONS_SET_ASIDE)
+            with aside.open("a", encoding="utf-8", errors="replace") as handle:
+                handle.writelines(line + "\n" for line in bad)
+            logging.getLogger(__name__).warning("%s: %d unreadable line(s) moved to %s", self.path, len(bad), aside)
+        lines = [r for r in records if r.get("id") != self.record["id"]] + [self.record]
         atomic_write_text(self.path, "".join(json.dumps(r, sort_keys=True) + "\n" for r in lines))
 
 
@@ -449,8 +477,38 @@ def _load_avg() -> float | None:
         return None
 
 
+INVOCATIONS_SET_ASIDE = "invocations.unreadable.txt"
+"""Where :class:`Invocation` keeps the log's lines it could not read (appended, never overwritten)."""
+
+
+def read_invocation_lines(path: Path) -> tuple[list[dict[str, Any]], list[str]]:
+    """The log's records, one per JSON line, and the lines that are not one (a half line from a killed write,
+    bytes that are not UTF-8, a git merge's conflict markers). Both sides of a merge conflict are JSON lines,
+    so a conflicted log reads as the union of the two; a record seen twice (same ``id``) is kept once, the
+    later line winning (an invocation's end line follows its start line)."""
+    if not path.is_file():
+        return [], []
+    by_id: dict[str, dict[str, Any]] = {}
+    bad = []
+    for number, line in enumerate(path.read_bytes().decode("utf-8", errors="replace").splitlines()):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            bad.append(line)
+            continue
+        if not isinstance(record, dict) or "\ufffd" in line:
+            bad.append(line)
+            continue
+        key = str(record["id"]) if "id" in record else f"line {number}"
+        by_id.pop(key, None)
+        by_id[key] = record
+    return list(by_id.values()), bad
+
+
 def _read_invocations(path: Path) -> list[dict[str, Any]]:
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    return read_invocation_lines(path)[0]
 
 
 def invocation_totals(root: Path) -> dict[str, Any]:

@@ -438,6 +438,7 @@ def check_finished_cells(layout: Layout, cell_ids: list[str], say: Callable[[str
     A cell another live run holds is left to that run (its ``run_cell`` checks again under the lock).
     A cell without a manifest is damaged like any other: it cannot be verified.
     """
+    layout.check_cell_paths(cell_ids)
     for cell_id in cell_ids:
         if not layout.is_committed(cell_id):
             continue
@@ -576,6 +577,8 @@ def list_text(suite: Suite | None, profile_name: str, config: ExperimentConfig |
 def only_entries(suite: Suite, spec: str) -> Suite:
     """``suite`` restricted to the entries ``ALGO[:CONDITION],...`` name (a bare ALGO keeps all its conditions)."""
     wanted = [tuple(item.strip().split(":", 1)) for item in spec.split(",") if item.strip()]
+    if not wanted:
+        raise ValueError(f"--only {spec!r}: names no entry; pass ALGO[:CONDITION],... e.g. --only voila:mismatched")
     keep = tuple(e for e in suite.entries
                  if any(w[0] == e.algorithm and (len(w) == 1 or w[1] == e.condition) for w in wanted))
     unmatched = [":".join(w) for w in wanted
@@ -656,15 +659,19 @@ def main(argv: list[str] | None = None) -> int:
     try:
         profile = get_profile(args.profile)
         suite = get_suite(args.suite or "mismatch")
-        only_seeds = parse_only_seeds(args.only_seeds) if args.only_seeds else None
+        only_seeds = parse_only_seeds(args.only_seeds) if args.only_seeds is not None else None
         seeds = args.seeds
         if only_seeds:  # the seed count covers the seeds asked for; the grid runs those alone
             seeds = max(seeds or resolve_config(profile, domain=suite.domain).seeds, only_seeds[-1] + 1)
             suite = dataclasses.replace(suite, only_seeds=only_seeds)
         config = resolve_config(profile, parse_set(args.overrides), seeds=seeds, domain=suite.domain)
-        if args.worlds:
-            suite = suite.with_eval_worlds(tuple(w.strip() for w in args.worlds.split(",") if w.strip()))
-        if args.only:
+        if args.worlds is not None:
+            worlds = tuple(w.strip() for w in args.worlds.split(",") if w.strip())
+            if not worlds:
+                raise ValueError(f"--worlds {args.worlds!r}: names no world; pass WORLD,... e.g. --worlds "
+                                 "voila/Road-01-v0 (python -m envs list shows them)")
+            suite = suite.with_eval_worlds(worlds)
+        if args.only is not None:
             suite = only_entries(suite, args.only)
         if args.list:  # the grid this command would run (no --suite: the suites and profiles only)
             print(list_text(suite if args.suite else None, profile.name, config))

@@ -388,6 +388,51 @@ def test_every_run_on_a_folder_records_its_cost(standin, tmp_path):
     assert invocation_totals(root)["runs"] == 5
 
 
+def test_a_damaged_or_conflicted_invocation_log_is_read_line_by_line_and_its_bad_lines_kept_aside(tmp_path):
+    from benchmarks.experiment.store import INVOCATIONS_SET_ASIDE, Invocation, invocation_totals
+
+    ours = {"id": "1-1", "wall_s": 10.0, "workers": 2, "cores": 2}
+    theirs = {"id": "2-2", "wall_s": 30.0, "workers": 1, "cores": 2}
+    log = tmp_path / "invocations.jsonl"
+    # a git merge of two machines' logs, a half line from a killed write, bytes that are not UTF-8
+    log.write_bytes(("<<<<<<< HEAD\n" + json.dumps(ours) + "\n=======\n" + json.dumps(theirs) + "\n>>>>>>> other\n"
+                     + '{"id": "3-3", "wall_s"').encode() + b"\n\xff\xfe{}\n")
+    totals = invocation_totals(tmp_path)
+    assert totals["runs"] == 2 and totals["wall_s"] == 40.0 and totals["workers"] == [1, 2]  # the union
+    Invocation(tmp_path, workers=1)  # the next run rewrites the log: readable records kept, the rest set aside
+    records = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [r["id"] for r in records[:2]] == ["1-1", "2-2"] and len(records) == 3
+    aside = (tmp_path / INVOCATIONS_SET_ASIDE).read_text().splitlines()
+    assert aside[0] == "<<<<<<< HEAD" and '{"id": "3-3", "wall_s"' in aside and len(aside) == 5
+
+
+def test_a_file_or_a_symbolic_link_at_a_cell_path_is_refused_in_one_line(standin, tmp_path, capsys):
+    import shutil
+
+    from benchmarks.analysis import figures
+
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 0
+    root = tmp_path / "standin" / "smoke"
+    summary = (root / "summary.csv").read_bytes()
+    cell = root / "runs" / "line__matched__seed0"
+    shutil.move(cell, tmp_path / "kept")
+    cell.write_text("not a cell")  # e.g. a file saved under the cell's name
+    capsys.readouterr()
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "line__matched__seed0 is a file, not a cell folder" in err
+    cell.unlink()
+    cell.symlink_to(root / "runs" / "line__mismatched__seed0", target_is_directory=True)  # seed 0 twice
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 2
+    assert "is a symbolic link" in capsys.readouterr().err
+    assert figures.main([str(root)]) == 2  # the redraw refuses it too: no rows counted twice
+    assert "symbolic link" in capsys.readouterr().err
+    assert (root / "summary.csv").read_bytes() == summary  # nothing already written changed
+    cell.unlink()
+    shutil.move(tmp_path / "kept", cell)
+    assert main(harness_standin.cli_args(tmp_path, "--workers", "1")) == 0
+
+
 def test_only_seeds_runs_those_seeds_and_grows_the_seed_count_to_cover_them(capsys):
     assert main(["--list", "--suite", "mismatch", "--profile", "smoke", "--only", "voila:mismatched",
                  "--only-seeds", "5,2"]) == 0
