@@ -508,11 +508,13 @@ DIFFERENCE_COMPARISONS = ("survival", "survival-blind", "voila-shuffled", "gaifo
 discriminator on VOILA's SAC), and the untrained references."""
 
 
-def voila_differences(summary: pd.DataFrame, seed: int = 0) -> pd.DataFrame:
-    """VOILA minus each of :data:`DIFFERENCE_COMPARISONS` per condition, on each split the suite has (road:
-    train, heldout; hallway: train, deploy): :func:`benchmarks.analysis.differences.learner_differences`."""
+def voila_differences(summary: pd.DataFrame, seed: int = 0, also: Sequence[str] = ()) -> pd.DataFrame:
+    """VOILA minus each of :data:`DIFFERENCE_COMPARISONS` (and ``also``: e.g. an entry declared outside the
+    harness) per condition, on each split the suite has (road: train, heldout; hallway: train, deploy):
+    :func:`benchmarks.analysis.differences.learner_differences`."""
     splits = [s for s in ("train", "heldout", "deploy") if s in set(summary["split"])]
-    return learner_differences(summary, ("voila",), DIFFERENCE_COMPARISONS, splits, seed=seed)
+    comparisons = (*DIFFERENCE_COMPARISONS, *(a for a in also if a not in DIFFERENCE_COMPARISONS))
+    return learner_differences(summary, ("voila",), comparisons, splits, seed=seed)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -523,7 +525,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="write OUT.md and OUT.csv, VOILA against its controls and references as "
                              "OUT_differences.csv and OUT_differences.png, and the folders' power as "
                              "OUT_power.md and OUT_power.csv (default: print the verdicts)")
+    parser.add_argument("--compare", default="", metavar="ALGO,...",
+                        help="also set VOILA against these entries in OUT_differences (e.g. one run with --entry)")
     args = parser.parse_args(argv)
+    also = [a.strip() for a in args.compare.split(",") if a.strip()]
     tables, differences, powers = [], [], []
     for folder in args.dirs:
         path = folder / "summary.csv"
@@ -538,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         table = judge_claims(summary, claims_for(summary))
         tables.append(table.assign(source=str(folder)))
-        differences.append(voila_differences(summary).assign(panel=f"{folder.parent.name}/{folder.name}",
+        differences.append(voila_differences(summary, also=also).assign(panel=f"{folder.parent.name}/{folder.name}",
                                                              source=str(folder)))
         powers.append(power_table(summary).assign(source=str(folder)))
     result = pd.concat(tables, ignore_index=True)

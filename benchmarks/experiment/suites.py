@@ -121,6 +121,17 @@ class Suite:
     def with_eval_worlds(self, worlds: tuple[str, ...]) -> Suite:
         return dataclasses.replace(self, eval_worlds=tuple(worlds))
 
+    def with_algorithm(self, name: str, needs_demo: bool) -> Suite:
+        """The suite with one more algorithm: under every condition its demonstration-using entries have when
+        ``needs_demo`` (as the controls run under VOILA's), else once under ``none``; drawn in its figures."""
+        if needs_demo:
+            conditions = tuple(dict.fromkeys(e.condition for e in self.entries if e.condition != "none"))
+        else:
+            conditions = ("none",)
+        added = tuple(Entry(name, c) for c in conditions if Entry(name, c) not in self.entries)
+        figures = self.figure_algorithms + ((name,) if name not in self.figure_algorithms else ())
+        return dataclasses.replace(self, entries=self.entries + added, figure_algorithms=figures)
+
 
 GAIFOS = ("gaifo", "gaifo-sac")
 """The GAIfO entries: the paper's (PPO, 10x VOILA's steps) and its discriminator on VOILA's SAC learner."""

@@ -57,7 +57,7 @@ from benchmarks.experiment.world_versions import recorded_versions
 from benchmarks.experiment.worlds import demo_rig
 from benchmarks.runner.cells import CellResult, CellTask, run_cell
 from benchmarks.runner.context import CellContext
-from benchmarks.runner.entries import UnknownAlgorithmError, get_algorithm
+from benchmarks.runner.entries import UnknownAlgorithmError, get_algorithm, load_entry
 from benchmarks.runner.executors import BACKENDS, BackendError, connect, default_workers, execute
 from benchmarks.runner.lifecycle import quarantine_if_corrupt
 from benchmarks.runner.plan import Progress, plan_run
@@ -615,6 +615,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demo", dest="demos", action="append", default=[], metavar="WORLD=PATH",
                    help="your own video as the demonstration of training world WORLD for every "
                         "demo-using cell (repeatable; checked, and its sha256 recorded)")
+    p.add_argument("--entry", dest="entries", action="append", default=[], metavar="MODULE:NAME",
+                   help="an algorithm declared outside the harness (an AlgorithmEntry), run in the suite beside "
+                        "the built-in entries, e.g. --entry examples.density_only:ENTRY (repeatable)")
     p.add_argument("--only", default=None, metavar="ALGO[:CONDITION],...",
                    help="run only these entries of the suite, e.g. gaifo:matched,random")
     p.add_argument("--only-seeds", default=None, metavar="SEED,...",
@@ -671,6 +674,9 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--worlds {args.worlds!r}: names no world; pass WORLD,... e.g. --worlds "
                                  "voila/Road-01-v0 (python -m envs list shows them)")
             suite = suite.with_eval_worlds(worlds)
+        for spec in args.entries:  # before --only, which may name them
+            entry = load_entry(spec)
+            suite = suite.with_algorithm(entry.name, entry.needs_demo)
         if args.only is not None:
             suite = only_entries(suite, args.only)
         if args.list:  # the grid this command would run (no --suite: the suites and profiles only)

@@ -154,7 +154,8 @@ def _train_oracle_ppo(ctx: CellContext) -> Any:
                        progress=ctx.progress)
 
 
-def _evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list[int]) -> list[EvalEpisode]:
+def evaluate_learned(trained: Any, ctx: CellContext, world_id: str, seeds: list[int]) -> list[EvalEpisode]:
+    """The shared evaluation of every learned entry (one env per world, common spawns)."""
     from algorithms.common.evaluation import evaluate_on_seeds
 
     policy_fn, before_episode = trained.policy_fn, None
@@ -217,26 +218,26 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
     e.name: e
     for e in (
         AlgorithmEntry("voila", "VOILA: keypoint-match reward + SAC on RAE latents", _train_voila,
-                       _evaluate_learned),
+                       evaluate_learned),
         AlgorithmEntry("voila-lidar", "VOILA's reward, SAC on the lidar scan (paper Table I)",
-                       _train_voila_lidar, _evaluate_learned),
+                       _train_voila_lidar, evaluate_learned),
         AlgorithmEntry("survival", "control: VOILA's SAC on a constant alive bonus (VOILA's mean on-path F) "
-                       "with VOILA's done events", _train_survival, _evaluate_learned),
+                       "with VOILA's done events", _train_survival, evaluate_learned),
         AlgorithmEntry("survival-blind", "control: survival that cannot see the video (the same SAC and alive "
                        "bonus; episodes end only where the world ends them, never on the match count)",
-                       _train_survival_blind, _evaluate_learned),
+                       _train_survival_blind, evaluate_learned),
         AlgorithmEntry("voila-shuffled", "control: VOILA on the demonstration's frames in a seeded random order",
-                       _train_voila_shuffled, _evaluate_learned),
+                       _train_voila_shuffled, evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,
-                       _evaluate_learned, demo_at_policy_px=True, budget="gaifo"),
+                       evaluate_learned, demo_at_policy_px=True, budget="gaifo"),
         AlgorithmEntry("gaifo-sac", "GAIfO's discriminator on VOILA's SAC learner, budget and policy input "
-                       "(off-policy, rewards relabelled from the current D)", _train_gaifo_sac, _evaluate_learned,
+                       "(off-policy, rewards relabelled from the current D)", _train_gaifo_sac, evaluate_learned,
                        demo_at_policy_px=True),
         AlgorithmEntry("oracle", "reference: VOILA's SAC, latent and budget on the world's own task reward "
                        "(progress along the route) and done events, no demonstration", _train_oracle,
-                       _evaluate_learned, needs_demo=False),
+                       evaluate_learned, needs_demo=False),
         AlgorithmEntry("oracle-ppo", "reference: GAIfO's PPO, latent and budget on the world's own task reward "
-                       "(progress along the route), no demonstration", _train_oracle_ppo, _evaluate_learned,
+                       "(progress along the route), no demonstration", _train_oracle_ppo, evaluate_learned,
                        needs_demo=False, budget="gaifo"),
         AlgorithmEntry("expert", "scripted expert from randomised spawns (no training)", train_expert,
                        evaluate_reference, needs_demo=False, needs_encoder=False, budget=None),
@@ -249,6 +250,34 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
                        needs_demo=False, needs_encoder=False, budget=None),
     )
 }
+
+
+BUILT_IN = frozenset(ALGORITHMS)
+"""The harness's own entries (the others come from ``--entry``, :func:`load_entry`)."""
+
+
+def load_entry(spec: str) -> AlgorithmEntry:
+    """``--entry MODULE:NAME``: import MODULE, take its AlgorithmEntry NAME and register it beside the built-in
+    ones (:data:`ALGORITHMS`). The module must be importable by the workers too (on ``PYTHONPATH``, installed,
+    or under the directory the run starts in). ValueError, one line, for anything else."""
+    import importlib
+
+    module_name, sep, attribute = spec.partition(":")
+    if not sep or not module_name or not attribute:
+        raise ValueError(f"--entry {spec!r}: expected MODULE:NAME, e.g. --entry examples.density_only:ENTRY")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as err:
+        raise ValueError(f"--entry {spec}: cannot import {module_name} ({err}); run from the directory that holds "
+                         "it or put it on PYTHONPATH") from None
+    entry = getattr(module, attribute, None)
+    if not isinstance(entry, AlgorithmEntry):
+        raise ValueError(f"--entry {spec}: {module_name}.{attribute} is not an AlgorithmEntry "
+                         "(benchmarks.runner.entries.AlgorithmEntry)")
+    if entry.name in BUILT_IN or (entry.name in ALGORITHMS and ALGORITHMS[entry.name] is not entry):
+        raise ValueError(f"--entry {spec}: the name {entry.name!r} is taken; give the entry another name")
+    ALGORITHMS[entry.name] = entry
+    return entry
 
 
 def get_algorithm(name: str) -> AlgorithmEntry:

@@ -1,0 +1,1 @@
+"""Worked examples of extending the harness from outside it (``python -m benchmarks.run --entry ...``)."""
