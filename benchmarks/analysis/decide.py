@@ -1,5 +1,5 @@
 """A decision fixed before its cells ran, read from a results folder: one learner against each comparison,
-paired over seeds, per split, with the robustness the rule asks for.
+paired over the seeds both ran, per split, with the robustness the rule asks for.
 
 "Decided" (:attr:`benchmarks.analysis.metrics.Difference.robust`): the paired 95% interval of the mean difference
 (the envelope of the paired bootstrap and the paired t interval, as every verdict in ``claims.md``) excludes 0,
@@ -50,11 +50,12 @@ def decide(summary: pd.DataFrame, learner: str, against: Sequence[str], splits: 
             for spec, frame in ((learner, a), (other, b)):
                 if frame.empty:
                     raise ValueError(f"decide: {spec} has no episodes on the {split} split of this folder")
-            sa, sb = seed_scores(a), seed_scores(b)
+            common = sorted(set(a["seed"]) & set(b["seed"]))  # paired: the seeds both sides ran
+            if len(common) < 2:
+                raise ValueError(f"decide: {learner} and {other} share {len(common)} seed(s) on {split}; the rule "
+                                 "pairs at least two")
+            sa, sb = seed_scores(a[a["seed"].isin(common)]), seed_scores(b[b["seed"].isin(common)])
             d = compare(sa, sb, seed=seed)
-            if not d.paired:
-                raise ValueError(f"decide: {learner} and {other} do not share their seeds on {split} "
-                                 f"({list(sa.seeds)} vs {list(sb.seeds)}); the rule pairs them")
             gaps = paired_seed_differences(sa, sb)
             decision = (UNDECIDED if not d.robust else LEARNER_BETTER if d.high < 0 else AGAINST_BETTER)
             rows.append({"learner": learner, "against": other, "split": split, "n_seeds": d.n_seeds,

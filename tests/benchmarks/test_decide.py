@@ -40,7 +40,9 @@ def test_missing_or_unpaired_sides_are_errors_naming_them():
     summary = _summary([40.0, 41, 42], [60.0, 60, 60])
     with pytest.raises(ValueError, match="oracle:none has no episodes on the train split"):
         decide(summary, "voila:mismatched", ["oracle:none"], ["train"])
-    unpaired = pd.concat([summary, pd.DataFrame(_rows("oracle", "none", [5.0, 5, 5, 5]))])
-    unpaired = unpaired[~((unpaired["algorithm"] == "oracle") & (unpaired["seed"] == 0))]
-    with pytest.raises(ValueError, match="do not share their seeds"):
-        decide(unpaired, "voila:mismatched", ["oracle:none"], ["train"])
+    fewer = pd.concat([summary, pd.DataFrame(_rows("oracle", "none", [5.0, 5, 5, 5]))])
+    fewer = fewer[~((fewer["algorithm"] == "oracle") & (fewer["seed"] == 0))]  # oracle seeds 1-3, VOILA 0-2
+    row = decide(fewer, "voila:mismatched", ["oracle:none"], ["train"]).iloc[0]
+    assert row["n_seeds"] == 2 and row["seeds"] == "1 2"  # paired over the seeds both ran
+    with pytest.raises(ValueError, match="share 1 seed"):
+        decide(fewer[~fewer["seed"].isin([2])], "voila:mismatched", ["oracle:none"], ["train"])
