@@ -484,12 +484,41 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     result.pop("_series", None)
+    found = verdict(result)
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps({"verdict": found, **result}))
     else:
+        for name, line in found.items():
+            print(f"{name:>24}: {line}")
+        print()
         for key, value in result.items():
             print(f"{key:>24}: {value:.3f}" if isinstance(value, float) else f"{key:>24}: {value}")
     return 0
+
+
+TRACKS_MIN = 0.8
+"""Least ``tracking_accuracy`` at which the reward "tracks" the demonstration: the road's cameras up to 2.8 m
+track at 0.98-1.00 and are learned beyond the controls; at 3.6 m (0.60-0.77) the verdicts begin to thin out."""
+BEATS_OFF_PATH_MIN = 0.5
+"""Least share of steps at which the on-path reward beats the offset and the rotated path's for "informative"."""
+
+
+def verdict(result: dict[str, Any]) -> dict[str, str]:
+    """What the numbers say, first, with the thresholds used: ``tracks``, ``informative`` and where to measure
+    ``pays parking`` (the rollout bank: whole behaviours, which one replay cannot score)."""
+    tracking = float(result["tracking_accuracy"])
+    beats = [float(result[k]) for k in ("reward_beats_offset", "reward_beats_rotated") if k in result]
+    margin = float(result["alive_margin"])
+    informative = bool(beats) and min(beats) >= BEATS_OFF_PATH_MIN and margin > 0
+    return {
+        "tracks": f"{'yes' if tracking >= TRACKS_MIN else 'no'} (tracking_accuracy {tracking:.2f}, "
+                  f"threshold {TRACKS_MIN:g})",
+        "informative": f"{'yes' if informative else 'no'} (on-path reward beats the offset / rotated path on "
+                       f"{' / '.join(f'{b:.2f}' for b in beats) or 'n/a'} of steps, threshold {BEATS_OFF_PATH_MIN:g}; "
+                       f"alive_margin {margin:+.3f}, threshold > 0)",
+        "pays parking": "not measured here (one replay); python -m benchmarks.diagnostics.rewards --worlds WORLD "
+                        "scores whole behaviours, stopping included",
+    }
 
 
 if __name__ == "__main__":
