@@ -506,6 +506,11 @@ BEATS_OFF_PATH_MIN = 0.5
 def verdict(result: dict[str, Any]) -> dict[str, str]:
     """What the numbers say, first, with the thresholds used: ``tracks``, ``informative`` and where to measure
     ``pays parking`` (the rollout bank: whole behaviours, which one replay cannot score)."""
+    parking = ("not measured here (one replay); python -m benchmarks.diagnostics.rewards --worlds WORLD scores "
+               "whole behaviours, stopping included")
+    if "tracking_accuracy" not in result or "alive_margin" not in result:  # a video without its poses
+        return {"tracks": "not measured (the video has no pose sidecar to replay)",
+                "informative": "not measured (the video has no pose sidecar to replay)", "pays parking": parking}
     tracking = float(result["tracking_accuracy"])
     beats = [float(result[k]) for k in ("reward_beats_offset", "reward_beats_rotated") if k in result]
     margin = float(result["alive_margin"])
@@ -516,8 +521,7 @@ def verdict(result: dict[str, Any]) -> dict[str, str]:
         "informative": f"{'yes' if informative else 'no'} (on-path reward beats the offset / rotated path on "
                        f"{' / '.join(f'{b:.2f}' for b in beats) or 'n/a'} of steps, threshold {BEATS_OFF_PATH_MIN:g}; "
                        f"alive_margin {margin:+.3f}, threshold > 0)",
-        "pays parking": "not measured here (one replay); python -m benchmarks.diagnostics.rewards --worlds WORLD "
-                        "scores whole behaviours, stopping included",
+        "pays parking": parking,
     }
 
 

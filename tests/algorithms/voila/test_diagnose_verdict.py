@@ -16,3 +16,8 @@ def test_the_verdict_follows_the_thresholds_it_prints():
     assert verdict(_result(0.98, 0.9, 0.3, 0.2))["informative"].startswith("no")  # the rotated path pays as well
     assert verdict(_result(0.98, 0.9, 0.8, -0.01))["informative"].startswith("no")  # on the path pays no more
     assert "benchmarks.diagnostics.rewards" in good["pays parking"]
+
+
+def test_a_video_without_poses_says_what_it_could_not_measure():
+    found = verdict({"n_demo_frames": 12, "density_next": 0.4})
+    assert found["tracks"].startswith("not measured") and found["informative"].startswith("not measured")
