@@ -54,7 +54,8 @@ def test_suites_declare_the_papers_grids():
     hallway = {(e.algorithm, e.condition) for e in SUITES["hallway"].entries}
     assert hallway == {("voila", "mismatched"), ("voila-lidar", "matched"), ("voila", "matched"),
                        ("suboptimal", "none"), ("random", "none"), ("oracle", "none"), ("oracle-ppo", "none")} | {
-        (control, condition) for control in ("survival", "voila-shuffled") for condition in ("matched", "mismatched")}
+        (control, condition) for control in ("survival", "survival-blind", "voila-shuffled")
+        for condition in ("matched", "mismatched")}  # the hallway adds the control that cannot see the video
     for suite in SUITES.values():  # every condition VOILA runs under has both controls
         entries = {(e.algorithm, e.condition) for e in suite.entries}
         for condition in {c for a, c in entries if a == "voila"}:
