@@ -50,6 +50,7 @@ from benchmarks.analysis.tables import (  # noqa: E402
 )
 from benchmarks.analysis.training_endings import (  # noqa: E402
     cell_training_endings,
+    endings_appendix,
     grouped_training_endings,
     write_training_endings,
 )
@@ -550,8 +551,8 @@ def _endings(summary: pd.DataFrame, root: Path, record: dict, training: pd.DataF
         limits = time_limits(summary, eval_max_steps)
     except UnknownWorldError:
         return []
-    grouped = grouped_training_endings(training) if training is not None and len(training) else None
-    return write_endings(endings_table(summary, limits), root, grouped)
+    appendix = endings_appendix(grouped_training_endings(training)) if training is not None and len(training) else ""
+    return write_endings(endings_table(summary, limits), root, appendix)
 
 
 def draw_suite_report(root: Path, figure_algorithms: Sequence[str] | None = None, seed: int = 0) -> list[Path]:

@@ -318,10 +318,10 @@ def endings_table(summary: pd.DataFrame, limits: dict[str, int]) -> pd.DataFrame
     return table.sort_values(["algorithm", "condition"], kind="stable", ignore_index=True)[list(ENDING_COLUMNS)]
 
 
-def write_endings(endings: pd.DataFrame, root: Path, training: pd.DataFrame | None = None) -> list[Path]:
+def write_endings(endings: pd.DataFrame, root: Path, appendix: str = "") -> list[Path]:
     """Write ``endings.csv`` (as :func:`endings_table` returns it) and ``endings.md`` (percentages) under
-    ``root``; with ``training`` (:func:`benchmarks.analysis.training_endings.grouped_training_endings`),
-    endings.md also shows how many training episodes the video's match count ended, per entry."""
+    ``root``; ``appendix`` (markdown) ends endings.md (the training episodes the video's match count ended:
+    :func:`benchmarks.analysis.training_endings.endings_appendix`)."""
     root = Path(root)
     paths = [root / "endings.csv", root / "endings.md"]
     atomic_write_text(paths[0], endings.to_csv(index=False))
@@ -332,11 +332,8 @@ def write_endings(endings: pd.DataFrame, root: Path, training: pd.DataFrame | No
               "limit without a collision (a policy that parks or crawls ends here); or ended early otherwise "
               "(road: off its side of the road, or the route's end; a low Hausdorff distance says which).\n\n")
     text = header + to_markdown(shown.rename(columns=lambda c: c.replace("_share", "")))
-    if training is not None:
-        from benchmarks.analysis.training_endings import INTRO, grouped_markdown
-
-        text += ("\n## Training episodes ended on the match count (per cell: "
-                 "[training_endings.md](training_endings.md))\n\n" + INTRO + "\n\n" + grouped_markdown(training))
+    if appendix:
+        text += "\n" + appendix
     atomic_write_text(paths[1], text)
     return paths
 

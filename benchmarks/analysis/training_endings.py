@@ -90,6 +90,13 @@ def grouped_markdown(grouped: pd.DataFrame) -> str:
     return to_markdown(grouped.assign(ended_share=(100 * grouped["ended_share"]).round(1).astype(str) + "%"))
 
 
+def endings_appendix(grouped: pd.DataFrame) -> str:
+    """The section ``endings.md`` ends with: :func:`grouped_training_endings` per entry, linking the per-cell
+    table."""
+    return ("## Training episodes ended on the match count (per cell: [training_endings.md](training_endings.md))"
+            "\n\n" + INTRO + "\n\n" + grouped_markdown(grouped))
+
+
 def write_training_endings(cells: pd.DataFrame, root: Path) -> list[Path]:
     """``training_endings.csv`` (``cells``, per cell as :func:`cell_training_endings` returns them) and
     ``training_endings.md`` (per entry, then per cell) under ``root``; none when ``cells`` is empty."""

@@ -6,6 +6,7 @@ import pandas as pd
 from benchmarks.analysis.tables import write_endings
 from benchmarks.analysis.training_endings import (
     cell_training_endings,
+    endings_appendix,
     episodes_ended_on_match_count,
     grouped_training_endings,
     write_training_endings,
@@ -49,6 +50,6 @@ def test_per_cell_and_per_entry_counts_and_cells_without_the_rule_are_left_out(t
     endings = pd.DataFrame({"algorithm": ["survival"], "condition": ["mismatched"], "split": ["all"],
                             "n_episodes": [10], "collided_share": [0.1], "time_limit_share": [0.5],
                             "ended_early_share": [0.4], "mean_steps": [80.0]})
-    text = write_endings(endings, tmp_path, grouped_training_endings(cells))[1].read_text()
+    text = write_endings(endings, tmp_path, endings_appendix(grouped_training_endings(cells)))[1].read_text()
     assert "ended on the match count" in text and "| survival | mismatched | 2 | 6 | 2 | 33.3% | 1 |" in text
     assert write_training_endings(cells.iloc[0:0], tmp_path / "none") == []
