@@ -157,6 +157,13 @@ def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
             raise ValueError(f"--demo: {world} is given twice; pass one video per training world")
         resolved = Path(path).expanduser().resolve()
         demos[world] = {"path": str(resolved), "sha256": checked_demo_sha256(resolved)}
+        from envs.demos import sidecar_path
+
+        needs_poses = sorted({e.algorithm for e in suite.entries if get_algorithm(e.algorithm).needs_demo_poses})
+        if needs_poses and not sidecar_path(resolved).is_file():
+            raise ValueError(f"--demo {item!r}: {', '.join(needs_poses)} need the demonstrator's poses, and "
+                             f"{sidecar_path(resolved).name} is not beside the video; record it with envs "
+                             f"record-demo (which writes both), or leave those entries out with --only")
     return demos
 
 

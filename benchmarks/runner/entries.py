@@ -63,6 +63,10 @@ class AlgorithmEntry:
     instead of ``demo.resolution_px``: GAIfO's discriminator compares demo frames with the policy's own
     renders, so both must take the same path (demo frames that went 128 px -> mp4 -> 64 px were 7/255 per
     pixel off the renders, and D separated them on that alone)."""
+    needs_demo_poses: bool = False
+    """Reads the demonstration's poses (its ``.poses.json`` sidecar), not only its frames: the survival
+    controls calibrate their alive bonus along the demonstrator's path. A ``--demo`` video without a sidecar is
+    refused before anything is written where such an entry runs."""
     budget: str | None = "voila"
     """Whose ``total_steps`` it trains for: ``"voila"`` (SAC learners and the controls), ``"gaifo"``, or
     None (references: no training)."""
@@ -222,10 +226,10 @@ ALGORITHMS: dict[str, AlgorithmEntry] = {
         AlgorithmEntry("voila-lidar", "VOILA's reward, SAC on the lidar scan (paper Table I)",
                        _train_voila_lidar, evaluate_learned),
         AlgorithmEntry("survival", "control: VOILA's SAC on a constant alive bonus (VOILA's mean on-path F) "
-                       "with VOILA's done events", _train_survival, evaluate_learned),
+                       "with VOILA's done events", _train_survival, evaluate_learned, needs_demo_poses=True),
         AlgorithmEntry("survival-blind", "control: survival that cannot see the video (the same SAC and alive "
                        "bonus; episodes end only where the world ends them, never on the match count)",
-                       _train_survival_blind, evaluate_learned),
+                       _train_survival_blind, evaluate_learned, needs_demo_poses=True),
         AlgorithmEntry("voila-shuffled", "control: VOILA on the demonstration's frames in a seeded random order",
                        _train_voila_shuffled, evaluate_learned),
         AlgorithmEntry("gaifo", "GAIfO: transition discriminator + PPO on RAE latents", _train_gaifo,

@@ -337,3 +337,20 @@ def test_a_later_only_run_adds_to_the_recorded_entries(standin, tmp_path, capsys
     assert main(_cli(tmp_path, "--only", "line:matched")) == 0  # nothing left to run; nothing dropped
     record = json.loads((tmp_path / "standin" / "smoke" / "experiment.json").read_text())
     assert len(record["entries"]) == 3 and record["figure_algorithms"] == ["line", "line-ref"]
+
+
+def test_a_demo_video_without_poses_is_refused_at_the_door_where_a_survival_control_runs(tmp_path, capsys):
+    video = harness_standin.write_noise_video(tmp_path / "clip.mp4", seed=3)
+    results = tmp_path / "r"
+    argv = ["--suite", "matched", "--profile", "smoke", "--results-dir", str(results), "--quiet",
+            "--demo", f"voila/Road-01-v0={video}"]
+    assert main([*argv, "--only", "voila,survival"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "survival need the demonstrator's poses" in err and "clip.poses.json" in err
+    assert not results.exists()  # nothing written
+    # without the entries that read poses, the same video is taken (checked and recorded; not run here)
+    from benchmarks.experiment.suites import get_suite
+    from benchmarks.runner.driver import only_entries, parse_user_demos
+
+    demos = parse_user_demos([f"voila/Road-01-v0={video}"], only_entries(get_suite("matched"), "voila"))
+    assert demos["voila/Road-01-v0"]["path"] == str(video.resolve())
