@@ -790,7 +790,9 @@ def run_world(world_id: str, out: Path, config: Any, sweep: str, seed: int, gaif
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmarks.diagnostics.rewards", description=__doc__.split("\n\n")[0])
     parser.add_argument("--worlds", default="", help="comma-separated world ids (python -m envs list)")
-    parser.add_argument("--out", type=Path, default=Path("results/reward-bank"), help="output folder")
+    parser.add_argument("--out", type=Path, default=Path("results/local/reward-bank"),
+                        help="output folder (default results/local/reward-bank, which git ignores; the committed bank "
+                             "is results/reward-bank: pass it to add to it)")
     parser.add_argument("--profile", default="quick", help="the suite profile whose rewards are scored (quick)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="an ExperimentConfig override, as in benchmarks.runner.driver (repeatable)")
