@@ -90,10 +90,11 @@ def _flat(d: dict, prefix: str = "") -> dict:
 
 def config_differences(a: dict, b: dict) -> list[str]:
     """Dotted keys where two experiment configs differ, after each is read as an :class:`ExperimentConfig`
-    (so a field added later with its default is not a difference)."""
+    (so a field added later with its default is not a difference). The seed count is not a difference (more
+    seeds extend a run, as in the config's hash): a borrow reads the seeds the borrowing folder has."""
     fa = _flat(ExperimentConfig.from_dict(a).to_dict())
     fb = _flat(ExperimentConfig.from_dict(b).to_dict())
-    return sorted(k for k in set(fa) | set(fb) if fa.get(k) != fb.get(k))
+    return sorted(k for k in set(fa) | set(fb) if k != "seeds" and fa.get(k) != fb.get(k))
 
 
 def same_camera(source_condition: str, height_m: float, worlds=ROAD_TRAIN) -> bool:
@@ -154,7 +155,11 @@ def borrow_rows(target_root: Path, source_root: Path, target_summary: pd.DataFra
     # the road folder's own cells and those it reads from another protocol's folder (its borrowed.json,
     # checked there): a relayed row keeps the name of the cell that ran
     rows, _ = with_borrowed(source, read_summary(source, say=lambda _line: None))
-    rows = rows[rows["condition"].isin(list(SWEEP_CONDITION)) & rows["world"].isin(target_exp["eval_worlds"])].copy()
+    # the sweep's own seeds only: the road folder may hold more (a question decided at more seeds), which the
+    # sweep has no encoder draws for and did not plan
+    sweep_seeds = int(target_exp["config"]["seeds"])
+    rows = rows[rows["condition"].isin(list(SWEEP_CONDITION)) & rows["world"].isin(target_exp["eval_worlds"])
+                & (rows["seed"] < sweep_seeds)].copy()
     ran_here = pd.Series([f"{_label(source_root)}/{a}__{c}__seed{s}" for a, c, s in
                           zip(rows["algorithm"], rows["condition"], rows["seed"], strict=True)], index=rows.index)
     rows["borrowed_from"] = rows["borrowed_from"].fillna(ran_here) if "borrowed_from" in rows.columns else ran_here

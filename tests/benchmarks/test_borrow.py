@@ -63,6 +63,20 @@ def folders(tmp_path):
     return road, sweep, own
 
 
+def test_the_sweep_borrows_only_its_own_seeds_when_the_road_folder_holds_more(tmp_path):
+    road = tmp_path / "mismatch" / "standard"
+    encoders = {**ENCODERS, 2: "c" * 64}
+    _folder(road, "mismatch", HELDOUT, [(a, c, s, 40.0) for s in (0, 1, 2) for a, c in
+                                        (("voila", "mismatched"), ("survival", "mismatched"))], encoders=encoders)
+    sweep = tmp_path / "height-sweep" / "standard"
+    two_seeds = ExperimentConfig()
+    two_seeds.seeds = 2
+    own = _folder(sweep, "height-sweep", HELDOUT, [("voila", "height-1.2m", s, 30.0) for s in (0, 1)],
+                  config=two_seeds)
+    rows = borrow_rows(sweep, road, own).rows  # seed 2 has no draw in the sweep: not read, not refused
+    assert sorted(set(rows["seed"])) == [0, 1] and set(rows["algorithm"]) == {"voila", "survival"}
+
+
 def test_the_cells_the_sweep_lacks_are_borrowed_relabelled_on_its_worlds_only(folders):
     road, sweep, own = folders
     borrowed = borrow_rows(sweep, road, own)
@@ -111,8 +125,10 @@ def test_another_config_or_encoder_is_refused_in_one_line(tmp_path, folders):
 def test_the_config_check_ignores_defaults_and_names_real_differences():
     base = ExperimentConfig().to_dict()
     assert config_differences(base, ExperimentConfig.from_dict(base).to_dict()) == []
-    changed = {**base, "seeds": base["seeds"] + 1}
-    assert config_differences(base, changed) == ["seeds"]
+    more_seeds = {**base, "seeds": base["seeds"] + 9}  # a folder extended to more seeds is the same run
+    assert config_differences(base, more_seeds) == []
+    changed = {**more_seeds, "rae_seed": base["rae_seed"] + 1}
+    assert config_differences(base, changed) == ["rae_seed"]
 
 
 def test_the_road_cameras_are_the_sweeps_at_1_2_and_2_8_m_only():
