@@ -641,11 +641,13 @@ INTERRUPTED_EXIT = 130
 """Exit status of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as a shell reports it)."""
 
 
-def stop_on_sigterm() -> None:
-    """SIGTERM (a scheduler's or ``kill``'s stop) ends a run the way Ctrl-C does: no new cell starts, the
-    workers end, one line says how to resume."""
+def stop_on_signals() -> None:
+    """Ctrl-C (SIGINT) and SIGTERM (a scheduler's or ``kill``'s stop) end a run: no new cell starts, the workers
+    end, one line says how to resume. Set here even where the process was started with SIGINT ignored (a
+    background job of a script), which Python would otherwise keep: ``kill -INT`` must stop a run too."""
     import signal
 
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
 
 
@@ -696,7 +698,7 @@ def main(argv: list[str] | None = None) -> int:
     except BAD_INPUT as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    stop_on_sigterm()
+    stop_on_signals()
     try:
         # progress bars only on a terminal: in a log file two workers' bars interleave into a wall of text,
         # so there each finished cell is one line
