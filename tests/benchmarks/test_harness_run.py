@@ -190,20 +190,24 @@ def test_results_dir_that_is_a_file_or_unwritable(standin, tmp_path, capsys):
     assert "not writable" in err and err.count("\n") == 1
 
 
+def _wait_for_finished_and_claimed_cells(root: Path, proc: subprocess.Popen, timeout_s: float) -> list[Path]:
+    """Wait until the run under ``root`` has one finished cell and one claimed mid-way; its finished cells."""
+    deadline = time.time() + timeout_s
+    runs = root / "runs"
+    while time.time() < deadline:
+        done = [p for p in runs.iterdir() if p.is_dir() and not p.name.startswith(".")] if runs.exists() else []
+        if done and list(runs.glob("*.lock")):
+            return done
+        time.sleep(0.05)
+    proc.kill()
+    pytest.fail(f"the run never reached a second cell: {proc.communicate()}")
+
+
 @pytest.mark.long  # whole runs in subprocesses
 def test_sigkill_mid_cell_resumes_every_cell_exactly_once(tmp_path):
     root = tmp_path / "standin" / "smoke"
     proc = _spawn(tmp_path, "--workers", "1", "--seeds", "2", sleep_s=1.5)
-    deadline = time.time() + 60
-    while time.time() < deadline:  # wait for one finished cell and one claimed mid-way
-        runs = root / "runs"
-        done = [p for p in runs.iterdir() if p.is_dir() and not p.name.startswith(".")] if runs.exists() else []
-        if done and list(runs.glob("*.lock")):
-            break
-        time.sleep(0.05)
-    else:
-        proc.kill()
-        pytest.fail(f"the run never reached a second cell: {proc.communicate()}")
+    done = _wait_for_finished_and_claimed_cells(root, proc, timeout_s=60)
     time.sleep(0.3)  # well inside the 1.5 s train step of the claimed cell
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
@@ -233,16 +237,7 @@ def _group_alive(pgid: int) -> bool:
 def test_ctrl_c_stops_the_run_in_seconds_with_one_line_and_the_rerun_resumes_it_exactly(tmp_path, signum):
     root = tmp_path / "stopped" / "standin" / "smoke"
     proc = _spawn(tmp_path / "stopped", "--workers", "2", "--seeds", "2", sleep_s=1.5)
-    deadline = time.time() + 90
-    while time.time() < deadline:  # two workers busy: a cell finished and another claimed mid-way
-        runs = root / "runs"
-        done = [p for p in runs.iterdir() if p.is_dir() and not p.name.startswith(".")] if runs.exists() else []
-        if done and list(runs.glob("*.lock")):
-            break
-        time.sleep(0.05)
-    else:
-        proc.kill()
-        pytest.fail(f"the run never reached a second cell: {proc.communicate()}")
+    _wait_for_finished_and_claimed_cells(root, proc, timeout_s=90)
     # a terminal's Ctrl-C reaches the whole process group; SIGTERM (kill, a scheduler) the driver alone
     os.killpg(proc.pid, signum) if signum == signal.SIGINT else proc.send_signal(signum)
     sent = time.time()
