@@ -144,7 +144,10 @@ def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
 
     Raises ValueError with one line naming the item and the fix; writes nothing.
     """
+    from envs.demos import sidecar_path
+
     demos: UserDemos = {}
+    needs_poses = sorted({e.algorithm for e in suite.entries if get_algorithm(e.algorithm).needs_demo_poses})
     for item in items:
         world, sep, path = item.partition("=")
         world, path = world.strip(), path.strip()
@@ -157,9 +160,6 @@ def parse_user_demos(items: list[str], suite: Suite) -> UserDemos:
             raise ValueError(f"--demo: {world} is given twice; pass one video per training world")
         resolved = Path(path).expanduser().resolve()
         demos[world] = {"path": str(resolved), "sha256": checked_demo_sha256(resolved)}
-        from envs.demos import sidecar_path
-
-        needs_poses = sorted({e.algorithm for e in suite.entries if get_algorithm(e.algorithm).needs_demo_poses})
         if needs_poses and not sidecar_path(resolved).is_file():
             raise ValueError(f"--demo {item!r}: {', '.join(needs_poses)} need the demonstrator's poses, and "
                              f"{sidecar_path(resolved).name} is not beside the video; record it with envs "
@@ -479,11 +479,13 @@ def run_validated(suite: Suite, profile: str, config: ExperimentConfig, layout: 
         grid = suite.cells(config.seeds)
         check_finished_cells(layout, [c.id for c in grid], say)
         specs = redo_other_encoder_cells(suite, config, layout, progress, say) if rerun_other_encoder else {}
-        for cell in grid:
+        unfinished = []
+        for cell in grid:  # verified once here: is_finished hashes the cell's files
             if layout.is_finished(cell.id):
                 report.results.append(CellResult(cell.id, "skipped"))
                 say(report.results[-1].line())
-        unfinished = [c for c in grid if not layout.is_finished(c.id)]
+            else:
+                unfinished.append(cell)
         plan = plan_run(unfinished, len(grid) - len(unfinished), suite, config, layout, workers)
         if unfinished:
             say(plan.text())

@@ -18,7 +18,7 @@ from benchmarks.experiment.config import ExperimentConfig
 from benchmarks.experiment.store import Layout
 from benchmarks.experiment.suites import Cell, Suite
 from benchmarks.runner.entries import get_algorithm
-from benchmarks.runner.sizing import DEFAULT_STEP_COSTS, StepCosts
+from benchmarks.runner.sizing import DEFAULT_STEP_COSTS, StepCosts, evaluation_s, packed_wall_s
 
 
 def measured_cell_s(layout: Layout) -> dict[str, float]:
@@ -39,8 +39,7 @@ def default_cell_s(algorithm: str, suite: Suite, config: ExperimentConfig,
     """One cell's seconds from the step-cost table: its training steps, then every evaluation episode."""
     entry = get_algorithm(algorithm)
     per_step = costs.ppo_s if entry.budget == "gaifo" else costs.sac_s
-    eval_s = len(suite.eval_worlds) * config.eval.episodes_per_world * costs.episode_steps * costs.eval_s
-    return entry.train_steps(config) * per_step + eval_s
+    return entry.train_steps(config) * per_step + evaluation_s(suite, config, costs)
 
 
 @dataclass(frozen=True)
@@ -61,10 +60,7 @@ class RunPlan:
     @property
     def wall_s(self) -> float:
         """The cells packed longest first onto the workers (the pool's order is the grid's; close enough)."""
-        loads = [0.0] * max(1, self.workers)
-        for seconds in sorted(self.to_run.values(), reverse=True):
-            loads[loads.index(min(loads))] += seconds
-        return max(loads)
+        return packed_wall_s(list(self.to_run.values()), self.workers)
 
     def text(self) -> str:
         source = (f"calibrated by this folder's finished {', '.join(self.calibrated)} cells, the rest from the "

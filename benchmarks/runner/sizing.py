@@ -147,21 +147,29 @@ def measured_costs(summary: pd.DataFrame, metas: Sequence[dict[str, Any]], defau
                 if (sac or ppo or eval_s) else default.source))
 
 
+def evaluation_s(suite: Suite, config: ExperimentConfig, costs: StepCosts = DEFAULT_STEP_COSTS) -> float:
+    """Seconds one cell spends evaluating: every world's episodes at the costs' episode length."""
+    return len(suite.eval_worlds) * config.eval.episodes_per_world * costs.episode_steps * costs.eval_s
+
+
+def packed_wall_s(cell_s: Sequence[float], workers: int) -> float:
+    """Wall seconds of independent cells (``cell_s`` each) on ``workers``, packed longest first."""
+    loads = [0.0] * max(1, workers)
+    for seconds in sorted(cell_s, reverse=True):
+        loads[loads.index(min(loads))] += seconds
+    return max(loads)
+
+
 def suite_wall_s(suite: Suite, config: ExperimentConfig, voila_steps: int, workers: int = 2,
                  costs: StepCosts = DEFAULT_STEP_COSTS) -> float:
     """Estimated wall time [s] of ``suite`` at ``voila_steps`` (GAIfO ten times) with ``config``'s seeds and
     evaluation: the driver's set-up, then the cells' core-seconds spread over ``workers`` (longest-first
     packing, the cells are independent)."""
-    eval_s = len(suite.eval_worlds) * config.eval.episodes_per_world * costs.episode_steps * costs.eval_s
-    cells = []
+    eval_s = evaluation_s(suite, config, costs)
     train_s = {"voila": voila_steps * costs.sac_s, "gaifo": GAIFO_STEPS_PER_VOILA_STEP * voila_steps * costs.ppo_s,
                None: 0.0}
-    for cell in suite.cells(config.seeds):
-        cells.append(train_s[get_algorithm(cell.algorithm).budget] + eval_s)
-    loads = [0.0] * max(1, workers)
-    for c in sorted(cells, reverse=True):
-        loads[loads.index(min(loads))] += c
-    return costs.prepare_s + max(loads)
+    cells = [train_s[get_algorithm(cell.algorithm).budget] + eval_s for cell in suite.cells(config.seeds)]
+    return costs.prepare_s + packed_wall_s(cells, workers)
 
 
 def largest_budget_within(hours: float, suite: Suite, config: ExperimentConfig, workers: int = 2,
