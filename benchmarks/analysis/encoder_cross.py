@@ -24,7 +24,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from benchmarks.analysis.metrics import seed_scores
 from benchmarks.analysis.tables import read_summary, to_markdown
+from benchmarks.experiment.config import ExperimentConfig
 from benchmarks.experiment.store import Layout, StoreError, read_json
 from core.atomic import atomic_write_text
 
@@ -34,9 +36,7 @@ SPLITS = ("train", "heldout")
 def draw_of_seed(folder: Path) -> Callable[[int], int]:
     """Training seed -> the RAE draw its cells read, by the folder's ``experiment.json`` (the config's rule:
     ``rae_seed + seed`` with ``encoder_per_seed``, else ``rae_seed``)."""
-    config = read_json(Layout(folder).experiment_json)["config"]
-    per_seed, base = bool(config.get("encoder_per_seed", False)), int(config.get("rae_seed", 0))
-    return lambda seed: base + seed if per_seed else base
+    return ExperimentConfig.from_dict(read_json(Layout(folder).experiment_json)["config"]).encoder_seed
 
 
 def crossed_scores(folders: Sequence[Path], algorithm: str, condition: str) -> pd.DataFrame:
@@ -48,11 +48,11 @@ def crossed_scores(folders: Sequence[Path], algorithm: str, condition: str) -> p
         summary = read_summary(Layout(folder))
         draw = draw_of_seed(folder)
         mine = summary[(summary["algorithm"] == algorithm) & (summary["condition"] == condition)]
-        per_world = mine.groupby(["seed", "split", "world"])["hausdorff_m"].mean().reset_index()
-        per_cell = per_world.groupby(["seed", "split"])["hausdorff_m"].mean().reset_index()
-        for row in per_cell.itertuples(index=False):
-            rows.append({"rae_draw": draw(int(row.seed)), "sac_seed": int(row.seed), "split": row.split,
-                         "score_m": float(row.hausdorff_m), "source": str(folder)})
+        for split, group in mine.groupby("split", sort=True):
+            scores = seed_scores(group)  # a seed's mean over the split's worlds of its per-world means
+            for seed, score in zip(scores.seeds, scores.per_seed(), strict=True):
+                rows.append({"rae_draw": draw(seed), "sac_seed": seed, "split": split, "score_m": float(score),
+                             "source": str(folder)})
     table = pd.DataFrame(rows, columns=["rae_draw", "sac_seed", "split", "score_m", "source"])
     for key, group in table.groupby(["rae_draw", "sac_seed", "split"]):
         if len(group) > 1 and not np.allclose(group["score_m"], group["score_m"].iloc[0], rtol=0, atol=1e-9):
